@@ -1,0 +1,1 @@
+//! Spool's engine FMUs.

@@ -1,0 +1,1 @@
+//! modelDescription.xml and documentation/index.html from a model's variable table.

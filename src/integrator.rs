@@ -1,0 +1,1 @@
+//! Placeholder: the adapter over diffsol is being written.

@@ -1,5 +1,16 @@
 //! Spool's FMI 2.0 co-simulation kit: everything an FMU needs that is not
-//! physics. A model implements [`model::Model`]; the [`export_fmi2!`] macro
-//! turns a list of models into the C entry points of one shared library.
+//! physics. A model implements [`model::Model`] and declares its variables in
+//! a [`variables::Var`] table; [`export_fmi2!`] turns a list of models into
+//! the C entry points of one shared library.
 
+pub mod export;
+pub mod ffi;
+pub mod instance;
 pub mod integrator;
+pub mod logger;
+pub mod model;
+pub mod resources;
+pub mod snapshot;
+pub mod state_table;
+pub mod units;
+pub mod variables;

@@ -1,1 +1,15 @@
-//! Spool's engine FMUs.
+//! Spool's engine FMUs: the models, the components they share, and the FMI
+//! exports of the one shared library that carries them (an instance is matched
+//! to its model by the GUID in its modelDescription.xml).
+
+pub mod dead_time;
+pub mod simplified_diesel;
+
+use spool_fmi::model::{Model, ModelInfo};
+
+spool_fmi::export_fmi2!(crate::simplified_diesel::SimplifiedDiesel);
+
+/// The models this library carries, for packaging.
+pub fn models() -> Vec<&'static ModelInfo> {
+    vec![simplified_diesel::SimplifiedDiesel::info()]
+}

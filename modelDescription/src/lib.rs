@@ -1,1 +1,34 @@
-//! modelDescription.xml and documentation/index.html from a model's variable table.
+//! A model's variable table turned into `modelDescription.xml` (FMI 2.0,
+//! co-simulation) and `documentation/index.html`, so that neither is written
+//! by hand and both always agree with the binary.
+
+mod html;
+mod xml;
+
+pub use html::documentation_html;
+pub use xml::model_description_xml;
+
+use spool_fmi::units::Unit;
+use spool_fmi::variables::{Causality, Var};
+
+/// The distinct units a model's variables use, in first-use order.
+pub(crate) fn units_of(vars: &[Var]) -> Vec<Unit> {
+    let mut out: Vec<Unit> = Vec::new();
+    for v in vars {
+        if v.ty == spool_fmi::variables::VarType::Real && !out.iter().any(|u| u.name == v.unit.name)
+        {
+            out.push(v.unit);
+        }
+    }
+    out
+}
+
+/// The knowns every initial unknown depends on: the steady start is solved
+/// from all inputs and parameters.
+pub(crate) fn knowns(vars: &[Var]) -> Vec<usize> {
+    vars.iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality != Causality::Output)
+        .map(|(i, _)| i + 1)
+        .collect()
+}

@@ -1,0 +1,473 @@
+//! One FMU instance: the state machine, value checks and the error path,
+//! generic over the model. The FFI layer turns C calls into these methods.
+
+use std::path::PathBuf;
+
+use crate::logger::{Logger, Status};
+use crate::model::Model;
+use crate::snapshot::Snapshot;
+use crate::state_table::{Call, State, allowed};
+use crate::variables::{SetPhase, Values, VarTable, VarType};
+
+/// Tolerance for matching the host's communication point to the FMU's time:
+/// libcosim counts time in integer nanoseconds.
+fn time_tolerance(t: f64) -> f64 {
+    1e-8 + 1e-12 * t.abs()
+}
+
+/// The calls of the FMI 2.0 co-simulation API, on safe Rust arguments, for
+/// whichever model the instance holds.
+pub trait Fmi2Api: Send {
+    fn log_error(&self, msg: &str);
+    /// Puts the instance into the error state (after a caught panic).
+    fn poison(&mut self, msg: &str);
+    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status;
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status;
+    fn enter_initialization_mode(&mut self) -> Status;
+    fn exit_initialization_mode(&mut self) -> Status;
+    fn terminate(&mut self) -> Status;
+    fn reset(&mut self) -> Status;
+    fn get(&mut self, ty: VarType, vrs: &[u32], out: &mut [f64]) -> Status;
+    fn set(&mut self, ty: VarType, vrs: &[u32], values: &[f64]) -> Status;
+    fn get_string(&mut self, vrs: &[u32]) -> Status;
+    fn set_string(&mut self, vrs: &[u32]) -> Status;
+    fn get_fmu_state(&mut self) -> Result<Snapshot, Status>;
+    fn set_fmu_state(&mut self, s: &Snapshot) -> Status;
+    fn serialize_fmu_state(&mut self, s: &Snapshot) -> Result<Vec<u8>, Status>;
+    fn deserialize_fmu_state(&mut self, bytes: &[u8]) -> Result<Snapshot, Status>;
+    /// A call this FMU declares it does not support (directional derivatives,
+    /// input derivatives, asynchronous steps); refused with a message.
+    fn unsupported(&mut self, call: Call, function: &str) -> Status;
+    fn do_step(&mut self, t: f64, h: f64) -> Status;
+    fn last_successful_time(&mut self) -> Result<f64, Status>;
+    fn terminated(&mut self) -> Result<bool, Status>;
+    fn do_step_status(&mut self) -> Result<Status, Status>;
+}
+
+pub struct Instance<M: Model> {
+    name: String,
+    guid: String,
+    table: &'static VarTable,
+    resources: PathBuf,
+    log: Logger,
+    state: State,
+    values: Values,
+    model: M,
+    time: f64,
+    stop: Option<f64>,
+    last_status: Status,
+}
+
+impl<M: Model> Instance<M> {
+    /// `fmi2Instantiate` after the FFI layer has checked the arguments.
+    pub fn new(
+        name: &str,
+        guid: &str,
+        resources: PathBuf,
+        log: Logger,
+    ) -> Result<Instance<M>, (Logger, String)> {
+        let info = M::info();
+        let table = match info.table() {
+            Ok(t) => t,
+            Err(e) => return Err((log, e)),
+        };
+        let own = table.guid(info.identifier);
+        if guid != own {
+            return Err((
+                log,
+                format!(
+                    "fmi2Instantiate: GUID {guid} does not match this {} binary ({own}); \
+                     the modelDescription.xml and the binary come from different builds",
+                    info.identifier
+                ),
+            ));
+        }
+        let values = table.start_values();
+        let model = match M::instantiate(&resources, &values) {
+            Ok(m) => m,
+            Err(e) => return Err((log, format!("fmi2Instantiate: {e}"))),
+        };
+        Ok(Instance {
+            name: name.to_string(),
+            guid: own,
+            table,
+            resources,
+            log,
+            state: State::Instantiated,
+            values,
+            model,
+            time: 0.0,
+            stop: None,
+            last_status: Status::Ok,
+        })
+    }
+
+    /// Refuses a call in the wrong state, naming the function and the state.
+    fn check(&self, call: Call, function: &str) -> Result<(), Status> {
+        if allowed(call, self.state) {
+            self.log.trace(|| format!("{}: {function}", self.name));
+            Ok(())
+        } else {
+            self.log.error(&format!(
+                "{function}: illegal call sequence: not allowed in state {:?}",
+                self.state
+            ));
+            Err(Status::Error)
+        }
+    }
+
+    fn fail(&mut self, msg: &str) -> Status {
+        self.log.error(msg);
+        self.state = State::Error;
+        Status::Error
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let mut model = Vec::new();
+        self.model.save(&mut model);
+        Snapshot {
+            time: self.time,
+            state: self.state,
+            values: self.values.clone(),
+            model,
+        }
+    }
+
+    fn shape(&self) -> (usize, usize, usize) {
+        (
+            self.table.count(VarType::Real),
+            self.table.count(VarType::Integer),
+            self.table.count(VarType::Boolean),
+        )
+    }
+
+    fn type_name(ty: VarType) -> &'static str {
+        match ty {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+        }
+    }
+}
+
+impl<M: Model> Fmi2Api for Instance<M> {
+    fn log_error(&self, msg: &str) {
+        self.log.error(msg);
+    }
+
+    fn poison(&mut self, msg: &str) {
+        self.fail(msg);
+    }
+
+    fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
+        if let Err(s) = self.check(Call::SetDebugLogging, "fmi2SetDebugLogging") {
+            return s;
+        }
+        match self.log.configure(on, categories) {
+            Ok(()) => Status::Ok,
+            Err(e) => {
+                self.log.error(&format!("fmi2SetDebugLogging: {e}"));
+                Status::Error
+            }
+        }
+    }
+
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status {
+        if let Err(s) = self.check(Call::SetupExperiment, "fmi2SetupExperiment") {
+            return s;
+        }
+        if !start.is_finite() || stop.is_some_and(|s| !(s.is_finite() && s >= start)) {
+            self.log.error(&format!(
+                "fmi2SetupExperiment: startTime {start} and stopTime {stop:?} must be finite with stopTime >= startTime"
+            ));
+            return Status::Error;
+        }
+        self.time = start;
+        self.stop = stop;
+        Status::Ok
+    }
+
+    fn enter_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check(Call::EnterInitializationMode, "fmi2EnterInitializationMode") {
+            return s;
+        }
+        self.state = State::InitializationMode;
+        Status::Ok
+    }
+
+    fn exit_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
+            return s;
+        }
+        match self
+            .model
+            .initialize(self.time, &mut self.values, &self.log)
+        {
+            Ok(()) => {
+                self.state = State::StepComplete;
+                Status::Ok
+            }
+            Err(e) => self.fail(&format!("fmi2ExitInitializationMode: {e}")),
+        }
+    }
+
+    fn terminate(&mut self) -> Status {
+        if let Err(s) = self.check(Call::Terminate, "fmi2Terminate") {
+            return s;
+        }
+        self.state = State::Terminated;
+        Status::Ok
+    }
+
+    fn reset(&mut self) -> Status {
+        if let Err(s) = self.check(Call::Reset, "fmi2Reset") {
+            return s;
+        }
+        let values = self.table.start_values();
+        match M::instantiate(&self.resources, &values) {
+            Ok(m) => {
+                self.model = m;
+                self.values = values;
+                self.state = State::Instantiated;
+                self.time = 0.0;
+                self.stop = None;
+                self.last_status = Status::Ok;
+                Status::Ok
+            }
+            Err(e) => self.fail(&format!("fmi2Reset: {e}")),
+        }
+    }
+
+    fn get(&mut self, ty: VarType, vrs: &[u32], out: &mut [f64]) -> Status {
+        let function = match ty {
+            VarType::Real => "fmi2GetReal",
+            VarType::Integer => "fmi2GetInteger",
+            VarType::Boolean => "fmi2GetBoolean",
+        };
+        if let Err(s) = self.check(Call::Get, function) {
+            return s;
+        }
+        for (vr, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = match (ty, self.table.get(ty, *vr)) {
+                (_, None) => {
+                    self.log.error(&format!(
+                        "{function}: value reference {vr} is not a {} variable of this FMU",
+                        Self::type_name(ty)
+                    ));
+                    return Status::Error;
+                }
+                (VarType::Real, Some(_)) => self.values.reals[*vr as usize],
+                (VarType::Integer, Some(_)) => f64::from(self.values.integers[*vr as usize]),
+                (VarType::Boolean, Some(_)) => {
+                    f64::from(u8::from(self.values.booleans[*vr as usize]))
+                }
+            };
+        }
+        Status::Ok
+    }
+
+    fn set(&mut self, ty: VarType, vrs: &[u32], values: &[f64]) -> Status {
+        let function = match ty {
+            VarType::Real => "fmi2SetReal",
+            VarType::Integer => "fmi2SetInteger",
+            VarType::Boolean => "fmi2SetBoolean",
+        };
+        if let Err(s) = self.check(Call::Set, function) {
+            return s;
+        }
+        let phase = if self.state == State::StepComplete {
+            SetPhase::Running
+        } else {
+            SetPhase::BeforeInitialization
+        };
+        // Check all first, so a refused call changes nothing.
+        for (vr, x) in vrs.iter().zip(values) {
+            let Some(v) = self.table.get(ty, *vr) else {
+                self.log.error(&format!(
+                    "{function}: value reference {vr} is not a {} variable of this FMU",
+                    Self::type_name(ty)
+                ));
+                return Status::Error;
+            };
+            if !v.settable(phase) {
+                self.log.error(&format!(
+                    "{function}: {} ({:?}, {:?}) cannot be set {}",
+                    v.name,
+                    v.causality,
+                    v.variability,
+                    match phase {
+                        SetPhase::BeforeInitialization => "by the host",
+                        SetPhase::Running => "after initialization",
+                    }
+                ));
+                return Status::Error;
+            }
+            if !x.is_finite() {
+                self.log.error(&format!(
+                    "{function}: {} = {x} is not a finite number; allowed range {}",
+                    v.name,
+                    v.range_text()
+                ));
+                return Status::Error;
+            }
+            if *x < v.min || *x > v.max {
+                self.log.error(&format!(
+                    "{function}: {} = {x} is out of range; allowed range {}",
+                    v.name,
+                    v.range_text()
+                ));
+                return Status::Error;
+            }
+        }
+        for (vr, x) in vrs.iter().zip(values) {
+            let i = *vr as usize;
+            match ty {
+                VarType::Real => self.values.reals[i] = *x,
+                VarType::Integer => self.values.integers[i] = *x as i32,
+                VarType::Boolean => self.values.booleans[i] = *x != 0.0,
+            }
+        }
+        Status::Ok
+    }
+
+    fn get_string(&mut self, vrs: &[u32]) -> Status {
+        if let Err(s) = self.check(Call::Get, "fmi2GetString") {
+            return s;
+        }
+        if vrs.is_empty() {
+            return Status::Ok;
+        }
+        self.log.error(&format!(
+            "fmi2GetString: this FMU has no String variables (value reference {})",
+            vrs[0]
+        ));
+        Status::Error
+    }
+
+    fn set_string(&mut self, vrs: &[u32]) -> Status {
+        if let Err(s) = self.check(Call::Set, "fmi2SetString") {
+            return s;
+        }
+        if vrs.is_empty() {
+            return Status::Ok;
+        }
+        self.log.error(&format!(
+            "fmi2SetString: this FMU has no String variables (value reference {})",
+            vrs[0]
+        ));
+        Status::Error
+    }
+
+    fn get_fmu_state(&mut self) -> Result<Snapshot, Status> {
+        self.check(Call::GetFmuState, "fmi2GetFMUstate")?;
+        Ok(self.snapshot())
+    }
+
+    fn set_fmu_state(&mut self, s: &Snapshot) -> Status {
+        if let Err(st) = self.check(Call::SetFmuState, "fmi2SetFMUstate") {
+            return st;
+        }
+        if s.values.reals.len() != self.values.reals.len()
+            || s.values.integers.len() != self.values.integers.len()
+            || s.values.booleans.len() != self.values.booleans.len()
+        {
+            self.log.error(
+                "fmi2SetFMUstate: the state belongs to another model (variable counts differ)",
+            );
+            return Status::Error;
+        }
+        match self.model.restore(&s.model, &s.values) {
+            Ok(()) => {
+                self.values = s.values.clone();
+                self.time = s.time;
+                self.state = s.state;
+                Status::Ok
+            }
+            Err(e) => {
+                self.log.error(&format!("fmi2SetFMUstate: {e}"));
+                Status::Error
+            }
+        }
+    }
+
+    fn serialize_fmu_state(&mut self, s: &Snapshot) -> Result<Vec<u8>, Status> {
+        self.check(Call::SerializeFmuState, "fmi2SerializeFMUstate")?;
+        Ok(s.to_bytes(&self.guid))
+    }
+
+    fn deserialize_fmu_state(&mut self, bytes: &[u8]) -> Result<Snapshot, Status> {
+        self.check(Call::SerializeFmuState, "fmi2DeSerializeFMUstate")?;
+        Snapshot::from_bytes(bytes, &self.guid, self.shape()).map_err(|e| {
+            self.log.error(&format!("fmi2DeSerializeFMUstate: {e}"));
+            Status::Error
+        })
+    }
+
+    fn unsupported(&mut self, call: Call, function: &str) -> Status {
+        if let Err(s) = self.check(call, function) {
+            return s;
+        }
+        self.log.error(&format!(
+            "{function}: not supported by this FMU (see the capability flags in modelDescription.xml)"
+        ));
+        Status::Error
+    }
+
+    fn do_step(&mut self, t: f64, h: f64) -> Status {
+        if let Err(s) = self.check(Call::DoStep, "fmi2DoStep") {
+            return s;
+        }
+        if !t.is_finite() || !h.is_finite() || h <= 0.0 {
+            self.log.error(&format!(
+                "fmi2DoStep: currentCommunicationPoint {t} and communicationStepSize {h} must be finite with a positive step"
+            ));
+            return Status::Error;
+        }
+        if (t - self.time).abs() > time_tolerance(self.time) {
+            self.log.error(&format!(
+                "fmi2DoStep: currentCommunicationPoint {t} s is not the last communication point {} s \
+                 (steps must follow each other; restore a saved FMU state to go back)",
+                self.time
+            ));
+            return Status::Error;
+        }
+        let end = t + h;
+        if let Some(stop) = self.stop
+            && end > stop + time_tolerance(stop)
+        {
+            self.log.error(&format!(
+                "fmi2DoStep: the step ends at {end} s, after the stopTime {stop} s set in fmi2SetupExperiment"
+            ));
+            return Status::Error;
+        }
+        match self
+            .model
+            .do_step(self.time, end, &mut self.values, &self.log)
+        {
+            Ok(()) => {
+                self.time = end;
+                self.last_status = Status::Ok;
+                Status::Ok
+            }
+            Err(e) => {
+                self.last_status = Status::Error;
+                self.fail(&format!("fmi2DoStep at t = {t} s: {e}"))
+            }
+        }
+    }
+
+    fn last_successful_time(&mut self) -> Result<f64, Status> {
+        self.check(Call::GetStatus, "fmi2GetRealStatus")?;
+        Ok(self.time)
+    }
+
+    fn terminated(&mut self) -> Result<bool, Status> {
+        self.check(Call::GetStatus, "fmi2GetBooleanStatus")?;
+        Ok(false)
+    }
+
+    fn do_step_status(&mut self) -> Result<Status, Status> {
+        self.check(Call::GetStatus, "fmi2GetStatus")?;
+        Ok(self.last_status)
+    }
+}

@@ -1,0 +1,77 @@
+//! What a model provides to the kit: its description and its equations'
+//! life cycle. A model knows nothing about FMI calls.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use crate::logger::Logger;
+use crate::variables::{Values, Var, VarTable};
+
+/// The static description of a model: what `modelDescription.xml` and the
+/// documentation are generated from.
+pub struct ModelInfo {
+    pub identifier: &'static str,
+    /// One line for `modelDescription.xml`.
+    pub description: &'static str,
+    /// Longer documentation (HTML paragraphs): equations, sources, calibration.
+    pub documentation: &'static str,
+    pub variables: &'static [Var],
+    /// Files under `resources/` the model reads at instantiation, with the
+    /// folder in the repository that holds them.
+    pub resources: &'static [&'static str],
+    pub default_start: f64,
+    pub default_stop: f64,
+    pub default_step: f64,
+    /// The indexed table, built once per process.
+    pub table: &'static OnceLock<VarTable>,
+}
+
+impl ModelInfo {
+    /// The indexed variable table. A table that fails its checks is a bug in
+    /// the model's source, caught by every model's unit test.
+    pub fn table(&self) -> Result<&VarTable, String> {
+        if let Some(t) = self.table.get() {
+            return Ok(t);
+        }
+        let t =
+            VarTable::new(self.variables).map_err(|e| format!("model {}: {e}", self.identifier))?;
+        Ok(self.table.get_or_init(|| t))
+    }
+
+    pub fn guid(&self) -> Result<String, String> {
+        Ok(self.table()?.guid(self.identifier))
+    }
+}
+
+/// A co-simulation model. The kit validates every value before the model sees
+/// it (types, ranges, finiteness, causality), so a model only does physics.
+pub trait Model: Send + 'static {
+    fn info() -> &'static ModelInfo
+    where
+        Self: Sized;
+
+    /// Reads the model's maps from `resources`; `start` holds the start values.
+    fn instantiate(resources: &Path, start: &Values) -> Result<Self, String>
+    where
+        Self: Sized;
+
+    /// Solves for the steady operating point at the current inputs and
+    /// parameters (every state, controller integrators included) and writes
+    /// the outputs. An infeasible point is an error that says why.
+    fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String>;
+
+    /// Advances from `time` to `end` with inputs held, then writes the outputs.
+    fn do_step(
+        &mut self,
+        time: f64,
+        end: f64,
+        values: &mut Values,
+        log: &Logger,
+    ) -> Result<(), String>;
+
+    /// Appends everything needed to continue bit for bit.
+    fn save(&self, out: &mut Vec<f64>);
+
+    /// Restores from what `save` wrote; `values` are the restored variables.
+    fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String>;
+}

@@ -1,0 +1,113 @@
+//! The units Spool's variables use, with their SI base-unit exponents and the
+//! display units engineers read (FMI 2.0 section 2.2.2, `UnitDefinitions`).
+
+/// A display unit: `display = factor * value + offset` (FMI 2.0 convention).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisplayUnit {
+    pub name: &'static str,
+    pub factor: f64,
+    pub offset: f64,
+}
+
+/// A unit, as exponents of the SI base units plus `rad`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    pub name: &'static str,
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub k: i32,
+    pub rad: i32,
+    pub display: &'static [DisplayUnit],
+}
+
+const fn unit(name: &'static str, kg: i32, m: i32, s: i32, k: i32, rad: i32) -> Unit {
+    Unit {
+        name,
+        kg,
+        m,
+        s,
+        k,
+        rad,
+        display: &[],
+    }
+}
+
+/// 60 / (2 pi): rad/s to rpm.
+pub const RPM_PER_RAD_S: f64 = 9.549_296_585_513_72;
+/// 1 N.m in lbf.ft (1 lbf.ft = 1.355 817 948 331 4 N.m).
+pub const LBFFT_PER_NM: f64 = 1.0 / 1.355_817_948_331_400_4;
+/// 1 Pa in psi (1 psi = 6894.757 293 168 Pa).
+pub const PSI_PER_PA: f64 = 1.0 / 6_894.757_293_168_361;
+
+pub const DIMENSIONLESS: Unit = unit("1", 0, 0, 0, 0, 0);
+pub const SECOND: Unit = unit("s", 0, 0, 1, 0, 0);
+pub const RAD_PER_S: Unit = Unit {
+    display: &[DisplayUnit {
+        name: "rpm",
+        factor: RPM_PER_RAD_S,
+        offset: 0.0,
+    }],
+    ..unit("rad/s", 0, 0, -1, 0, 1)
+};
+pub const NEWTON_METRE: Unit = Unit {
+    display: &[DisplayUnit {
+        name: "lbf.ft",
+        factor: LBFFT_PER_NM,
+        offset: 0.0,
+    }],
+    ..unit("N.m", 1, 2, -2, 0, 0)
+};
+pub const WATT: Unit = Unit {
+    display: &[
+        DisplayUnit {
+            name: "kW",
+            factor: 1e-3,
+            offset: 0.0,
+        },
+        DisplayUnit {
+            name: "hp",
+            factor: 1.0 / 745.699_871_582_270_2,
+            offset: 0.0,
+        },
+    ],
+    ..unit("W", 1, 2, -3, 0, 0)
+};
+pub const KILOGRAM_METRE2: Unit = unit("kg.m2", 1, 2, 0, 0, 0);
+pub const KILOGRAM_PER_S: Unit = unit("kg/s", 1, 0, -1, 0, 0);
+pub const PASCAL: Unit = Unit {
+    display: &[
+        DisplayUnit {
+            name: "bar",
+            factor: 1e-5,
+            offset: 0.0,
+        },
+        DisplayUnit {
+            name: "psi",
+            factor: PSI_PER_PA,
+            offset: 0.0,
+        },
+    ],
+    ..unit("Pa", 1, -1, -2, 0, 0)
+};
+pub const KELVIN: Unit = Unit {
+    display: &[DisplayUnit {
+        name: "degC",
+        factor: 1.0,
+        offset: -273.15,
+    }],
+    ..unit("K", 0, 0, 0, 1, 0)
+};
+pub const METRE: Unit = unit("m", 0, 1, 0, 0, 0);
+pub const METRE3: Unit = unit("m3", 0, 3, 0, 0, 0);
+pub const METRE3_PER_S: Unit = Unit {
+    display: &[DisplayUnit {
+        name: "gal/min",
+        factor: 60.0 / 3.785_411_784e-3,
+        offset: 0.0,
+    }],
+    ..unit("m3/s", 0, 3, -1, 0, 0)
+};
+pub const PER_SECOND: Unit = unit("1/s", 0, 0, -1, 0, 0);
+pub const NEWTON_METRE_SECOND_PER_RAD: Unit = unit("N.m.s/rad", 1, 2, -1, 0, -1);
+pub const NEWTON_METRE_PER_RAD: Unit = unit("N.m/rad", 1, 2, -2, 0, -1);

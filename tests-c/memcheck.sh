@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Memory check of the C boundary: builds the FMUs, extracts each engine FMU and
+# runs tests-c/host.c on it under valgrind memcheck. Fails on any leak,
+# invalid access or failed check. Run: make memcheck
+set -euo pipefail
+cd "$(dirname "$0")/.."
+command -v valgrind >/dev/null || { echo "memcheck needs valgrind (apt-get install valgrind)"; exit 1; }
+make -s fmus
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+gcc -std=c11 -Wall -Wextra -Werror -Iinclude -o "$work/host" tests-c/host.c -ldl -lm
+for fmu in dist/SimplifiedDiesel.fmu; do
+  name=$(basename "$fmu" .fmu)
+  dir="$work/$name unpacked é"
+  mkdir -p "$dir"
+  (cd "$dir" && python3 -c "import zipfile,sys; zipfile.ZipFile(sys.argv[1]).extractall()" "$OLDPWD/$fmu")
+  guid=$(grep -o 'guid="[^"]*"' "$dir/modelDescription.xml" | head -1 | cut -d'"' -f2)
+  uri="file://$(python3 -c 'import sys,urllib.parse; print(urllib.parse.quote(sys.argv[1]))' "$dir/resources")"
+  echo "memcheck: $name"
+  valgrind -q --leak-check=full --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
+    --error-exitcode=3 "$work/host" "$dir/binaries/linux64/$name.so" "$guid" "$uri" 2> "$work/$name.log" || {
+      cat "$work/$name.log"; echo "memcheck failed for $name"; exit 1; }
+  grep -q "all checks passed" "$work/$name.log" || { cat "$work/$name.log"; exit 1; }
+  echo "memcheck: $name clean (no leak, no invalid access, all checks passed)"
+done

@@ -139,14 +139,24 @@ pub unsafe fn guard(
     let Some(comp) = (unsafe { component(c) }) else {
         return fmi2Status::fmi2Error;
     };
-    match catch_unwind(AssertUnwindSafe(|| f(comp.api.as_mut()))) {
+    guard_api(comp.api.as_mut(), function, f)
+}
+
+/// The panic barrier of [`guard`], on a live instance: a panic's message
+/// goes to the logger and the instance into the error state.
+pub fn guard_api(
+    api: &mut dyn Fmi2Api,
+    function: &str,
+    f: impl FnOnce(&mut dyn Fmi2Api) -> Status,
+) -> fmi2Status {
+    match catch_unwind(AssertUnwindSafe(|| f(&mut *api))) {
         Ok(s) => to_c(s),
         Err(p) => {
             let msg = format!(
                 "{function}: internal error (panic): {}",
                 panic_text(p.as_ref())
             );
-            let _ = catch_unwind(AssertUnwindSafe(|| comp.api.poison(&msg)));
+            let _ = catch_unwind(AssertUnwindSafe(|| api.poison(&msg)));
             fmi2Status::fmi2Error
         }
     }

@@ -47,7 +47,7 @@ pub trait Fmi2Api: Send {
 pub struct Instance<M: Model> {
     name: String,
     guid: String,
-    table: &'static VarTable,
+    table: VarTable,
     resources: PathBuf,
     log: Logger,
     state: State,
@@ -469,5 +469,207 @@ impl<M: Model> Fmi2Api for Instance<M> {
     fn do_step_status(&mut self) -> Result<Status, Status> {
         self.check(Call::GetStatus, "fmi2GetStatus")?;
         Ok(self.last_status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logger::Sink;
+    use crate::testing::{INFO, Lag, PANIC, TAU, U, X, X0};
+    use std::sync::{Arc, Mutex};
+
+    type Log = Arc<Mutex<Vec<String>>>;
+
+    fn lag() -> (Instance<Lag>, Log) {
+        let got: Log = Arc::new(Mutex::new(Vec::new()));
+        let g = got.clone();
+        let sink: Sink = Box::new(move |_, c, m| g.lock().unwrap().push(format!("{c}: {m}")));
+        let guid = INFO.guid().unwrap();
+        let i = Instance::<Lag>::new(
+            "t",
+            &guid,
+            PathBuf::from("/"),
+            Logger::new(Some(sink), true),
+        )
+        .map_err(|(_, e)| e)
+        .unwrap();
+        (i, got)
+    }
+
+    fn last(log: &Log) -> String {
+        log.lock().unwrap().last().cloned().unwrap_or_default()
+    }
+
+    fn running() -> (Instance<Lag>, Log) {
+        let (mut i, log) = lag();
+        assert_eq!(i.set(VarType::Real, &[U.0], &[2.0]), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.exit_initialization_mode(), Status::Ok);
+        (i, log)
+    }
+
+    fn x(i: &mut Instance<Lag>) -> f64 {
+        let mut out = [0.0];
+        assert_eq!(i.get(VarType::Real, &[X.0], &mut out), Status::Ok);
+        out[0]
+    }
+
+    #[test]
+    fn wrong_guid_is_refused_with_both_guids() {
+        let err = Instance::<Lag>::new("t", "{nope}", PathBuf::from("/"), Logger::silent())
+            .err()
+            .unwrap()
+            .1;
+        assert!(
+            err.contains("{nope}") && err.contains(&INFO.guid().unwrap()),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn illegal_call_sequences_are_refused_and_named() {
+        let (mut i, log) = lag();
+        assert_eq!(i.do_step(0.0, 0.1), Status::Error);
+        assert!(
+            last(&log).contains("fmi2DoStep: illegal call sequence"),
+            "{}",
+            last(&log)
+        );
+        assert!(last(&log).contains("Instantiated"));
+        let mut out = [0.0];
+        assert_eq!(i.get(VarType::Real, &[X.0], &mut out), Status::Error);
+        assert_eq!(i.exit_initialization_mode(), Status::Error);
+        let (mut i, log) = running();
+        assert_eq!(i.setup_experiment(0.0, None), Status::Error);
+        assert!(last(&log).contains("fmi2SetupExperiment"));
+        assert_eq!(i.terminate(), Status::Ok);
+        assert_eq!(i.do_step(0.0, 0.1), Status::Error);
+        assert!(last(&log).contains("Terminated"));
+        assert_eq!(i.reset(), Status::Ok);
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+    }
+
+    #[test]
+    fn sets_are_checked_for_range_finiteness_and_causality() {
+        let (mut i, log) = lag();
+        assert_eq!(i.set(VarType::Real, &[U.0], &[f64::NAN]), Status::Error);
+        assert!(
+            last(&log).contains("u = NaN") && last(&log).contains("[-10, 10]"),
+            "{}",
+            last(&log)
+        );
+        assert_eq!(i.set(VarType::Real, &[TAU.0], &[1e9]), Status::Error);
+        assert!(last(&log).contains("tau") && last(&log).contains("out of range"));
+        assert_eq!(i.set(VarType::Real, &[X.0], &[1.0]), Status::Error);
+        assert!(last(&log).contains("x (Output"));
+        assert_eq!(i.set(VarType::Real, &[99], &[1.0]), Status::Error);
+        assert!(last(&log).contains("value reference 99"));
+        // A refused call changes nothing, even its valid part.
+        assert_eq!(
+            i.set(VarType::Real, &[U.0, TAU.0], &[3.0, -1.0]),
+            Status::Error
+        );
+        assert_eq!(i.values.reals[U.0 as usize], 0.0);
+        let (mut i, log) = running();
+        assert_eq!(i.set(VarType::Real, &[X0.0], &[0.5]), Status::Error);
+        assert!(last(&log).contains("x0") && last(&log).contains("after initialization"));
+        assert_eq!(i.set(VarType::Real, &[TAU.0], &[2.0]), Status::Ok);
+        assert_eq!(
+            i.set(VarType::Real, &[U.0], &[f64::INFINITY]),
+            Status::Error
+        );
+    }
+
+    #[test]
+    fn steady_start_holds_and_steps_follow_the_lag() {
+        let (mut i, _) = running();
+        assert_eq!(x(&mut i), 2.0);
+        assert_eq!(i.do_step(0.0, 1.0), Status::Ok);
+        assert_eq!(x(&mut i), 2.0);
+        assert_eq!(i.set(VarType::Real, &[U.0], &[3.0]), Status::Ok);
+        assert_eq!(i.do_step(1.0, 1.0), Status::Ok);
+        let want = 3.0 - (-1.0f64).exp();
+        assert!((x(&mut i) - want).abs() < 1e-6, "{} vs {want}", x(&mut i));
+    }
+
+    #[test]
+    fn communication_points_must_follow_each_other() {
+        let (mut i, log) = running();
+        assert_eq!(i.do_step(0.0, 0.1), Status::Ok);
+        assert_eq!(i.do_step(0.5, 0.1), Status::Error);
+        assert!(last(&log).contains("not the last communication point"));
+        // libcosim's integer nanoseconds: a point off by rounding is accepted.
+        let (mut i, _) = running();
+        assert_eq!(i.do_step(0.0, 0.1), Status::Ok);
+        assert_eq!(i.do_step(0.1 + 4e-10, 0.1), Status::Ok);
+        assert_eq!(i.do_step(0.2, -1.0), Status::Error);
+    }
+
+    #[test]
+    fn restored_state_continues_bit_for_bit_also_serialized() {
+        let (mut i, _) = running();
+        i.set(VarType::Real, &[U.0], &[5.0]);
+        i.do_step(0.0, 0.3);
+        let s = i.get_fmu_state().unwrap();
+        let bytes = i.serialize_fmu_state(&s).unwrap();
+        let mut run = |i: &mut Instance<Lag>| {
+            (0..5)
+                .map(|k| {
+                    i.do_step(0.3 + 0.1 * k as f64, 0.1);
+                    x(i)
+                })
+                .collect::<Vec<_>>()
+        };
+        let a = run(&mut i);
+        assert_eq!(i.set_fmu_state(&s), Status::Ok);
+        let b = run(&mut i);
+        let s2 = i.deserialize_fmu_state(&bytes).unwrap();
+        assert_eq!(i.set_fmu_state(&s2), Status::Ok);
+        let c = run(&mut i);
+        assert_eq!(
+            a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(a, c);
+    }
+
+    #[test]
+    fn corrupt_state_is_refused_with_a_message() {
+        let (mut i, log) = running();
+        let s = i.get_fmu_state().unwrap();
+        let mut bytes = i.serialize_fmu_state(&s).unwrap();
+        bytes[20] ^= 1;
+        assert!(i.deserialize_fmu_state(&bytes).is_err());
+        assert!(last(&log).contains("fmi2DeSerializeFMUstate") && last(&log).contains("checksum"));
+    }
+
+    #[test]
+    fn stop_time_bounds_the_steps() {
+        let (mut i, log) = lag();
+        i.setup_experiment(0.0, Some(1.0));
+        i.enter_initialization_mode();
+        i.exit_initialization_mode();
+        assert_eq!(i.do_step(0.0, 1.0), Status::Ok);
+        assert_eq!(i.do_step(1.0, 0.5), Status::Error);
+        assert!(last(&log).contains("stopTime"));
+    }
+
+    #[test]
+    fn a_panic_in_the_model_becomes_an_error_with_its_message() {
+        let (i, log) = running();
+        let mut comp = Box::new(i) as Box<dyn Fmi2Api>;
+        comp.set(VarType::Boolean, &[PANIC.0], &[1.0]);
+        let status =
+            crate::ffi::guard_api(comp.as_mut(), "fmi2DoStep", |api| api.do_step(0.0, 0.1));
+        assert_eq!(status, crate::ffi::fmi2Status::fmi2Error);
+        assert!(
+            last(&log).contains("panic") && last(&log).contains("asked to panic"),
+            "{}",
+            last(&log)
+        );
+        // The instance is now in the error state: no more steps.
+        assert_eq!(comp.do_step(0.0, 0.1), Status::Error);
     }
 }

@@ -12,5 +12,7 @@ pub mod model;
 pub mod resources;
 pub mod snapshot;
 pub mod state_table;
+#[cfg(test)]
+mod testing;
 pub mod units;
 pub mod variables;

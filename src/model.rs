@@ -1,11 +1,9 @@
 //! What a model provides to the kit: its description and its equations'
 //! life cycle. A model knows nothing about FMI calls.
 
-use std::path::Path;
-use std::sync::OnceLock;
-
 use crate::logger::Logger;
 use crate::variables::{Values, Var, VarTable};
+use std::path::Path;
 
 /// The static description of a model: what `modelDescription.xml` and the
 /// documentation are generated from.
@@ -22,20 +20,14 @@ pub struct ModelInfo {
     pub default_start: f64,
     pub default_stop: f64,
     pub default_step: f64,
-    /// The indexed table, built once per process.
-    pub table: &'static OnceLock<VarTable>,
 }
 
 impl ModelInfo {
-    /// The indexed variable table. A table that fails its checks is a bug in
-    /// the model's source, caught by every model's unit test.
-    pub fn table(&self) -> Result<&VarTable, String> {
-        if let Some(t) = self.table.get() {
-            return Ok(t);
-        }
-        let t =
-            VarTable::new(self.variables).map_err(|e| format!("model {}: {e}", self.identifier))?;
-        Ok(self.table.get_or_init(|| t))
+    /// The indexed variable table (built per instance: the kit keeps no
+    /// global state). A table that fails its checks is a bug in the model's
+    /// source, caught by every model's unit test.
+    pub fn table(&self) -> Result<VarTable, String> {
+        VarTable::new(self.variables).map_err(|e| format!("model {}: {e}", self.identifier))
     }
 
     pub fn guid(&self) -> Result<String, String> {

@@ -9,7 +9,7 @@
 //! weakness) -> dead time TD -> torque on the shaft inertia J.
 
 use std::path::Path;
-use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 use spool_fmi::integrator::{Integrator, IntegratorOptions, OdeSystem};
 use spool_fmi::logger::Logger;
@@ -109,9 +109,7 @@ deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) 
     default_start: 0.0,
     default_stop: 20.0,
     default_step: 0.01,
-    table: &TABLE,
 };
-static TABLE: OnceLock<spool_fmi::variables::VarTable> = OnceLock::new();
 
 /// Parameters and held inputs the right-hand side reads.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,0 +1,261 @@
+//! Lookup tables: 1-D and 2-D, linear / bilinear interpolation, clamped.
+//!
+//! Edge behaviour (documented, and the same everywhere): an argument below the
+//! first breakpoint or above the last one is clamped to that breakpoint, so a
+//! table never extrapolates; a NaN argument is treated as the lower edge. The
+//! lookups never allocate and never panic once a table is built, and building
+//! one checks that every axis is finite and strictly increasing with at least
+//! two points and that the data is finite and of matching size.
+
+use std::fmt;
+
+/// A map file or field that could not be used: names the file, the field and
+/// what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapError {
+    /// The map's file name (as given to `from_json`).
+    pub file: String,
+    /// The JSON field, as a path (`flow_coefficient.values`).
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl MapError {
+    pub fn new(file: &str, field: &str, message: impl Into<String>) -> Self {
+        MapError { file: file.to_string(), field: field.to_string(), message: message.into() }
+    }
+}
+
+impl fmt::Display for MapError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "map {}: field `{}`: {}", self.file, self.field, self.message)
+    }
+}
+
+impl std::error::Error for MapError {}
+
+/// A strictly increasing breakpoint vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    points: Vec<f64>,
+}
+
+impl Axis {
+    /// Build an axis, checking it is finite, strictly increasing and has at
+    /// least two points.
+    pub fn new(points: Vec<f64>) -> Result<Self, String> {
+        if points.len() < 2 {
+            return Err(format!("needs at least 2 breakpoints, has {}", points.len()));
+        }
+        for (i, p) in points.iter().enumerate() {
+            if !p.is_finite() {
+                return Err(format!("breakpoint {i} is not a finite number"));
+            }
+        }
+        for i in 1..points.len() {
+            if points[i] <= points[i - 1] {
+                return Err(format!(
+                    "breakpoints must be strictly increasing: [{}] = {} follows [{}] = {}",
+                    i,
+                    points[i],
+                    i - 1,
+                    points[i - 1]
+                ));
+            }
+        }
+        Ok(Axis { points })
+    }
+
+    pub fn points(&self) -> &[f64] {
+        &self.points
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    pub fn first(&self) -> f64 {
+        self.points[0]
+    }
+
+    pub fn last(&self) -> f64 {
+        self.points[self.points.len() - 1]
+    }
+
+    /// Interval index `i` and weight `w` in [0, 1] with x = (1 - w) p[i] + w p[i+1],
+    /// x clamped to the axis (NaN maps to the lower edge).
+    #[inline]
+    pub fn locate(&self, x: f64) -> (usize, f64) {
+        let p = &self.points;
+        let n = p.len();
+        if !(x > p[0]) {
+            return (0, 0.0);
+        }
+        if x >= p[n - 1] {
+            return (n - 2, 1.0);
+        }
+        // first index with p[k] > x, k in 1..n-1
+        let k = p.partition_point(|&v| v <= x);
+        let i = k.clamp(1, n - 1) - 1;
+        let w = (x - p[i]) / (p[i + 1] - p[i]);
+        (i, w.clamp(0.0, 1.0))
+    }
+}
+
+/// y = f(x), linear interpolation, clamped at both ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table1D {
+    x: Axis,
+    y: Vec<f64>,
+}
+
+impl Table1D {
+    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, String> {
+        let x = Axis::new(x).map_err(|e| format!("axis: {e}"))?;
+        if y.len() != x.len() {
+            return Err(format!("has {} values for {} breakpoints", y.len(), x.len()));
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(format!("value {i} is not a finite number"));
+        }
+        Ok(Table1D { x, y })
+    }
+
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        let (i, w) = self.x.locate(x);
+        self.y[i] + w * (self.y[i + 1] - self.y[i])
+    }
+
+    pub fn axis(&self) -> &Axis {
+        &self.x
+    }
+
+    pub fn values(&self) -> &[f64] {
+        &self.y
+    }
+
+    pub fn min_value(&self) -> f64 {
+        self.y.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    pub fn max_value(&self) -> f64 {
+        self.y.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// z = f(x, y), bilinear interpolation, each argument clamped to its axis.
+/// Data is stored row-major with rows along `x` (z[i][j] at x[i], y[j]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table2D {
+    x: Axis,
+    y: Axis,
+    z: Vec<f64>,
+}
+
+impl Table2D {
+    /// `rows[i][j]` is the value at (x[i], y[j]).
+    pub fn new(x: Vec<f64>, y: Vec<f64>, rows: Vec<Vec<f64>>) -> Result<Self, String> {
+        let x = Axis::new(x).map_err(|e| format!("row axis: {e}"))?;
+        let y = Axis::new(y).map_err(|e| format!("column axis: {e}"))?;
+        if rows.len() != x.len() {
+            return Err(format!("has {} rows for {} row breakpoints", rows.len(), x.len()));
+        }
+        let mut z = Vec::with_capacity(x.len() * y.len());
+        for (i, r) in rows.iter().enumerate() {
+            if r.len() != y.len() {
+                return Err(format!(
+                    "row {i} has {} values for {} column breakpoints",
+                    r.len(),
+                    y.len()
+                ));
+            }
+            if let Some(j) = r.iter().position(|v| !v.is_finite()) {
+                return Err(format!("value [{i}][{j}] is not a finite number"));
+            }
+            z.extend_from_slice(r);
+        }
+        Ok(Table2D { x, y, z })
+    }
+
+    #[inline]
+    pub fn eval(&self, x: f64, y: f64) -> f64 {
+        let (i, u) = self.x.locate(x);
+        let (j, v) = self.y.locate(y);
+        let n = self.y.len();
+        let z00 = self.z[i * n + j];
+        let z01 = self.z[i * n + j + 1];
+        let z10 = self.z[(i + 1) * n + j];
+        let z11 = self.z[(i + 1) * n + j + 1];
+        let a = z00 + v * (z01 - z00);
+        let b = z10 + v * (z11 - z10);
+        a + u * (b - a)
+    }
+
+    pub fn x_axis(&self) -> &Axis {
+        &self.x
+    }
+
+    pub fn y_axis(&self) -> &Axis {
+        &self.y
+    }
+
+    /// The stored value at grid node (i, j).
+    pub fn node(&self, i: usize, j: usize) -> f64 {
+        self.z[i * self.y.len() + j]
+    }
+
+    pub fn min_value(&self) -> f64 {
+        self.z.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    pub fn max_value(&self) -> f64 {
+        self.z.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_rejects_bad_breakpoints() {
+        assert!(Axis::new(vec![1.0]).is_err());
+        assert!(Axis::new(vec![0.0, 0.0]).is_err());
+        assert!(Axis::new(vec![0.0, 2.0, 1.0]).is_err());
+        assert!(Axis::new(vec![0.0, f64::NAN]).is_err());
+    }
+
+    #[test]
+    fn one_d_interpolates_and_clamps() {
+        let t = Table1D::new(vec![0.0, 1.0, 3.0], vec![0.0, 10.0, 30.0]).unwrap();
+        assert_eq!(t.eval(0.5), 5.0);
+        assert_eq!(t.eval(2.0), 20.0);
+        assert_eq!(t.eval(-5.0), 0.0);
+        assert_eq!(t.eval(7.0), 30.0);
+        assert_eq!(t.eval(f64::NAN), 0.0);
+        assert_eq!(t.eval(3.0), 30.0);
+    }
+
+    #[test]
+    fn two_d_bilinear_and_clamped() {
+        let t = Table2D::new(
+            vec![0.0, 1.0],
+            vec![0.0, 2.0],
+            vec![vec![0.0, 2.0], vec![10.0, 12.0]],
+        )
+        .unwrap();
+        assert!((t.eval(0.5, 1.0) - 6.0).abs() < 1e-12);
+        assert_eq!(t.eval(-1.0, -1.0), 0.0);
+        assert_eq!(t.eval(5.0, 5.0), 12.0);
+        assert!(Table2D::new(vec![0.0, 1.0], vec![0.0, 1.0], vec![vec![0.0, 1.0]]).is_err());
+        assert!(
+            Table2D::new(vec![0.0, 1.0], vec![0.0, 1.0], vec![vec![0.0, 1.0], vec![0.0]]).is_err()
+        );
+    }
+}

@@ -1,0 +1,953 @@
+//! The state-based mean-value diesel engine of dissertation chapter 2 (section
+//! 2.2, Figure 2-5; Appendix II permutations 1 and 2): the shared components of
+//! `crate::components` wired into a state vector and a right-hand side, with
+//! one or two turbocharger stages. No FMI code here.
+//!
+//! State vector (`DieselPlant::state_names` gives the names in order):
+//!
+//! | two stages (`turbo_stages` = 2, 12 states) | one stage (7 states) |
+//! |---|---|
+//! | 0 `omega_e` crankshaft speed, rad/s (eq. 28) | 0 `omega_e` |
+//! | 1 `omega_hp` high-pressure rotor, rad/s (eq. 17) | 1 `omega_hp` the only rotor |
+//! | 2 `omega_lp` low-pressure rotor, rad/s | 2 `p2` intake manifold, Pa (eq. 20) |
+//! | 3 `p1` compressor interstage, Pa (eqs. 18-19) | 3 `p3` exhaust manifold, Pa |
+//! | 4 `t1` compressor interstage, K | 4 `t3` exhaust manifold, K |
+//! | 5 `p2` intake manifold, Pa (eq. 20) | 5 `x_i` governor integrator, kg/s |
+//! | 6 `p3` exhaust manifold, Pa (eqs. 18-19) | 6 `x_d` governor derivative filter, rad/s |
+//! | 7 `t3` exhaust manifold, K | |
+//! | 8 `p4` turbine interstage, Pa (eqs. 18-19) | |
+//! | 9 `t4` turbine interstage, K | |
+//! | 10 `x_i` governor integrator, kg/s | |
+//! | 11 `x_d` governor derivative filter, rad/s | |
+//!
+//! Inputs: speed setpoint (rad/s), load torque (N.m, positive opposes
+//! rotation), and the governor gains held since the last governor sample
+//! (`DieselPlant::governor_gains` samples the schedule; the caller holds the
+//! result, e.g. on a fixed governor period, so the trajectory does not depend
+//! on the communication step).
+//!
+//! Algebraic loop: the load L = tau_B / tau_max indexes the thermal- and
+//! volumetric-efficiency maps that determine tau_B; the right-hand side solves
+//! it by a fixed number of fixed-point passes (a contraction: the thermal
+//! efficiency varies slowly with load), so `rhs` stays a smooth,
+//! allocation-free function of the state.
+//!
+//! Stalls: the plant keeps answering at any finite state (speeds near zero or
+//! negative included); latching `stalled` below a stall speed is the caller's.
+
+use crate::components::ambient::Ambient;
+use crate::components::combustion::{CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction};
+use crate::components::compressor::{Compressor, CompressorFlow, CompressorMap};
+use crate::components::crankshaft::Crankshaft;
+use crate::components::friction::LinearFriction;
+use crate::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
+use crate::components::governor::{GainSchedule, Governor, GovernorGains};
+use crate::components::intercooler::IsothermalPlenum;
+use crate::components::json;
+use crate::components::plenum::AdiabaticPlenum;
+use crate::components::rotor::Rotor;
+use crate::components::table::MapError;
+use crate::components::turbine::{Turbine, TurbineFlow, TurbineMap};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::fmt;
+
+const RPM: f64 = PI / 30.0;
+
+/// One turbocharger stage: wheel diameters, units in parallel, rotor inertia.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurboStageParams {
+    /// Compressor wheel diameter D_C, m.
+    pub compressor_diameter: f64,
+    /// Turbine wheel diameter D_T, m.
+    pub turbine_diameter: f64,
+    /// Identical turbochargers in parallel N_TC.
+    pub parallel: f64,
+    /// Rotor inertia of one turbocharger, kg m^2.
+    pub inertia: f64,
+}
+
+/// Parameters of the diesel plant. Every default says where it comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DieselParams {
+    /// 1 or 2 turbocharger stages. Default 2 (QSK50: two-stage aftercooled,
+    /// Table 2-1).
+    pub turbo_stages: u32,
+    /// Total displacement, m^3. Default 0.0503 (QSK50 50.3 L, modeling notes).
+    pub displacement: f64,
+    /// Fuel lower heating value, J/kg. Default 42.8e6 (diesel, modeling notes).
+    pub lhv: f64,
+    /// Ambient (compressor inlet, turbine outlet). Default 100 kPa, 298 K
+    /// (ISO 3046 reference conditions; air-filter and exhaust-system pressure
+    /// losses neglected, as in the dissertation's infinite chambers).
+    pub ambient: Ambient,
+    /// Intake manifold temperature held by the aftercooler, K. Default 325 K
+    /// (52 degC: low-temperature aftercooled Tier 2 engines run 45-60 degC;
+    /// estimate).
+    pub intake_manifold_temperature: f64,
+    /// Compressor interstage plenum volume V_1, m^3. Default 0.0375
+    /// (0.75 V_d; modeling notes: 0.5-1 V_d).
+    pub volume_compressor_interstage: f64,
+    /// Intercooler + intake manifold volume V_2, m^3. Default 0.10 (2 V_d;
+    /// modeling notes: 1.5-2 V_d).
+    pub volume_intake: f64,
+    /// Exhaust manifold volume V_3, m^3. Default 0.075 (1.5 V_d).
+    pub volume_exhaust: f64,
+    /// Turbine interstage plenum volume V_4, m^3. Default 0.0375 (0.75 V_d).
+    pub volume_turbine_interstage: f64,
+    /// High-pressure stage (two stages). Defaults: two turbochargers in
+    /// parallel (QSK50: two per stage), wheels sized to the generic maps with
+    /// equations 56-65 at rated power (see `DieselParams::default`), rotor
+    /// inertia 4.5e-4 kg m^2 (modeling notes: 3-6e-4).
+    pub hp: TurboStageParams,
+    /// Low-pressure stage (two stages); inertia 1.0e-3 kg m^2 (modeling
+    /// notes: 0.6-1.5e-3).
+    pub lp: TurboStageParams,
+    /// The only stage when `turbo_stages` = 1 (permutation 1).
+    pub single: TurboStageParams,
+    /// Linear friction. Default 20 kW at 600 rpm (FMEP 0.8 bar) and 100 kW at
+    /// 1900 rpm (FMEP 1.25 bar on 50.3 L; large diesels 1-1.5 bar at rated);
+    /// checked against the QSK50 BSFC data (brake efficiency at 1800 rpm).
+    pub friction: LinearFriction,
+    /// Crankshaft inertia J of engine, flywheel and dynamometer, kg m^2.
+    /// Calibrated on the Table 2-6 experiment ramps (the dissertation's test
+    /// cell; a genset with its alternator has 80-120 kg m^2).
+    pub crank_inertia: f64,
+    /// Minimum air-fuel ratio of the smoke limit. Calibrated so that the
+    /// 20 % ramps of Table 2-6 stay clear of it (section 2.1.2) while larger,
+    /// faster steps hit it; modeling notes: 17.7-25.
+    pub afr_min: f64,
+    /// Lower fuel limit, kg/s. Default 0 (fuel cut).
+    pub fuel_min: f64,
+    /// Governor derivative filter coefficient N_f, 1/s. Default 50 (a 20 ms
+    /// filter; inert while the scheduled kd is 0).
+    pub derivative_filter: f64,
+    /// Speed floor in the indicated-torque division, rad/s. Default 5.
+    pub speed_floor: f64,
+    /// Compressor flow coefficient per unit pressure deficit below PR = 1
+    /// (restriction-like flow of a slow wheel). Default 1.0.
+    pub compressor_restriction: f64,
+    /// Stall speed, rad/s, for the caller's stall detection. Default 300 rpm
+    /// (half the 600 rpm low idle of Table 8-9).
+    pub stall_speed: f64,
+}
+
+impl Default for DieselParams {
+    fn default() -> Self {
+        DieselParams {
+            turbo_stages: 2,
+            displacement: 0.0503,
+            lhv: 42.8e6,
+            ambient: Ambient::default(),
+            intake_manifold_temperature: 325.0,
+            volume_compressor_interstage: 0.0375,
+            volume_intake: 0.10,
+            volume_exhaust: 0.075,
+            volume_turbine_interstage: 0.0375,
+            hp: TurboStageParams { compressor_diameter: 0.108, turbine_diameter: 0.16, parallel: 2.0, inertia: 4.5e-4 },
+            lp: TurboStageParams { compressor_diameter: 0.144, turbine_diameter: 0.20, parallel: 2.0, inertia: 1.0e-3 },
+            single: TurboStageParams { compressor_diameter: 0.130, turbine_diameter: 0.16, parallel: 2.0, inertia: 6.0e-4 },
+            friction: LinearFriction {
+                power_idle: 20.0e3,
+                speed_idle: 600.0 * RPM,
+                power_rated: 100.0e3,
+                speed_rated: 1900.0 * RPM,
+            },
+            crank_inertia: 30.0,
+            afr_min: 20.0,
+            fuel_min: 0.0,
+            derivative_filter: 50.0,
+            speed_floor: 5.0,
+            compressor_restriction: 1.0,
+            stall_speed: 300.0 * RPM,
+        }
+    }
+}
+
+/// A parameter that is out of range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError {
+    pub name: String,
+    pub message: String,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "parameter {}: {}", self.name, self.message)
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+fn positive(name: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError { name: name.into(), message: format!("is {v}, must be a finite number > 0") })
+    }
+}
+
+impl DieselParams {
+    /// Check every parameter is in range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.turbo_stages != 1 && self.turbo_stages != 2 {
+            return Err(ParamError { name: "turbo_stages".into(), message: format!("is {}, must be 1 or 2", self.turbo_stages) });
+        }
+        positive("displacement", self.displacement)?;
+        positive("lhv", self.lhv)?;
+        positive("ambient.pressure", self.ambient.pressure)?;
+        positive("ambient.temperature", self.ambient.temperature)?;
+        positive("intake_manifold_temperature", self.intake_manifold_temperature)?;
+        positive("volume_compressor_interstage", self.volume_compressor_interstage)?;
+        positive("volume_intake", self.volume_intake)?;
+        positive("volume_exhaust", self.volume_exhaust)?;
+        positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
+        for (n, s) in [("hp", &self.hp), ("lp", &self.lp), ("single", &self.single)] {
+            positive(&format!("{n}.compressor_diameter"), s.compressor_diameter)?;
+            positive(&format!("{n}.turbine_diameter"), s.turbine_diameter)?;
+            positive(&format!("{n}.parallel"), s.parallel)?;
+            positive(&format!("{n}.inertia"), s.inertia)?;
+        }
+        self.friction.validate().map_err(|m| ParamError { name: "friction".into(), message: m })?;
+        positive("crank_inertia", self.crank_inertia)?;
+        positive("speed_floor", self.speed_floor)?;
+        positive("stall_speed", self.stall_speed)?;
+        if !(self.compressor_restriction.is_finite() && self.compressor_restriction >= 0.0) {
+            return Err(ParamError { name: "compressor_restriction".into(), message: "must be finite and >= 0".into() });
+        }
+        self.governor().validate().map_err(|m| ParamError { name: "governor".into(), message: m })?;
+        Ok(())
+    }
+
+    fn governor(&self) -> Governor {
+        Governor { afr_min: self.afr_min, fuel_min: self.fuel_min, derivative_filter: self.derivative_filter }
+    }
+}
+
+/// Every map the diesel plant reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DieselMaps {
+    pub compressor: CompressorMap,
+    pub turbine: TurbineMap,
+    pub volumetric_efficiency: SpeedLoadMap,
+    pub thermal_efficiency: SpeedLoadMap,
+    pub exhaust_temperature: SpeedLoadMap,
+    pub max_torque: SpeedCurve,
+    pub max_fueling: SpeedCurve,
+    pub gain_schedule: GainSchedule,
+}
+
+impl DieselMaps {
+    /// File names of the maps, in `resources/`.
+    pub const FILES: [&'static str; 8] = [
+        "compressor_map.json",
+        "turbine_map.json",
+        "volumetric_efficiency.json",
+        "thermal_efficiency.json",
+        "exhaust_temperature.json",
+        "max_torque.json",
+        "max_fueling.json",
+        "gain_schedule.json",
+    ];
+
+    /// Parse one map file's text by its name (one of `FILES`).
+    fn parse_into(
+        name: &str,
+        text: &str,
+    ) -> Result<MapSlot, MapError> {
+        Ok(match name {
+            "compressor_map.json" => MapSlot::Compressor(CompressorMap::from_json(name, text)?),
+            "turbine_map.json" => MapSlot::Turbine(TurbineMap::from_json(name, text)?),
+            "volumetric_efficiency.json" => MapSlot::Ve(SpeedLoadMap::from_json(name, text, &["1"], 0.05, 1.5)?),
+            "thermal_efficiency.json" => MapSlot::Th(SpeedLoadMap::from_json(name, text, &["1"], 0.01, 0.7)?),
+            "exhaust_temperature.json" => MapSlot::Tx(SpeedLoadMap::from_json(name, text, &["K"], 200.0, 2000.0)?),
+            "max_torque.json" => MapSlot::MaxT(SpeedCurve::from_json(name, text, json::TORQUE_UNITS, 1.0, 1e7)?),
+            "max_fueling.json" => MapSlot::MaxF(SpeedCurve::from_json(name, text, &[("kg/s", 1.0)], 1e-6, 100.0)?),
+            "gain_schedule.json" => MapSlot::Gains(GainSchedule::from_json(name, text)?),
+            _ => return Err(MapError::new(name, "(file)", format!("is not one of the diesel maps {:?}", Self::FILES))),
+        })
+    }
+
+    /// Load every map through `read(file_name)`, which returns the file's
+    /// text or a message saying why it could not be read. Errors name the file
+    /// and the field.
+    pub fn load(mut read: impl FnMut(&str) -> Result<String, String>) -> Result<Self, MapError> {
+        let mut slots: Vec<MapSlot> = Vec::with_capacity(8);
+        for name in Self::FILES {
+            let text = read(name).map_err(|m| MapError::new(name, "(file)", m))?;
+            slots.push(Self::parse_into(name, &text)?);
+        }
+        let mut it = slots.into_iter();
+        let mut next = || it.next().ok_or_else(|| MapError::new("(maps)", "(file)", "missing"));
+        macro_rules! take {
+            ($v:ident) => {
+                match next()? {
+                    MapSlot::$v(m) => m,
+                    _ => return Err(MapError::new("(maps)", "(file)", "internal order")),
+                }
+            };
+        }
+        Ok(DieselMaps {
+            compressor: take!(Compressor),
+            turbine: take!(Turbine),
+            volumetric_efficiency: take!(Ve),
+            thermal_efficiency: take!(Th),
+            exhaust_temperature: take!(Tx),
+            max_torque: take!(MaxT),
+            max_fueling: take!(MaxF),
+            gain_schedule: take!(Gains),
+        })
+    }
+
+    /// The maps shipped in `fmu-engine/resources/`, compiled in.
+    pub fn bundled() -> Result<Self, MapError> {
+        Self::load(|name| {
+            Ok(match name {
+                "compressor_map.json" => include_str!("../resources/compressor_map.json"),
+                "turbine_map.json" => include_str!("../resources/turbine_map.json"),
+                "volumetric_efficiency.json" => include_str!("../resources/volumetric_efficiency.json"),
+                "thermal_efficiency.json" => include_str!("../resources/thermal_efficiency.json"),
+                "exhaust_temperature.json" => include_str!("../resources/exhaust_temperature.json"),
+                "max_torque.json" => include_str!("../resources/max_torque.json"),
+                "max_fueling.json" => include_str!("../resources/max_fueling.json"),
+                "gain_schedule.json" => include_str!("../resources/gain_schedule.json"),
+                _ => return Err("unknown map".to_string()),
+            }
+            .to_string())
+        })
+    }
+}
+
+enum MapSlot {
+    Compressor(CompressorMap),
+    Turbine(TurbineMap),
+    Ve(SpeedLoadMap),
+    Th(SpeedLoadMap),
+    Tx(SpeedLoadMap),
+    MaxT(SpeedCurve),
+    MaxF(SpeedCurve),
+    Gains(GainSchedule),
+}
+
+/// Inputs of the right-hand side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DieselInputs {
+    /// Commanded engine speed, rad/s.
+    pub speed_setpoint: f64,
+    /// Torque the driven machine applies, N.m (positive opposes rotation).
+    pub load_torque: f64,
+    /// Governor gains held since the last governor sample.
+    pub gains: GovernorGains,
+}
+
+/// Everything the plant reports at one state.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DieselOutputs {
+    /// Crankshaft speed, rad/s.
+    pub engine_speed: f64,
+    /// Brake torque tau_B, N.m (eq. 27).
+    pub brake_torque: f64,
+    /// Indicated torque tau_S, N.m (eq. 26).
+    pub indicated_torque: f64,
+    /// Friction torque tau_F, N.m.
+    pub friction_torque: f64,
+    /// Fuel mass flow, kg/s.
+    pub fuel_mass_flow: f64,
+    /// Air mass flow into the cylinders, kg/s (eq. 23).
+    pub air_mass_flow: f64,
+    /// Exhaust mass flow out of the cylinders, kg/s (eq. 25).
+    pub exhaust_mass_flow: f64,
+    /// Air-fuel ratio (capped at 1000 when the fuel is cut).
+    pub air_fuel_ratio: f64,
+    /// Brake torque over the maximum torque at the current speed.
+    pub load_fraction: f64,
+    /// Maximum torque at the current speed, N.m (eq. 21).
+    pub max_torque: f64,
+    /// Intake manifold pressure p2, Pa.
+    pub intake_manifold_pressure: f64,
+    /// Intake manifold temperature T2, K.
+    pub intake_manifold_temperature: f64,
+    /// Exhaust manifold pressure p3, Pa.
+    pub exhaust_manifold_pressure: f64,
+    /// Exhaust manifold temperature T3, K.
+    pub exhaust_manifold_temperature: f64,
+    /// Compressor interstage pressure p1, Pa (ambient with one stage).
+    pub compressor_interstage_pressure: f64,
+    /// Compressor interstage temperature T1, K.
+    pub compressor_interstage_temperature: f64,
+    /// Turbine interstage pressure p4, Pa (ambient with one stage).
+    pub turbine_interstage_pressure: f64,
+    /// Turbine interstage temperature T4, K.
+    pub turbine_interstage_temperature: f64,
+    /// Gas temperature leaving the cylinders (Table 8-7), K.
+    pub cylinder_exhaust_temperature: f64,
+    /// High-pressure (or only) rotor speed, rad/s.
+    pub turbo_speed: f64,
+    /// Low-pressure rotor speed, rad/s; 0 with one stage.
+    pub turbo_speed_lp: f64,
+    /// Fuel held at the smoke limit now.
+    pub smoke_limited: bool,
+    /// Fuel held at an upper limit (smoke or maximum fueling).
+    pub fuel_limited: bool,
+    /// Brake torque times speed, W.
+    pub mechanical_power: f64,
+    /// Unsaturated governor output, kg/s.
+    pub fuel_demand: f64,
+    /// Upper fuel limit min(smoke, max fueling), kg/s.
+    pub fuel_limit: f64,
+    /// Smoke limit m_a / AFR_min, kg/s.
+    pub fuel_limit_smoke: f64,
+    /// Maximum fueling at the current speed, kg/s.
+    pub fuel_limit_max_fueling: f64,
+    /// High-pressure (or only) compressor.
+    pub hp_compressor: CompressorFlow,
+    /// Low-pressure compressor (zero with one stage).
+    pub lp_compressor: CompressorFlow,
+    /// High-pressure (or only) turbine.
+    pub hp_turbine: TurbineFlow,
+    /// Low-pressure turbine (zero with one stage).
+    pub lp_turbine: TurbineFlow,
+}
+
+/// Why no steady state was found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SteadyStateError {
+    /// An input is NaN, infinite or out of range.
+    InvalidInput { name: &'static str, value: f64 },
+    /// The load exceeds what the engine can deliver at the commanded speed.
+    InfeasibleLoad { load_torque: f64, max_torque: f64, speed: f64, reason: String },
+    /// The solver did not converge.
+    NotConverged { load_torque: f64, max_torque: f64, speed: f64, residual: f64 },
+}
+
+impl fmt::Display for SteadyStateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SteadyStateError::InvalidInput { name, value } => {
+                write!(f, "no steady state: input {name} = {value} is not a usable value")
+            }
+            SteadyStateError::InfeasibleLoad { load_torque, max_torque, speed, reason } => write!(
+                f,
+                "no steady state: load torque {:.0} N.m ({:.0} lb-ft) at {:.0} rpm {}; the maximum torque at that speed is {:.0} N.m ({:.0} lb-ft)",
+                load_torque,
+                load_torque / 1.355_817_948_331_400_4,
+                speed / RPM,
+                reason,
+                max_torque,
+                max_torque / 1.355_817_948_331_400_4
+            ),
+            SteadyStateError::NotConverged { load_torque, max_torque, speed, residual } => write!(
+                f,
+                "no steady state found for load torque {:.0} N.m at {:.0} rpm (maximum torque there {:.0} N.m): solver stopped at scaled residual {:.2e}",
+                load_torque,
+                speed / RPM,
+                max_torque,
+                residual
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SteadyStateError {}
+
+/// Indices of the states (None where a stage is absent).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateLayout {
+    pub omega_e: usize,
+    pub omega_hp: usize,
+    pub omega_lp: Option<usize>,
+    pub p1: Option<usize>,
+    pub t1: Option<usize>,
+    pub p2: usize,
+    pub p3: usize,
+    pub t3: usize,
+    pub p4: Option<usize>,
+    pub t4: Option<usize>,
+    pub x_i: usize,
+    pub x_d: usize,
+    pub dim: usize,
+}
+
+const NAMES_2: [&str; 12] = ["omega_e", "omega_hp", "omega_lp", "p1", "t1", "p2", "p3", "t3", "p4", "t4", "x_i", "x_d"];
+const NAMES_1: [&str; 7] = ["omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d"];
+const NOMINAL_2: [f64; 12] = [100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0];
+const NOMINAL_1: [f64; 7] = [100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0];
+
+/// Fixed-point passes of the load loop inside the right-hand side.
+const LOAD_PASSES: usize = 8;
+
+/// The two-stage (or one-stage) turbocharged diesel plant.
+#[derive(Debug, Clone)]
+pub struct DieselPlant {
+    params: DieselParams,
+    maps: DieselMaps,
+    layout: StateLayout,
+    hp_compressor: Compressor,
+    hp_turbine: Turbine,
+    hp_rotor: Rotor,
+    lp_compressor: Option<Compressor>,
+    lp_turbine: Option<Turbine>,
+    lp_rotor: Option<Rotor>,
+    compressor_interstage: AdiabaticPlenum,
+    intake: IsothermalPlenum,
+    exhaust_manifold: AdiabaticPlenum,
+    turbine_interstage: AdiabaticPlenum,
+    intake_port: CombustorIntake,
+    exhaust_port: CombustorExhaust,
+    crankshaft: Crankshaft,
+    governor: Governor,
+}
+
+impl DieselPlant {
+    /// Build the plant from validated parameters and loaded maps.
+    pub fn new(params: DieselParams, maps: DieselMaps) -> Result<Self, ParamError> {
+        params.validate()?;
+        let air = GasProperties::AIR;
+        let exh = GasProperties::EXHAUST;
+        let two = params.turbo_stages == 2;
+        let hp_p = if two { params.hp } else { params.single };
+        let compressor = |s: &TurboStageParams| Compressor {
+            map: maps.compressor.clone(),
+            diameter: s.compressor_diameter,
+            parallel: s.parallel,
+            gas: air,
+            restriction_coefficient: params.compressor_restriction,
+        };
+        let turbine =
+            |s: &TurboStageParams| Turbine { map: maps.turbine.clone(), diameter: s.turbine_diameter, parallel: s.parallel, gas: exh };
+        let layout = if two {
+            StateLayout {
+                omega_e: 0,
+                omega_hp: 1,
+                omega_lp: Some(2),
+                p1: Some(3),
+                t1: Some(4),
+                p2: 5,
+                p3: 6,
+                t3: 7,
+                p4: Some(8),
+                t4: Some(9),
+                x_i: 10,
+                x_d: 11,
+                dim: 12,
+            }
+        } else {
+            StateLayout {
+                omega_e: 0,
+                omega_hp: 1,
+                omega_lp: None,
+                p1: None,
+                t1: None,
+                p2: 2,
+                p3: 3,
+                t3: 4,
+                p4: None,
+                t4: None,
+                x_i: 5,
+                x_d: 6,
+                dim: 7,
+            }
+        };
+        Ok(DieselPlant {
+            layout,
+            hp_compressor: compressor(&hp_p),
+            hp_turbine: turbine(&hp_p),
+            hp_rotor: Rotor { inertia: hp_p.inertia },
+            lp_compressor: two.then(|| compressor(&params.lp)),
+            lp_turbine: two.then(|| turbine(&params.lp)),
+            lp_rotor: two.then_some(Rotor { inertia: params.lp.inertia }),
+            compressor_interstage: AdiabaticPlenum { volume: params.volume_compressor_interstage, gas: air },
+            intake: IsothermalPlenum { volume: params.volume_intake, temperature: params.intake_manifold_temperature, gas: air },
+            exhaust_manifold: AdiabaticPlenum { volume: params.volume_exhaust, gas: exh },
+            turbine_interstage: AdiabaticPlenum { volume: params.volume_turbine_interstage, gas: exh },
+            intake_port: CombustorIntake {
+                displacement: params.displacement,
+                revolutions_per_cycle: 2.0,
+                volumetric_efficiency: maps.volumetric_efficiency.clone(),
+            },
+            exhaust_port: CombustorExhaust {
+                lhv: params.lhv,
+                thermal_efficiency: maps.thermal_efficiency.clone(),
+                exhaust_temperature: maps.exhaust_temperature.clone(),
+                speed_floor: params.speed_floor,
+            },
+            crankshaft: Crankshaft { inertia: params.crank_inertia },
+            governor: params.governor(),
+            params,
+            maps,
+        })
+    }
+
+    /// The default QSK50-class two-stage plant with the bundled maps.
+    pub fn qsk50() -> Result<Self, String> {
+        let maps = DieselMaps::bundled().map_err(|e| e.to_string())?;
+        DieselPlant::new(DieselParams::default(), maps).map_err(|e| e.to_string())
+    }
+
+    pub fn params(&self) -> &DieselParams {
+        &self.params
+    }
+
+    pub fn maps(&self) -> &DieselMaps {
+        &self.maps
+    }
+
+    /// Number of states.
+    pub fn dim(&self) -> usize {
+        self.layout.dim
+    }
+
+    pub fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+
+    /// State names, in state-vector order.
+    pub fn state_names(&self) -> &'static [&'static str] {
+        if self.layout.dim == 12 { &NAMES_2 } else { &NAMES_1 }
+    }
+
+    /// A typical magnitude of each state (for error-control tolerances).
+    pub fn state_nominal(&self) -> &'static [f64] {
+        if self.layout.dim == 12 { &NOMINAL_2 } else { &NOMINAL_1 }
+    }
+
+    /// Maximum brake torque at engine speed `omega`, N.m (Table 8-9).
+    pub fn max_torque(&self, omega: f64) -> f64 {
+        self.maps.max_torque.eval(omega.abs())
+    }
+
+    /// Sample the gain schedule at load fraction `load` (held by the caller
+    /// until the next governor sample).
+    pub fn governor_gains(&self, load: f64) -> GovernorGains {
+        self.maps.gain_schedule.gains(load)
+    }
+
+    /// Inputs at a speed setpoint and load, with the gains scheduled at the
+    /// load fraction the load is of the maximum torque at the setpoint.
+    pub fn inputs(&self, speed_setpoint: f64, load_torque: f64) -> DieselInputs {
+        let l = load_torque / self.max_torque(speed_setpoint).max(1.0);
+        DieselInputs { speed_setpoint, load_torque, gains: self.governor_gains(l) }
+    }
+
+    /// Right-hand side dy/dt = f(y, inputs). Allocation-free; finite for any
+    /// finite state. `y` and `dy` must have `dim()` elements (shorter slices
+    /// leave `dy` untouched).
+    pub fn rhs(&self, y: &[f64], inputs: &DieselInputs, dy: &mut [f64]) {
+        let n = self.layout.dim;
+        if y.len() < n || dy.len() < n {
+            return;
+        }
+        self.evaluate(y, inputs, Some(dy));
+    }
+
+    /// Outputs at a state.
+    pub fn outputs(&self, y: &[f64], inputs: &DieselInputs) -> DieselOutputs {
+        if y.len() < self.layout.dim {
+            return DieselOutputs::default();
+        }
+        self.evaluate(y, inputs, None)
+    }
+
+    fn evaluate(&self, y: &[f64], inputs: &DieselInputs, dy: Option<&mut [f64]>) -> DieselOutputs {
+        let l = &self.layout;
+        let amb = self.params.ambient;
+        let w = y[l.omega_e];
+        let w_hp = y[l.omega_hp];
+        let p2 = y[l.p2].max(P_FLOOR);
+        let p3 = y[l.p3].max(P_FLOOR);
+        let t3 = y[l.t3].max(T_FLOOR);
+        let x_i = y[l.x_i];
+        let x_d = y[l.x_d];
+
+        // --- intake path (compressors, interstage) ---
+        let (p1, t1, w_lp) = match (l.p1, l.t1, l.omega_lp) {
+            (Some(a), Some(b), Some(c)) => (y[a].max(P_FLOOR), y[b].max(T_FLOOR), y[c]),
+            _ => (amb.pressure, amb.temperature, 0.0),
+        };
+        let lpc = match &self.lp_compressor {
+            Some(c) => c.evaluate(amb.pressure, amb.temperature, p1, w_lp),
+            None => CompressorFlow::default(),
+        };
+        let hpc = self.hp_compressor.evaluate(p1, t1, p2, w_hp);
+
+        // --- combustion, friction, governor (load loop) ---
+        let wa = w.abs();
+        let tau_max = self.maps.max_torque.eval(wa);
+        let tau_f = self.params.friction.torque(w);
+        let mf_curve = self.maps.max_fueling.eval(wa);
+        let rho2 = self.intake.density(p2);
+        let error = inputs.speed_setpoint - w;
+        let mut load = 0.5;
+        let mut air = 0.0;
+        let mut limits = Default::default();
+        let mut gov = Default::default();
+        let mut tau_i = 0.0;
+        for _ in 0..LOAD_PASSES {
+            air = self.intake_port.air_mass_flow(rho2, w, load);
+            limits = self.governor.limits(air, mf_curve);
+            gov = self.governor.output(&inputs.gains, error, x_i, w, x_d, &limits);
+            tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
+            load = load_fraction(tau_i - tau_f, tau_max);
+        }
+        let fuel = gov.fuel;
+        let tau_b = tau_i - tau_f;
+        let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);
+        let t_exh = self.exhaust_port.exhaust_temperature(w, load);
+
+        // --- exhaust path (turbines, interstage) ---
+        let (p4, t4) = match (l.p4, l.t4) {
+            (Some(a), Some(b)) => (y[a].max(P_FLOOR), y[b].max(T_FLOOR)),
+            _ => (amb.pressure, amb.temperature),
+        };
+        let hp_out = if l.p4.is_some() { p4 } else { amb.pressure };
+        let hpt = self.hp_turbine.evaluate(p3, t3, hp_out, w_hp);
+        let lpt = match &self.lp_turbine {
+            Some(t) => t.evaluate(p4, t4, amb.pressure, w_lp),
+            None => TurbineFlow::default(),
+        };
+
+        if let Some(dy) = dy {
+            dy[l.omega_e] = self.crankshaft.acceleration(tau_b, inputs.load_torque);
+            dy[l.omega_hp] = self.hp_rotor.acceleration(hpt.torque, hpc.torque);
+            if let (Some(i), Some(r)) = (l.omega_lp, &self.lp_rotor) {
+                dy[i] = r.acceleration(lpt.torque, lpc.torque);
+            }
+            if let (Some(ip), Some(it)) = (l.p1, l.t1) {
+                let (dp, dt) = self.compressor_interstage.derivatives(
+                    p1,
+                    t1,
+                    lpc.mass_flow,
+                    lpc.outlet_temperature,
+                    hpc.mass_flow,
+                );
+                dy[ip] = dp;
+                dy[it] = dt;
+            }
+            dy[l.p2] = self.intake.pressure_rate(hpc.mass_flow, air);
+            let (dp3, dt3) = self.exhaust_manifold.derivatives(p3, t3, m_exh, t_exh, hpt.mass_flow);
+            dy[l.p3] = dp3;
+            dy[l.t3] = dt3;
+            if let (Some(ip), Some(it)) = (l.p4, l.t4) {
+                let (dp, dt) =
+                    self.turbine_interstage.derivatives(p4, t4, hpt.mass_flow, hpt.outlet_temperature, lpt.mass_flow);
+                dy[ip] = dp;
+                dy[it] = dt;
+            }
+            dy[l.x_i] = self.governor.integrator_rate(&inputs.gains, error, &gov);
+            dy[l.x_d] = self.governor.filter_rate(w, x_d);
+        }
+
+        DieselOutputs {
+            engine_speed: w,
+            brake_torque: tau_b,
+            indicated_torque: tau_i,
+            friction_torque: tau_f,
+            fuel_mass_flow: fuel,
+            air_mass_flow: air,
+            exhaust_mass_flow: m_exh,
+            air_fuel_ratio: if fuel > 1e-9 { (air / fuel).min(1000.0) } else { 1000.0 },
+            load_fraction: load,
+            max_torque: tau_max,
+            intake_manifold_pressure: p2,
+            intake_manifold_temperature: self.intake.temperature,
+            exhaust_manifold_pressure: p3,
+            exhaust_manifold_temperature: t3,
+            compressor_interstage_pressure: p1,
+            compressor_interstage_temperature: t1,
+            turbine_interstage_pressure: p4,
+            turbine_interstage_temperature: t4,
+            cylinder_exhaust_temperature: t_exh,
+            turbo_speed: w_hp,
+            turbo_speed_lp: w_lp,
+            smoke_limited: gov.smoke_limited,
+            fuel_limited: gov.saturated_high,
+            mechanical_power: tau_b * w,
+            fuel_demand: gov.demand,
+            fuel_limit: limits.upper,
+            fuel_limit_smoke: limits.smoke,
+            fuel_limit_max_fueling: limits.max_fueling,
+            hp_compressor: hpc,
+            lp_compressor: lpc,
+            hp_turbine: hpt,
+            lp_turbine: lpt,
+        }
+    }
+
+    /// A physically reasonable starting point for the steady-state solve.
+    pub fn initial_guess(&self, inputs: &DieselInputs) -> Vec<f64> {
+        let l = &self.layout;
+        let amb = self.params.ambient;
+        let w = inputs.speed_setpoint;
+        let tau_max = self.max_torque(w);
+        let load = (inputs.load_torque / tau_max).clamp(0.0, 1.0);
+        let tau_f = self.params.friction.torque(w);
+        let eta = self.maps.thermal_efficiency.eval(w, load);
+        let fuel = ((inputs.load_torque + tau_f) * w / (eta * self.params.lhv)).max(0.0);
+        let afr = 45.0 - 20.0 * load;
+        let air = (afr * fuel).max(1e-3);
+        let ev = self.maps.volumetric_efficiency.eval(w, load);
+        let cyl = ev * self.params.displacement * w / (4.0 * PI) / (GasProperties::AIR.r * self.params.intake_manifold_temperature);
+        let p2 = (air / cyl.max(1e-9)).max(1.05 * amb.pressure);
+        let k = GasProperties::AIR.kappa();
+        let ke = GasProperties::EXHAUST.kappa();
+        let t_exh = self.maps.exhaust_temperature.eval(w, load);
+        let p3 = (0.9 * p2).max(1.1 * amb.pressure);
+        let mut y = vec![0.0; l.dim];
+        y[l.omega_e] = w;
+        y[l.p2] = p2;
+        y[l.p3] = p3;
+        y[l.t3] = t_exh;
+        y[l.x_i] = fuel;
+        y[l.x_d] = w;
+        let surge_for = |pr: f64| 1.0 + (pr - 1.0) / 0.8;
+        if let (Some(ip1), Some(it1), Some(iwl), Some(ip4), Some(it4), Some(lpc)) =
+            (l.p1, l.t1, l.omega_lp, l.p4, l.t4, &self.lp_compressor)
+        {
+            let p1 = (amb.pressure * p2).sqrt();
+            let t1 = amb.temperature * (1.0 + ((p1 / amb.pressure).powf(k) - 1.0) / 0.7);
+            let p4 = (p3 * amb.pressure).sqrt();
+            y[ip1] = p1;
+            y[it1] = t1;
+            y[ip4] = p4;
+            y[it4] = t_exh * (1.0 - 0.7 * (1.0 - (p4 / p3).powf(ke)));
+            y[iwl] = lpc.speed_for_surge_ratio(surge_for(p1 / amb.pressure), amb.temperature);
+            y[l.omega_hp] = self.hp_compressor.speed_for_surge_ratio(surge_for(p2 / p1), t1);
+        } else {
+            y[l.omega_hp] = self.hp_compressor.speed_for_surge_ratio(surge_for(p2 / amb.pressure), amb.temperature);
+        }
+        y
+    }
+
+    /// Steady operating point at `inputs` for every state, the governor
+    /// integrator included: pseudo-transient continuation (implicit Euler with
+    /// a growing pseudo time step) ending in plain Newton iterations on
+    /// rhs = 0, with a finite-difference Jacobian and nalgebra's LU.
+    ///
+    /// Errors when an input is not finite, when the load exceeds the maximum
+    /// torque at the commanded speed (or needs the engine to be motored), when
+    /// the solution needs more fuel than the governor's limits allow (smoke
+    /// limit), and when the solver does not converge; the message names the
+    /// load and the maximum torque at that speed.
+    pub fn steady_state(&self, inputs: &DieselInputs) -> Result<Vec<f64>, SteadyStateError> {
+        let w = inputs.speed_setpoint;
+        let load = inputs.load_torque;
+        if !(w.is_finite() && w > 0.0) {
+            return Err(SteadyStateError::InvalidInput { name: "speed_setpoint", value: w });
+        }
+        if !load.is_finite() {
+            return Err(SteadyStateError::InvalidInput { name: "load_torque", value: load });
+        }
+        for (name, v) in [("gains.kp", inputs.gains.kp), ("gains.ki", inputs.gains.ki), ("gains.kd", inputs.gains.kd)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(SteadyStateError::InvalidInput { name, value: v });
+            }
+        }
+        if !(inputs.gains.ki > 0.0) {
+            return Err(SteadyStateError::InvalidInput { name: "gains.ki", value: inputs.gains.ki });
+        }
+        let tau_max = self.max_torque(w);
+        let infeasible = |reason: &str| SteadyStateError::InfeasibleLoad {
+            load_torque: load,
+            max_torque: tau_max,
+            speed: w,
+            reason: reason.to_string(),
+        };
+        if load > tau_max {
+            return Err(infeasible("exceeds the maximum torque"));
+        }
+        let tau_f = self.params.friction.torque(w);
+        if load < -tau_f {
+            return Err(infeasible("would drive the engine faster than its friction holds it with the fuel cut"));
+        }
+
+        let n = self.layout.dim;
+        let scale: Vec<f64> = self.state_nominal().to_vec();
+        let mut y = self.initial_guess(inputs);
+        let mut f = vec![0.0; n];
+        let mut f_new = vec![0.0; n];
+        let mut jac = DMatrix::<f64>::zeros(n, n);
+        let norm = |f: &[f64]| -> f64 {
+            f.iter().zip(scale.iter()).map(|(a, s)| (a / s).abs()).fold(0.0, f64::max)
+        };
+        let positive_states: Vec<usize> = (0..n).filter(|&i| i != self.layout.x_i).collect();
+        self.rhs(&y, inputs, &mut f);
+        let mut r = norm(&f);
+        let mut dt = 1e-3;
+        let tol = 1e-9;
+        for _iter in 0..400 {
+            if !r.is_finite() {
+                break;
+            }
+            if r < tol {
+                break;
+            }
+            // Jacobian by forward differences
+            let mut yp = y.clone();
+            let mut fp = vec![0.0; n];
+            for j in 0..n {
+                let h = 1e-7 * y[j].abs().max(scale[j]);
+                yp[j] = y[j] + h;
+                self.rhs(&yp, inputs, &mut fp);
+                for i in 0..n {
+                    jac[(i, j)] = (fp[i] - f[i]) / h;
+                }
+                yp[j] = y[j];
+            }
+            // (I/dt - J) delta = f, solved in scaled variables
+            let mut a = DMatrix::<f64>::zeros(n, n);
+            for i in 0..n {
+                for j in 0..n {
+                    a[(i, j)] = -jac[(i, j)] * scale[j] / scale[i];
+                }
+                a[(i, i)] += 1.0 / dt;
+            }
+            let b = DVector::from_iterator(n, (0..n).map(|i| f[i] / scale[i]));
+            let Some(dz) = a.lu().solve(&b) else {
+                dt *= 0.1;
+                continue;
+            };
+            // keep pressures, temperatures and speeds positive
+            let mut lambda: f64 = 1.0;
+            for &i in &positive_states {
+                let d = dz[i] * scale[i];
+                if d < -0.5 * y[i].abs() {
+                    lambda = lambda.min(0.5 * y[i].abs() / -d);
+                }
+            }
+            let y_new: Vec<f64> = (0..n).map(|i| y[i] + lambda * dz[i] * scale[i]).collect();
+            self.rhs(&y_new, inputs, &mut f_new);
+            let r_new = norm(&f_new);
+            if r_new.is_finite() && (r_new < r || dt < 1e3 && r_new < 10.0 * r) {
+                let growth = (r / r_new.max(1e-300)).clamp(0.5, 10.0);
+                y = y_new;
+                std::mem::swap(&mut f, &mut f_new);
+                r = r_new;
+                dt = (dt * growth).min(1e12);
+            } else {
+                dt *= 0.2;
+                if dt < 1e-12 {
+                    break;
+                }
+            }
+        }
+        if !(r < tol) {
+            return Err(SteadyStateError::NotConverged { load_torque: load, max_torque: tau_max, speed: w, residual: r });
+        }
+        let out = self.outputs(&y, inputs);
+        if out.fuel_limited && out.fuel_demand > out.fuel_limit * (1.0 + 1e-6) {
+            let why = if out.smoke_limited {
+                "needs more fuel than the smoke limit (minimum air-fuel ratio) allows"
+            } else {
+                "needs more fuel than the maximum-fueling curve allows"
+            };
+            return Err(infeasible(why));
+        }
+        if (out.engine_speed - w).abs() > 1e-6 * w {
+            return Err(SteadyStateError::NotConverged { load_torque: load, max_torque: tau_max, speed: w, residual: r });
+        }
+        Ok(y)
+    }
+}

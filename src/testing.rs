@@ -1,0 +1,120 @@
+//! A tiny model for the kit's own tests: a first-order lag
+//! `dx/dt = (u - x) / tau`, solved by the real integrator.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use crate::integrator::{Integrator, IntegratorOptions, OdeSystem};
+use crate::logger::Logger;
+use crate::model::{Model, ModelInfo};
+use crate::units::{DIMENSIONLESS, SECOND};
+use crate::variables::{BoolVar, RealVar, Values, Var};
+
+pub const U: RealVar = RealVar(0);
+pub const X: RealVar = RealVar(1);
+pub const TAU: RealVar = RealVar(2);
+pub const X0: RealVar = RealVar(3);
+pub const PANIC: BoolVar = BoolVar(0);
+
+static VARIABLES: &[Var] = &[
+    Var::real(U, "u", "input")
+        .input()
+        .unit(DIMENSIONLESS)
+        .start(0.0)
+        .range(-10.0, 10.0),
+    Var::real(X, "x", "lagged input")
+        .output()
+        .unit(DIMENSIONLESS),
+    Var::real(TAU, "tau", "time constant")
+        .tunable()
+        .unit(SECOND)
+        .start(1.0)
+        .range(0.01, 100.0),
+    Var::real(X0, "x0", "offset added at start")
+        .fixed()
+        .unit(DIMENSIONLESS)
+        .start(0.0)
+        .range(-1.0, 1.0),
+    Var::boolean(
+        PANIC,
+        "panic_in_step",
+        "makes the next step panic (tests the C boundary)",
+    )
+    .input(),
+];
+
+pub static INFO: ModelInfo = ModelInfo {
+    identifier: "Lag",
+    description: "first-order lag for the kit's tests",
+    documentation: "",
+    variables: VARIABLES,
+    resources: &[],
+    default_start: 0.0,
+    default_stop: 1.0,
+    default_step: 0.1,
+};
+
+struct Eq {
+    held: Arc<Mutex<(f64, f64)>>,
+}
+
+impl OdeSystem for Eq {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let (u, tau) = *self.held.lock().unwrap();
+        dy[0] = (u - y[0]) / tau;
+    }
+}
+
+pub struct Lag {
+    held: Arc<Mutex<(f64, f64)>>,
+    int: Option<Integrator<Eq>>,
+}
+
+impl Model for Lag {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+    fn instantiate(_: &Path, _: &Values) -> Result<Self, String> {
+        Ok(Lag {
+            held: Arc::new(Mutex::new((0.0, 1.0))),
+            int: None,
+        })
+    }
+    fn initialize(&mut self, t: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
+        *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
+        let x = v.real(U) + v.real(X0);
+        let eq = Eq {
+            held: self.held.clone(),
+        };
+        let opts = IntegratorOptions::new(1e-8, vec![1e-10]);
+        self.int = Some(Integrator::new(eq, t, &[x], opts).map_err(|e| e.to_string())?);
+        v.set_real(X, x);
+        Ok(())
+    }
+    fn do_step(&mut self, _t: f64, end: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
+        assert!(!v.boolean(PANIC), "asked to panic");
+        *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
+        let int = self.int.as_mut().ok_or("not initialized")?;
+        int.advance_to(end, |_, _| {}).map_err(|e| e.to_string())?;
+        v.set_real(X, int.state()[0]);
+        Ok(())
+    }
+    fn save(&self, out: &mut Vec<f64>) {
+        if let Some(int) = &self.int {
+            int.snapshot().to_f64s(out);
+        }
+    }
+    fn restore(&mut self, data: &[f64], v: &Values) -> Result<(), String> {
+        *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
+        let snap =
+            crate::integrator::IntegratorSnapshot::from_f64s(data).map_err(|e| e.to_string())?;
+        self.int
+            .as_mut()
+            .ok_or("not initialized")?
+            .restore(&snap)
+            .map_err(|e| e.to_string())
+    }
+}

@@ -46,6 +46,7 @@ demo: fmus setup
 	$(SPOOL) demo --out out
 
 bench: fmus setup
+	$(CARGO) bench -q -p fmu-engine --bench step_alloc
 	$(PY) -m spool.bench
 
 memcheck: deps

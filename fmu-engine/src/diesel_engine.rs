@@ -113,12 +113,16 @@ pub struct DieselParams {
     /// checked against the QSK50 BSFC data (brake efficiency at 1800 rpm).
     pub friction: LinearFriction,
     /// Crankshaft inertia J of engine, flywheel and dynamometer, kg m^2.
-    /// Calibrated on the Table 2-6 experiment ramps (the dissertation's test
-    /// cell; a genset with its alternator has 80-120 kg m^2).
+    /// Default 40: calibrated on the Table 2-6 experiment ramps at 31 -> 53 %
+    /// and 53 -> 74 % jointly with the high-load governor gains (the fit is
+    /// flat in J between about 40 and 120 with re-tuned gains; 40 was kept as
+    /// the test cell's, which has far less inertia than a genset with its
+    /// alternator, 80-120 kg m^2).
     pub crank_inertia: f64,
-    /// Minimum air-fuel ratio of the smoke limit. Calibrated so that the
-    /// 20 % ramps of Table 2-6 stay clear of it (section 2.1.2) while larger,
-    /// faster steps hit it; modeling notes: 17.7-25.
+    /// Minimum air-fuel ratio of the smoke limit. Default 20: the 20 % ramps
+    /// of Table 2-6 stay clear of it (section 2.1.2; their lowest AFR is 25 on
+    /// the 53 -> 74 % ramp) while larger, faster steps hit it; modeling notes:
+    /// 17.7 hard floor, 18-25 calibrated range for a Tier 2 engine.
     pub afr_min: f64,
     /// Lower fuel limit, kg/s. Default 0 (fuel cut).
     pub fuel_min: f64,
@@ -156,7 +160,7 @@ impl Default for DieselParams {
                 power_rated: 100.0e3,
                 speed_rated: 1900.0 * RPM,
             },
-            crank_inertia: 30.0,
+            crank_inertia: 40.0,
             afr_min: 20.0,
             fuel_min: 0.0,
             derivative_filter: 50.0,
@@ -476,6 +480,15 @@ const NAMES_1: [&str; 7] = ["omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d
 const NOMINAL_2: [f64; 12] = [100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0];
 const NOMINAL_1: [f64; 7] = [100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0];
 
+/// Bounds applied to the states inside the right-hand side (never reached in
+/// operation): engine speed, rad/s; rotor speed, rad/s; pressure, Pa;
+/// temperature, K; governor integrator, kg/s.
+const W_CEIL: f64 = 1e4;
+const WTC_CEIL: f64 = 1e6;
+const P_CEIL: f64 = 1e9;
+const T_CEIL: f64 = 1e5;
+const X_CEIL: f64 = 1e3;
+
 /// Fixed-point passes of the load loop inside the right-hand side.
 const LOAD_PASSES: usize = 8;
 
@@ -654,17 +667,21 @@ impl DieselPlant {
     fn evaluate(&self, y: &[f64], inputs: &DieselInputs, dy: Option<&mut [f64]>) -> DieselOutputs {
         let l = &self.layout;
         let amb = self.params.ambient;
-        let w = y[l.omega_e];
-        let w_hp = y[l.omega_hp];
-        let p2 = y[l.p2].max(P_FLOOR);
-        let p3 = y[l.p3].max(P_FLOOR);
-        let t3 = y[l.t3].max(T_FLOOR);
-        let x_i = y[l.x_i];
-        let x_d = y[l.x_d];
+        // States are read through bounds far outside any operating point, so
+        // that no product below overflows for any finite state.
+        let w = y[l.omega_e].clamp(-W_CEIL, W_CEIL);
+        let w_hp = y[l.omega_hp].clamp(-WTC_CEIL, WTC_CEIL);
+        let p2 = y[l.p2].clamp(P_FLOOR, P_CEIL);
+        let p3 = y[l.p3].clamp(P_FLOOR, P_CEIL);
+        let t3 = y[l.t3].clamp(T_FLOOR, T_CEIL);
+        let x_i = y[l.x_i].clamp(-X_CEIL, X_CEIL);
+        let x_d = y[l.x_d].clamp(-W_CEIL, W_CEIL);
 
         // --- intake path (compressors, interstage) ---
         let (p1, t1, w_lp) = match (l.p1, l.t1, l.omega_lp) {
-            (Some(a), Some(b), Some(c)) => (y[a].max(P_FLOOR), y[b].max(T_FLOOR), y[c]),
+            (Some(a), Some(b), Some(c)) => {
+                (y[a].clamp(P_FLOOR, P_CEIL), y[b].clamp(T_FLOOR, T_CEIL), y[c].clamp(-WTC_CEIL, WTC_CEIL))
+            }
             _ => (amb.pressure, amb.temperature, 0.0),
         };
         let lpc = match &self.lp_compressor {
@@ -699,7 +716,7 @@ impl DieselPlant {
 
         // --- exhaust path (turbines, interstage) ---
         let (p4, t4) = match (l.p4, l.t4) {
-            (Some(a), Some(b)) => (y[a].max(P_FLOOR), y[b].max(T_FLOOR)),
+            (Some(a), Some(b)) => (y[a].clamp(P_FLOOR, P_CEIL), y[b].clamp(T_FLOOR, T_CEIL)),
             _ => (amb.pressure, amb.temperature),
         };
         let hp_out = if l.p4.is_some() { p4 } else { amb.pressure };

@@ -20,20 +20,33 @@ fn root() -> PathBuf {
         .to_path_buf()
 }
 
-/// One FMU crate: its cargo package, library file, resource folder, models.
+/// One FMU crate: its cargo package, library file, resource folder, models,
+/// and the folder under the repository its FMUs go to.
 struct Library {
     package: &'static str,
     lib_file: &'static str,
     resources: &'static str,
     models: fn() -> Vec<&'static ModelInfo>,
+    dist: &'static str,
 }
 
-const LIBRARIES: &[Library] = &[Library {
-    package: "fmu-engine",
-    lib_file: "libfmu_engine.so",
-    resources: "fmu-engine/resources",
-    models: fmu_engine::models,
-}];
+const LIBRARIES: &[Library] = &[
+    Library {
+        package: "fmu-engine",
+        lib_file: "libfmu_engine.so",
+        resources: "fmu-engine/resources",
+        models: fmu_engine::models,
+        dist: "dist",
+    },
+    // Not a product: the benchmarks' measure of host overhead.
+    Library {
+        package: "fmu-trivial",
+        lib_file: "libfmu_trivial.so",
+        resources: "bench/trivial-fmu/resources",
+        models: fmu_trivial::models,
+        dist: "dist/bench",
+    },
+];
 
 fn build(package: &str) -> Result<(), String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
@@ -94,9 +107,9 @@ fn package(lib: &Library, info: &ModelInfo, dist: &Path) -> Result<PathBuf, Stri
 }
 
 fn fmus() -> Result<(), String> {
-    let dist = root().join("dist");
-    fs::create_dir_all(&dist).map_err(|e| e.to_string())?;
     for lib in LIBRARIES {
+        let dist = root().join(lib.dist);
+        fs::create_dir_all(&dist).map_err(|e| e.to_string())?;
         build(lib.package)?;
         for info in (lib.models)() {
             let out = package(lib, info, &dist)?;

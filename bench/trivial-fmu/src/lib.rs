@@ -1,0 +1,64 @@
+//! `Trivial`: an FMU whose step does nothing but copy its input to its
+//! output. Benchmarks run it beside the engines to measure the host's own
+//! per-step overhead in the same run (SPEC section 7).
+
+use std::path::Path;
+
+use spool_fmi::logger::Logger;
+use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::units::DIMENSIONLESS;
+use spool_fmi::variables::{RealVar, Values, Var};
+
+const U: RealVar = RealVar(0);
+const Y: RealVar = RealVar(1);
+
+static VARIABLES: &[Var] = &[
+    Var::real(U, "u", "input, copied to y")
+        .input()
+        .unit(DIMENSIONLESS)
+        .start(0.0),
+    Var::real(Y, "y", "the input of the last step")
+        .output()
+        .unit(DIMENSIONLESS),
+];
+
+static INFO: ModelInfo = ModelInfo {
+    identifier: "Trivial",
+    description: "do-nothing FMU measuring a host's per-step overhead",
+    documentation: "<p>Copies <code>u</code> to <code>y</code> at every step; used by <code>make bench</code>.</p>",
+    variables: VARIABLES,
+    resources: &[],
+    default_start: 0.0,
+    default_stop: 1.0,
+    default_step: 0.001,
+};
+
+pub struct Trivial;
+
+impl Model for Trivial {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+    fn instantiate(_: &Path, _: &Values) -> Result<Self, String> {
+        Ok(Trivial)
+    }
+    fn initialize(&mut self, _: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
+        v.set_real(Y, v.real(U));
+        Ok(())
+    }
+    fn do_step(&mut self, _: f64, _: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
+        v.set_real(Y, v.real(U));
+        Ok(())
+    }
+    fn save(&self, _: &mut Vec<f64>) {}
+    fn restore(&mut self, _: &[f64], _: &Values) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+spool_fmi::export_fmi2!(crate::Trivial);
+
+/// The models this library carries, for packaging.
+pub fn models() -> Vec<&'static ModelInfo> {
+    vec![Trivial::info()]
+}

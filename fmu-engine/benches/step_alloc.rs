@@ -1,0 +1,88 @@
+//! Heap allocations and cost of one doStep in steady operation, counted by a
+//! global allocator wrapper, for every engine model (SPEC section 7: "no heap
+//! allocation inside doStep in steady operation"). Run by `make bench`.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use fmu_engine::simplified_diesel::{LOAD_TORQUE, SimplifiedDiesel};
+use spool_fmi::instance::{Fmi2Api, Instance};
+use spool_fmi::logger::{Logger, Status};
+use spool_fmi::model::Model;
+use spool_fmi::variables::VarType;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator unchanged; only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn measure<M: Model>(load_vr: u32, loads: (f64, f64)) -> (f64, f64) {
+    let info = M::info();
+    let guid = info.guid().expect("valid table");
+    let res = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("resources");
+    let mut i = Instance::<M>::new(info.identifier, &guid, res, Logger::silent())
+        .map_err(|(_, e)| e)
+        .expect("instantiate");
+    assert_eq!(i.set(VarType::Real, &[load_vr], &[loads.0]), Status::Ok);
+    i.setup_experiment(0.0, None);
+    i.enter_initialization_mode();
+    assert_eq!(i.exit_initialization_mode(), Status::Ok);
+    let outputs: Vec<u32> = info
+        .variables
+        .iter()
+        .filter(|v| v.ty == VarType::Real)
+        .map(|v| v.vr)
+        .collect();
+    let mut out = vec![0.0; outputs.len()];
+    let (h, warm, n) = (1e-3, 2000, 20000);
+    let mut t = 0.0;
+    let mut step = |i: &mut Instance<M>, k: usize| {
+        let load = loads.0 + (loads.1 - loads.0) * ((k as f64) * h / 20.0).min(1.0);
+        assert_eq!(i.set(VarType::Real, &[load_vr], &[load]), Status::Ok);
+        assert_eq!(i.do_step(t, h), Status::Ok);
+        assert_eq!(i.get(VarType::Real, &outputs, &mut out), Status::Ok);
+        t = (k + 1) as f64 * h;
+    };
+    for k in 0..warm {
+        step(&mut i, k);
+    }
+    let before = ALLOCS.load(Ordering::Relaxed);
+    let t0 = Instant::now();
+    for k in warm..warm + n {
+        step(&mut i, k);
+    }
+    let us = t0.elapsed().as_secs_f64() / n as f64 * 1e6;
+    let allocs = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / n as f64;
+    (allocs, us)
+}
+
+fn main() {
+    let lbft = 1.355_817_948_331_400_4;
+    println!(
+        "{:<18}{:>20}{:>22}",
+        "model", "allocations/doStep", "1 ms doStep (Rust)"
+    );
+    let (a, us) = measure::<SimplifiedDiesel>(LOAD_TORQUE.0, (700.0 * lbft, 5200.0 * lbft));
+    println!("{:<18}{:>20.3}{:>19.2} us", "SimplifiedDiesel", a, us);
+}

@@ -1,0 +1,164 @@
+"""`make bench`: the speed and memory targets of SPEC section 7, measured
+through fmpy on the packaged FMUs, one core, and printed as a table.
+
+* real-time factor: a 60 s load ramp integrated in 1 s communication steps
+  (at that step the host's overhead is negligible, so this is the model's own
+  cost); targets: engines 5000 x, driveline 500 x;
+* cost of one 1 ms doStep plus reading every output, next to the same loop on
+  ``dist/bench/Trivial.fmu`` (a do-nothing FMU of the kit) measured in the
+  same run: the host's own per-step overhead. Target: the engines' own cost
+  (their loop minus the trivial loop) below the host's overhead;
+* memory: resident set size before and after 10^6 steps of 1 ms.
+
+Heap allocations inside doStep are counted in Rust, by
+``cargo bench -p fmu-engine --bench step_alloc`` (the Makefile runs both).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+#: 1 lbf.ft in N.m
+LBFFT = 1.3558179483314004
+
+#: What each FMU is benchmarked on: input name -> (value at t=0, value at t=60 s).
+RAMPS = {
+    "SimplifiedDiesel": {"load_torque": (700 * LBFFT, 5200 * LBFFT)},
+    "DieselEngine": {"load_torque": (700 * LBFFT, 5200 * LBFFT)},
+    "GasEngine": {"load_torque": (700 * LBFFT, 3000 * LBFFT)},
+}
+TARGET_RTF = {"FracDriveline": 500.0}
+DEFAULT_TARGET_RTF = 5000.0
+
+
+class Bench:
+    """One instance of one packaged FMU, driven through fmpy's FMU2Slave."""
+
+    def __init__(self, path: Path):
+        self.md = read_model_description(str(path))
+        self.dir = extract(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.outputs = [v.valueReference for v in self.md.modelVariables
+                        if v.causality == "output" and v.type == "Real"]
+        self.name = self.md.coSimulation.modelIdentifier
+        self.ramp = RAMPS.get(self.name, {})
+
+    def start(self):
+        f = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                      modelIdentifier=self.name, instanceName="bench")
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        for name, (a, _) in self.ramp.items():
+            f.setReal([self.vr[name]], [a])
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        return f
+
+    def inputs(self, t: float):
+        vrs, vals = [], []
+        for name, (a, b) in self.ramp.items():
+            vrs.append(self.vr[name])
+            vals.append(a + (b - a) * min(t / 60.0, 1.0))
+        return vrs, vals
+
+    def realtime_factor(self) -> float:
+        """60 s ramp in 1 s steps; the best of three runs."""
+        best = float("inf")
+        for _ in range(3):
+            f = self.start()
+            t0 = time.perf_counter()
+            for k in range(60):
+                vrs, vals = self.inputs(float(k))
+                if vrs:
+                    f.setReal(vrs, vals)
+                f.doStep(float(k), 1.0)
+            best = min(best, time.perf_counter() - t0)
+            f.terminate()
+            f.freeInstance()
+        return 60.0 / best
+
+    def step_cost_us(self, n_inputs: int, n_outputs: int, steps: int = 20000) -> float:
+        """Wall time of one 1 ms step: set `n_inputs` inputs, doStep, read
+        `n_outputs` outputs (the Trivial FMU repeats its one input and output
+        so that the host does the same work as for the FMU it is compared with)."""
+        f = self.start()
+        t, h = 0.0, 1e-3
+        outputs = (self.outputs * n_outputs)[:n_outputs]
+        t0 = time.perf_counter()
+        for k in range(steps):
+            vrs, vals = self.inputs(t)
+            if self.name == "Trivial":
+                vrs, vals = [self.vr["u"]] * n_inputs, [t] * n_inputs
+            if vrs:
+                f.setReal(vrs, vals)
+            f.doStep(t, h)
+            f.getReal(outputs)
+            t = (k + 1) * h
+        dt = time.perf_counter() - t0
+        f.terminate()
+        f.freeInstance()
+        return dt / steps * 1e6
+
+    def memory_growth_kib(self, steps: int = 1_000_000) -> tuple[float, float]:
+        """Resident set size (KiB) after 10^4 and after 10^6 steps of 1 ms."""
+        f = self.start()
+        t, h = 0.0, 1e-3
+        rss = []
+        for k in range(steps):
+            f.doStep(t, h)
+            t = (k + 1) * h
+            if k + 1 in (10_000, steps):
+                rss.append(current_rss_kib())
+        f.terminate()
+        f.freeInstance()
+        return rss[0], rss[1]
+
+
+def current_rss_kib() -> float:
+    with open("/proc/self/statm") as s:
+        pages = int(s.read().split()[1])
+    return pages * resource.getpagesize() / 1024
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--dist", default=os.environ.get("SPOOL_DIST", "dist"))
+    p.add_argument("--memory-steps", type=int, default=1_000_000)
+    a = p.parse_args(argv)
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    dist = Path(a.dist)
+    trivial = Bench(dist / "bench" / "Trivial.fmu")
+    rows, ok = [], True
+    for path in sorted(dist.glob("*.fmu")):
+        b = Bench(path)
+        rtf = b.realtime_factor()
+        shape = (len(b.ramp), len(b.outputs))
+        step_us = b.step_cost_us(*shape)
+        host_us = trivial.step_cost_us(*shape)
+        own_us = max(step_us - host_us, 0.0)
+        rss0, rss1 = b.memory_growth_kib(a.memory_steps)
+        target = TARGET_RTF.get(b.name, DEFAULT_TARGET_RTF)
+        row_ok = rtf >= target and own_us < host_us and rss1 - rss0 < 1024
+        ok &= row_ok
+        rows.append((b.name, rtf, target, step_us, host_us, own_us, rss1 - rss0, row_ok))
+    print("fmpy on one core; 'host' is the same calls on the do-nothing Trivial FMU; "
+          "'own' = 1 ms step - host; RSS growth from 10^4 to "
+          f"{a.memory_steps} steps")
+    print(f"{'FMU':<18}{'RTF 60 s/1 s':>14}{'target':>8}{'1 ms step':>12}{'host':>10}"
+          f"{'own':>10}{'RSS growth':>12}  verdict")
+    for name, rtf, target, step_us, host_us, own_us, growth, row_ok in rows:
+        print(f"{name:<18}{rtf:>13.0f}x{target:>7.0f}x{step_us:>10.2f}us{host_us:>8.2f}us"
+              f"{own_us:>8.2f}us{growth:>9.0f} KiB  {'ok' if row_ok else 'MISSED'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,6 +3,9 @@
 //! to its model by the GUID in its modelDescription.xml).
 
 pub mod dead_time;
+pub mod engine_port;
+pub mod components;
+pub mod diesel_engine;
 pub mod simplified_diesel;
 
 use spool_fmi::model::{Model, ModelInfo};

@@ -14,55 +14,47 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use spool_fmi::integrator::{Integrator, IntegratorOptions, OdeSystem};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
-use spool_fmi::units::{
-    DIMENSIONLESS, KILOGRAM_METRE2, LBFFT_PER_NM, NEWTON_METRE, RAD_PER_S, RPM_PER_RAD_S, SECOND,
-    WATT,
-};
-use spool_fmi::variables::{BoolVar, RealVar, Values, Var};
+use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
+use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 use crate::dead_time::DeadTime;
+use crate::engine_port::{self as port, ShaftMode};
 
 // Value references (each variable's properties are in VARIABLES below).
 pub const SPEED_SETPOINT: RealVar = RealVar(0);
 pub const LOAD_TORQUE: RealVar = RealVar(1);
-pub const ENGINE_SPEED: RealVar = RealVar(2);
-pub const BRAKE_TORQUE: RealVar = RealVar(3);
-pub const MECHANICAL_POWER: RealVar = RealVar(4);
-pub const GOVERNOR_OUTPUT: RealVar = RealVar(5);
-pub const SHAFT_INERTIA: RealVar = RealVar(6);
-pub const MAX_TORQUE: RealVar = RealVar(7);
-pub const DROOP: RealVar = RealVar(8);
-pub const GOVERNOR_GAIN: RealVar = RealVar(9);
-pub const T1: RealVar = RealVar(10);
-pub const T2: RealVar = RealVar(11);
-pub const T3: RealVar = RealVar(12);
-pub const T4: RealVar = RealVar(13);
-pub const T5: RealVar = RealVar(14);
-pub const T6: RealVar = RealVar(15);
-pub const DEAD_TIME: RealVar = RealVar(16);
-pub const TORQUE_LIMIT_MAX: RealVar = RealVar(17);
-pub const TORQUE_LIMIT_MIN: RealVar = RealVar(18);
-pub const STALL_SPEED: RealVar = RealVar(19);
+pub const SHAFT_SPEED: RealVar = RealVar(2);
+pub const ENGINE_SPEED: RealVar = RealVar(3);
+pub const BRAKE_TORQUE: RealVar = RealVar(4);
+pub const MECHANICAL_POWER: RealVar = RealVar(5);
+pub const GOVERNOR_OUTPUT: RealVar = RealVar(6);
+pub const SHAFT_INERTIA: RealVar = RealVar(7);
+pub const MAX_TORQUE: RealVar = RealVar(8);
+pub const DROOP: RealVar = RealVar(9);
+pub const GOVERNOR_GAIN: RealVar = RealVar(10);
+pub const T1: RealVar = RealVar(11);
+pub const T2: RealVar = RealVar(12);
+pub const T3: RealVar = RealVar(13);
+pub const T4: RealVar = RealVar(14);
+pub const T5: RealVar = RealVar(15);
+pub const T6: RealVar = RealVar(16);
+pub const DEAD_TIME: RealVar = RealVar(17);
+pub const TORQUE_LIMIT_MAX: RealVar = RealVar(18);
+pub const TORQUE_LIMIT_MIN: RealVar = RealVar(19);
+pub const STALL_SPEED: RealVar = RealVar(20);
+pub const SHAFT_MODE: IntVar = IntVar(0);
 pub const STALLED: BoolVar = BoolVar(0);
 
-/// 1800 rpm, the commanded speed of the dissertation's tests.
-const RPM_1800: f64 = 1800.0 / RPM_PER_RAD_S;
-
 static VARIABLES: &[Var] = &[
-    Var::real(SPEED_SETPOINT, "speed_setpoint", "commanded engine speed")
-        .input().unit(RAD_PER_S).display("rpm").start(RPM_1800).range(1.0, 400.0),
-    Var::real(LOAD_TORQUE, "load_torque", "torque the driven machine applies to the crankshaft; positive opposes rotation")
-        .input().unit(NEWTON_METRE).display("lbf.ft").start(0.0).range(-1e6, 1e6),
-    Var::real(ENGINE_SPEED, "engine_speed", "crankshaft speed")
-        .output().unit(RAD_PER_S).display("rpm"),
-    Var::real(BRAKE_TORQUE, "brake_torque", "engine torque on the crankshaft (governor output after the dead time, times max_torque)")
-        .output().unit(NEWTON_METRE).display("lbf.ft"),
-    Var::real(MECHANICAL_POWER, "mechanical_power", "brake torque times speed")
-        .output().unit(WATT).display("kW"),
+    port::speed_setpoint(SPEED_SETPOINT),
+    port::load_torque(LOAD_TORQUE),
+    port::shaft_speed(SHAFT_SPEED),
+    port::engine_speed(ENGINE_SPEED),
+    port::brake_torque(BRAKE_TORQUE, "engine torque on the crankshaft: governor output after the dead time, times max_torque"),
+    port::mechanical_power(MECHANICAL_POWER),
     Var::real(GOVERNOR_OUTPUT, "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
         .output().unit(DIMENSIONLESS),
-    Var::real(SHAFT_INERTIA, "shaft_inertia", "rotating inertia on the crankshaft; 60 kg.m2 calibrated on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2")
-        .tunable().unit(KILOGRAM_METRE2).start(60.0).range(0.01, 1e5),
+    port::shaft_inertia(SHAFT_INERTIA, 60.0, "rotating inertia on the crankshaft (shaft_mode 0); 60 kg.m2 calibrated on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
     Var::real(MAX_TORQUE, "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
         .tunable().unit(NEWTON_METRE).display("lbf.ft").start(7000.0 / LBFFT_PER_NM).range(1.0, 1e6),
     Var::real(DROOP, "droop", "speed droop (per-unit speed per per-unit torque); 0 is isochronous as in the tests")
@@ -87,10 +79,9 @@ static VARIABLES: &[Var] = &[
         .tunable().unit(DIMENSIONLESS).start(1.1).range(0.0, 3.0),
     Var::real(TORQUE_LIMIT_MIN, "torque_limit_min", "lower limit of the actuator integrator, per unit of max_torque")
         .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0),
-    Var::real(STALL_SPEED, "stall_speed", "below this speed the engine is taken to have stalled: fuel is cut and stalled latches (600 rpm, a diesel's idle)")
-        .tunable().unit(RAD_PER_S).display("rpm").start(600.0 / RPM_PER_RAD_S).range(0.0, 400.0),
-    Var::boolean(STALLED, "stalled", "the engine has stalled (speed fell below stall_speed); latches")
-        .output(),
+    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
+    port::shaft_mode(SHAFT_MODE),
+    port::stalled(STALLED),
 ];
 
 static INFO: ModelInfo = ModelInfo {
@@ -103,7 +94,8 @@ The per-unit speed error e = (speed_setpoint - engine_speed)/speed_setpoint - dr
 J d(omega)/dt = brake_torque - load_torque.</p>\n<p>The dead time is exact on any step sequence: the actuator output's history is kept on a \
 grid of TD/64 and the solver never steps further than TD.</p>\n<p>Calibration: the time constants are SimPowerSystems' defaults; K = 4.45 and \
 J = 60 kg.m2 reproduce the simplified-model columns of Table 2-3 (20 % torque ramps at 833 lbf.ft/s, 1800 rpm) within 0.5 points of speed \
-deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) cuts the torque; the shaft then coasts under the load and stops at zero speed.</p>",
+deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) cuts the torque; the shaft then coasts under the load and stops at zero speed.</p>\n\
+<p>shaft_mode 1 (grid port): the shaft speed state goes away; shaft_speed drives the governor and brake_torque is the output the machine model takes.</p>",
     variables: VARIABLES,
     resources: &[],
     default_start: 0.0,
@@ -124,7 +116,19 @@ struct Held {
     limit_max: f64,
     limit_min: f64,
     stall_speed: f64,
+    shaft_speed: f64,
+    mode: ShaftMode,
     stalled: bool,
+}
+
+impl Held {
+    /// The crankshaft speed: the state, or the machine model's in shaft_mode 1.
+    fn speed(&self, y: &[f64]) -> f64 {
+        match self.mode {
+            ShaftMode::Integrated => y[X_SPEED],
+            ShaftMode::SpeedDriven => self.shaft_speed,
+        }
+    }
 }
 
 impl Held {
@@ -140,6 +144,8 @@ impl Held {
             limit_max: v.real(TORQUE_LIMIT_MAX),
             limit_min: v.real(TORQUE_LIMIT_MIN),
             stall_speed: v.real(STALL_SPEED),
+            shaft_speed: v.real(SHAFT_SPEED),
+            mode: ShaftMode::from_values(v, SHAFT_MODE),
             stalled,
         }
     }
@@ -153,13 +159,14 @@ struct Shared {
 }
 
 // States: control box (x1, x2), actuator lead-lag (x3, x4), actuator
-// integrator (per-unit torque), shaft speed.
+// integrator (per-unit torque), and in shaft_mode 0 the shaft speed.
 const X_TORQUE: usize = 4;
 const X_SPEED: usize = 5;
-const N: usize = 6;
+const GOVERNOR_STATES: usize = 5;
 
 struct Plant {
     shared: Arc<Mutex<Shared>>,
+    dim: usize,
 }
 
 fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
@@ -169,7 +176,7 @@ fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
 
 impl OdeSystem for Plant {
     fn dim(&self) -> usize {
-        N
+        self.dim
     }
 
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
@@ -177,7 +184,7 @@ impl OdeSystem for Plant {
         let h = &s.held;
         let [t1, t2, t3, t4, t5, t6] = h.t;
         let torque_pu = y[X_TORQUE].clamp(h.limit_min, h.limit_max);
-        let e = (h.speed_setpoint - y[X_SPEED]) / h.speed_setpoint - h.droop * torque_pu;
+        let e = (h.speed_setpoint - h.speed(y)) / h.speed_setpoint - h.droop * torque_pu;
         let u1 = y[0] + t3 * y[1];
         let u2 = y[2] + t4 * y[3];
         dy[0] = y[1];
@@ -198,13 +205,10 @@ impl OdeSystem for Plant {
         } else {
             s.delay.output(t, torque_pu) * h.max_torque
         };
-        let dw = (engine - h.load_torque) / h.inertia;
-        // A stopped engine is not driven backwards by its load.
-        dy[X_SPEED] = if y[X_SPEED] <= 0.0 && dw < 0.0 {
-            0.0
-        } else {
-            dw
-        };
+        if h.mode == ShaftMode::Integrated {
+            dy[X_SPEED] =
+                port::crankshaft_acceleration(y[X_SPEED], engine, h.load_torque, h.inertia);
+        }
     }
 }
 
@@ -213,12 +217,14 @@ pub struct SimplifiedDiesel {
     integrator: Option<Integrator<Plant>>,
 }
 
-fn options(dead_time: f64) -> IntegratorOptions {
+fn options(dead_time: f64, dim: usize) -> IntegratorOptions {
+    // Filter states are per unit of speed error (small), the torque state
+    // per unit, the speed in rad/s.
+    let mut atol = vec![1e-9, 1e-7, 1e-9, 1e-7, 1e-7, 1e-6];
+    atol.truncate(dim);
     IntegratorOptions {
         rtol: 1e-6,
-        // Filter states are per unit of speed error (small), the torque state
-        // per unit, the speed in rad/s.
-        atol: vec![1e-9, 1e-7, 1e-9, 1e-7, 1e-7, 1e-6],
+        atol,
         max_internal_step: (dead_time > 0.0).then_some(dead_time),
         max_steps_per_advance: 1_000_000,
     }
@@ -236,7 +242,7 @@ impl SimplifiedDiesel {
         } else {
             s.delay.output(t, torque_pu) * h.max_torque
         };
-        let speed = y[X_SPEED].max(0.0);
+        let speed = h.speed(y).max(0.0);
         values.set_real(ENGINE_SPEED, speed);
         values.set_real(BRAKE_TORQUE, brake);
         values.set_real(MECHANICAL_POWER, brake * speed);
@@ -274,7 +280,10 @@ impl Model for SimplifiedDiesel {
                 held.limit_max * held.max_torque
             ));
         }
-        let speed = held.speed_setpoint * (1.0 - held.droop * load_pu);
+        let speed = match held.mode {
+            ShaftMode::Integrated => held.speed_setpoint * (1.0 - held.droop * load_pu),
+            ShaftMode::SpeedDriven => held.shaft_speed,
+        };
         if speed <= held.stall_speed {
             return Err(format!(
                 "no steady operating point: the steady speed {:.1} rad/s ({:.0} rpm) is at or below stall_speed {:.1} rad/s",
@@ -283,9 +292,12 @@ impl Model for SimplifiedDiesel {
                 held.stall_speed
             ));
         }
-        let mut y0 = [0.0; N];
+        let dim = GOVERNOR_STATES + held.mode.states();
+        let mut y0 = vec![0.0; dim];
         y0[X_TORQUE] = load_pu;
-        y0[X_SPEED] = speed;
+        if held.mode == ShaftMode::Integrated {
+            y0[X_SPEED] = speed;
+        }
         let dead_time = values.real(DEAD_TIME);
         {
             let mut s = lock(&self.shared);
@@ -294,9 +306,12 @@ impl Model for SimplifiedDiesel {
         }
         let plant = Plant {
             shared: self.shared.clone(),
+            dim,
         };
-        self.integrator =
-            Some(Integrator::new(plant, time, &y0, options(dead_time)).map_err(|e| e.to_string())?);
+        self.integrator = Some(
+            Integrator::new(plant, time, &y0, options(dead_time, dim))
+                .map_err(|e| e.to_string())?,
+        );
         self.write_outputs(time, values);
         log.event(&format!(
             "steady start at {:.1} rpm, {:.1} N.m",
@@ -327,7 +342,7 @@ impl Model for SimplifiedDiesel {
             let mut s = lock(shared);
             let pu = y[X_TORQUE].clamp(s.held.limit_min, s.held.limit_max);
             s.delay.push(t, pu);
-            if y[X_SPEED] < s.held.stall_speed {
+            if s.held.speed(y) < s.held.stall_speed {
                 s.held.stalled = true;
             }
         })
@@ -375,14 +390,16 @@ impl Model for SimplifiedDiesel {
             match self.integrator.as_mut() {
                 Some(int) => int.restore(&snap).map_err(|e| e.to_string())?,
                 None => {
-                    let y0 = [0.0; N];
+                    let dim = GOVERNOR_STATES + ShaftMode::from_values(values, SHAFT_MODE).states();
+                    let y0 = vec![0.0; dim];
                     let mut int = Integrator::new(
                         Plant {
                             shared: self.shared.clone(),
+                            dim,
                         },
                         0.0,
                         &y0,
-                        options(values.real(DEAD_TIME)),
+                        options(values.real(DEAD_TIME), dim),
                     )
                     .map_err(|e| e.to_string())?;
                     int.restore(&snap).map_err(|e| e.to_string())?;

@@ -16,6 +16,9 @@ impl Default for Ambient {
     /// ISO 3046 / SAE J1349 standard reference conditions: 100 kPa, 298 K
     /// (the reference the QSK50 data sheets are quoted at).
     fn default() -> Self {
-        Ambient { pressure: 100_000.0, temperature: 298.0 }
+        Ambient {
+            pressure: 100_000.0,
+            temperature: 298.0,
+        }
     }
 }

@@ -23,22 +23,37 @@ impl SpeedLoadMap {
     /// `speed.values`, `load.values`, `values.unit` (checked against
     /// `value_units`), `values.data` with rows along load. Values must lie in
     /// [lo, hi].
-    pub fn from_json(name: &str, text: &str, value_units: &[&str], lo: f64, hi: f64) -> Result<Self, MapError> {
+    pub fn from_json(
+        name: &str,
+        text: &str,
+        value_units: &[&str],
+        lo: f64,
+        hi: f64,
+    ) -> Result<Self, MapError> {
         let v = json::parse(name, text)?;
         json::expect_kind(name, &v, &["speed_load_map"])?;
         let su = json::string(name, &v, "speed.unit")?;
         let f = json::unit_factor(name, "speed.unit", &su, json::SPEED_UNITS)?;
-        let speed: Vec<f64> = json::vector(name, &v, "speed.values")?.iter().map(|s| s * f).collect();
+        let speed: Vec<f64> = json::vector(name, &v, "speed.values")?
+            .iter()
+            .map(|s| s * f)
+            .collect();
         let load = json::vector(name, &v, "load.values")?;
         let vu = json::string(name, &v, "values.unit")?;
         if !value_units.contains(&vu.as_str()) {
-            return Err(MapError::new(name, "values.unit", format!("is `{vu}`, expected one of {value_units:?}")));
+            return Err(MapError::new(
+                name,
+                "values.unit",
+                format!("is `{vu}`, expected one of {value_units:?}"),
+            ));
         }
         let data = json::matrix(name, &v, "values.data")?;
         for (i, r) in data.iter().enumerate() {
             json::check_range(name, &format!("values.data[{i}]"), r, lo, hi)?;
         }
-        Ok(SpeedLoadMap { table: json::table2(name, "values.data", load, speed, data)? })
+        Ok(SpeedLoadMap {
+            table: json::table2(name, "values.data", load, speed, data)?,
+        })
     }
 
     /// Value at engine speed `omega` (rad/s) and load `load` (clamped).
@@ -74,12 +89,20 @@ impl SpeedCurve {
         json::expect_kind(name, &v, &["curve"])?;
         let su = json::string(name, &v, "speed.unit")?;
         let f = json::unit_factor(name, "speed.unit", &su, json::SPEED_UNITS)?;
-        let speed: Vec<f64> = json::vector(name, &v, "speed.values")?.iter().map(|s| s * f).collect();
+        let speed: Vec<f64> = json::vector(name, &v, "speed.values")?
+            .iter()
+            .map(|s| s * f)
+            .collect();
         let vu = json::string(name, &v, "values.unit")?;
         let g = json::unit_factor(name, "values.unit", &vu, value_units)?;
-        let data: Vec<f64> = json::vector(name, &v, "values.data")?.iter().map(|x| x * g).collect();
+        let data: Vec<f64> = json::vector(name, &v, "values.data")?
+            .iter()
+            .map(|x| x * g)
+            .collect();
         json::check_range(name, "values.data", &data, lo, hi)?;
-        Ok(SpeedCurve { table: json::table1(name, "values.data", speed, data)? })
+        Ok(SpeedCurve {
+            table: json::table1(name, "values.data", speed, data)?,
+        })
     }
 
     /// Value at engine speed `omega`, rad/s (clamped to the curve's range).
@@ -140,7 +163,9 @@ impl CombustorExhaust {
     /// Exhaust temperature at speed and load, K (Table 8-7, eq. 75).
     #[inline]
     pub fn exhaust_temperature(&self, omega: f64, load: f64) -> f64 {
-        self.exhaust_temperature.eval(omega.abs(), load).max(T_FLOOR)
+        self.exhaust_temperature
+            .eval(omega.abs(), load)
+            .max(T_FLOOR)
     }
 
     /// Indicated torque tau_S = eta_th m_f LHV / omega (eq. 26), N.m; the

@@ -50,7 +50,11 @@ impl CompressorMap {
         let pidx = json::vector(name, &v, "p_idx.values")?;
         let c0 = json::vector(name, &v, "c0.values")?;
         if pidx.first() != Some(&0.0) || pidx.last() != Some(&1.0) {
-            return Err(MapError::new(name, "p_idx.values", "must run from 0 to 1 (PR = 1 to surge)"));
+            return Err(MapError::new(
+                name,
+                "p_idx.values",
+                "must run from 0 to 1 (PR = 1 to surge)",
+            ));
         }
         let phi = json::matrix(name, &v, "flow_coefficient.values")?;
         for (i, r) in phi.iter().enumerate() {
@@ -60,9 +64,19 @@ impl CompressorMap {
         for (i, r) in eta.iter().enumerate() {
             json::check_range(name, &format!("efficiency.values[{i}]"), r, 0.01, 1.0)?;
         }
-        let flow = json::table2(name, "flow_coefficient.values", pidx.clone(), c0.clone(), phi)?;
+        let flow = json::table2(
+            name,
+            "flow_coefficient.values",
+            pidx.clone(),
+            c0.clone(),
+            phi,
+        )?;
         let efficiency = json::table2(name, "efficiency.values", pidx, c0, eta)?;
-        Ok(CompressorMap { surge, flow, efficiency })
+        Ok(CompressorMap {
+            surge,
+            flow,
+            efficiency,
+        })
     }
 }
 
@@ -127,7 +141,11 @@ impl Compressor {
         let eta = self.map.efficiency.eval(p_idx, c0).max(0.01);
         let per_unit = phi * self.diameter * self.diameter * p_in / (self.gas.r * t_in).sqrt(); // eq. 11/66
         let mass_flow = self.parallel * per_unit;
-        let rise = if pr > 1.0 { pr.powf(self.gas.kappa()) - 1.0 } else { 0.0 };
+        let rise = if pr > 1.0 {
+            pr.powf(self.gas.kappa()) - 1.0
+        } else {
+            0.0
+        };
         let outlet_temperature = t_in * (1.0 + rise / eta); // eq. 12/69
         let power = per_unit * self.gas.cp * t_in * rise / eta;
         let torque = power / w.max(OMEGA_MIN); // eq. 13/68

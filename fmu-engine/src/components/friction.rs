@@ -31,19 +31,27 @@ impl LinearFriction {
         let ti = self.power_idle / self.speed_idle;
         let tr = self.power_rated / self.speed_rated;
         let w = omega.abs();
-        let t = (ti + (tr - ti) * (w - self.speed_idle) / (self.speed_rated - self.speed_idle)).max(0.0);
+        let t = (ti + (tr - ti) * (w - self.speed_idle) / (self.speed_rated - self.speed_idle))
+            .max(0.0);
         t * (omega / FRICTION_SMOOTHING).tanh()
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        let ok = [self.power_idle, self.speed_idle, self.power_rated, self.speed_rated]
-            .iter()
-            .all(|v| v.is_finite() && *v > 0.0)
+        let ok = [
+            self.power_idle,
+            self.speed_idle,
+            self.power_rated,
+            self.speed_rated,
+        ]
+        .iter()
+        .all(|v| v.is_finite() && *v > 0.0)
             && self.speed_rated > self.speed_idle;
         if ok {
             Ok(())
         } else {
-            Err(format!("friction powers and speeds must be positive with rated speed above idle: {self:?}"))
+            Err(format!(
+                "friction powers and speeds must be positive with rated speed above idle: {self:?}"
+            ))
         }
     }
 }

@@ -18,9 +18,15 @@ pub struct GasProperties {
 
 impl GasProperties {
     /// Air: R = 287, c_p = 1011 J/(kg K) (gamma = 1.396).
-    pub const AIR: GasProperties = GasProperties { r: 287.0, cp: 1011.0 };
+    pub const AIR: GasProperties = GasProperties {
+        r: 287.0,
+        cp: 1011.0,
+    };
     /// Diesel exhaust: R = 286, c_p = 1332 J/(kg K) (gamma = 1.273).
-    pub const EXHAUST: GasProperties = GasProperties { r: 286.0, cp: 1332.0 };
+    pub const EXHAUST: GasProperties = GasProperties {
+        r: 286.0,
+        cp: 1332.0,
+    };
 
     /// Specific heat at constant volume c_v = c_p - R, J/(kg K).
     pub fn cv(&self) -> f64 {

@@ -63,7 +63,11 @@ impl GainSchedule {
 
     /// Gains at load `load` (clamped to the schedule's range).
     pub fn gains(&self, load: f64) -> GovernorGains {
-        GovernorGains { kp: self.kp.eval(load), ki: self.ki.eval(load), kd: self.kd.eval(load) }
+        GovernorGains {
+            kp: self.kp.eval(load),
+            ki: self.ki.eval(load),
+            kd: self.kd.eval(load),
+        }
     }
 }
 
@@ -112,7 +116,12 @@ impl Governor {
     pub fn limits(&self, air_flow: f64, max_fueling: f64) -> FuelLimits {
         let smoke = air_flow.max(0.0) / self.afr_min;
         let upper = smoke.min(max_fueling).max(self.fuel_min);
-        FuelLimits { smoke, max_fueling, upper, lower: self.fuel_min }
+        FuelLimits {
+            smoke,
+            max_fueling,
+            upper,
+            lower: self.fuel_min,
+        }
     }
 
     /// Derivative of the measured speed from the filter state, rad/s^2.
@@ -132,7 +141,8 @@ impl Governor {
         filter_state: f64,
         limits: &FuelLimits,
     ) -> GovernorOutput {
-        let demand = gains.kp * error + integrator - gains.kd * self.speed_derivative(speed, filter_state);
+        let demand =
+            gains.kp * error + integrator - gains.kd * self.speed_derivative(speed, filter_state);
         let saturated_high = demand >= limits.upper;
         let saturated_low = !saturated_high && demand <= limits.lower;
         let fuel = demand.clamp(limits.lower, limits.upper);
@@ -141,7 +151,9 @@ impl Governor {
             fuel,
             saturated_high,
             saturated_low,
-            smoke_limited: saturated_high && limits.smoke <= limits.max_fueling && limits.smoke > limits.lower,
+            smoke_limited: saturated_high
+                && limits.smoke <= limits.max_fueling
+                && limits.smoke > limits.lower,
         }
     }
 
@@ -149,7 +161,11 @@ impl Governor {
     #[inline]
     pub fn integrator_rate(&self, gains: &GovernorGains, error: f64, out: &GovernorOutput) -> f64 {
         let rate = gains.ki * error;
-        if (out.saturated_high && rate > 0.0) || (out.saturated_low && rate < 0.0) { 0.0 } else { rate }
+        if (out.saturated_high && rate > 0.0) || (out.saturated_low && rate < 0.0) {
+            0.0
+        } else {
+            rate
+        }
     }
 
     /// Derivative-filter state rate, rad/s^2.
@@ -160,13 +176,22 @@ impl Governor {
 
     pub fn validate(&self) -> Result<(), String> {
         if !(self.afr_min.is_finite() && self.afr_min > 1.0) {
-            return Err(format!("afr_min = {} must be a finite number above 1", self.afr_min));
+            return Err(format!(
+                "afr_min = {} must be a finite number above 1",
+                self.afr_min
+            ));
         }
         if !(self.fuel_min.is_finite() && self.fuel_min >= 0.0) {
-            return Err(format!("fuel_min = {} must be finite and >= 0", self.fuel_min));
+            return Err(format!(
+                "fuel_min = {} must be finite and >= 0",
+                self.fuel_min
+            ));
         }
         if !(self.derivative_filter.is_finite() && self.derivative_filter > 0.0) {
-            return Err(format!("derivative_filter = {} must be finite and > 0", self.derivative_filter));
+            return Err(format!(
+                "derivative_filter = {} must be finite and > 0",
+                self.derivative_filter
+            ));
         }
         Ok(())
     }

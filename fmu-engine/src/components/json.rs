@@ -7,7 +7,8 @@ use serde_json::Value;
 
 /// Parse the text of a map file.
 pub fn parse(file: &str, text: &str) -> Result<Value, MapError> {
-    serde_json::from_str(text).map_err(|e| MapError::new(file, "(document)", format!("not valid JSON: {e}")))
+    serde_json::from_str(text)
+        .map_err(|e| MapError::new(file, "(document)", format!("not valid JSON: {e}")))
 }
 
 /// Follow a dotted path (`surge_line.c0.values`).
@@ -31,9 +32,15 @@ pub fn string(file: &str, root: &Value, path: &str) -> Result<String, MapError> 
 /// Check a `kind` field if the document has one.
 pub fn expect_kind(file: &str, root: &Value, kinds: &[&str]) -> Result<(), MapError> {
     if let Some(k) = root.get("kind") {
-        let k = k.as_str().ok_or_else(|| MapError::new(file, "kind", "must be a string"))?;
+        let k = k
+            .as_str()
+            .ok_or_else(|| MapError::new(file, "kind", "must be a string"))?;
         if !kinds.contains(&k) {
-            return Err(MapError::new(file, "kind", format!("is `{k}`, expected one of {kinds:?}")));
+            return Err(MapError::new(
+                file,
+                "kind",
+                format!("is `{k}`, expected one of {kinds:?}"),
+            ));
         }
     }
     Ok(())
@@ -46,9 +53,9 @@ pub fn vector(file: &str, root: &Value, path: &str) -> Result<Vec<f64>, MapError
     arr.iter()
         .enumerate()
         .map(|(i, v)| {
-            v.as_f64()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| MapError::new(file, path, format!("element {i} is not a finite number")))
+            v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
+                MapError::new(file, path, format!("element {i} is not a finite number"))
+            })
         })
         .collect()
 }
@@ -67,7 +74,11 @@ pub fn matrix(file: &str, root: &Value, path: &str) -> Result<Vec<Vec<f64>>, Map
                 .enumerate()
                 .map(|(j, v)| {
                     v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
-                        MapError::new(file, path, format!("element [{i}][{j}] is not a finite number"))
+                        MapError::new(
+                            file,
+                            path,
+                            format!("element [{i}][{j}] is not a finite number"),
+                        )
                     })
                 })
                 .collect()
@@ -76,11 +87,20 @@ pub fn matrix(file: &str, root: &Value, path: &str) -> Result<Vec<Vec<f64>>, Map
 }
 
 /// Multiplier from a unit string to SI, for the units map files may use.
-pub fn unit_factor(file: &str, path: &str, unit: &str, allowed: &[(&str, f64)]) -> Result<f64, MapError> {
-    allowed.iter().find(|(u, _)| *u == unit).map(|(_, f)| *f).ok_or_else(|| {
-        let names: Vec<&str> = allowed.iter().map(|(u, _)| *u).collect();
-        MapError::new(file, path, format!("unit `{unit}` is not one of {names:?}"))
-    })
+pub fn unit_factor(
+    file: &str,
+    path: &str,
+    unit: &str,
+    allowed: &[(&str, f64)],
+) -> Result<f64, MapError> {
+    allowed
+        .iter()
+        .find(|(u, _)| *u == unit)
+        .map(|(_, f)| *f)
+        .ok_or_else(|| {
+            let names: Vec<&str> = allowed.iter().map(|(u, _)| *u).collect();
+            MapError::new(file, path, format!("unit `{unit}` is not one of {names:?}"))
+        })
 }
 
 /// Speed units accepted in map files (to rad/s).
@@ -92,14 +112,28 @@ pub fn table1(file: &str, path: &str, x: Vec<f64>, y: Vec<f64>) -> Result<Table1
     Table1D::new(x, y).map_err(|e| MapError::new(file, path, e))
 }
 
-pub fn table2(file: &str, path: &str, x: Vec<f64>, y: Vec<f64>, z: Vec<Vec<f64>>) -> Result<Table2D, MapError> {
+pub fn table2(
+    file: &str,
+    path: &str,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<Vec<f64>>,
+) -> Result<Table2D, MapError> {
     Table2D::new(x, y, z).map_err(|e| MapError::new(file, path, e))
 }
 
 /// Check every value lies in [lo, hi].
 pub fn check_range(file: &str, path: &str, v: &[f64], lo: f64, hi: f64) -> Result<(), MapError> {
-    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !(**x >= lo && **x <= hi)) {
-        return Err(MapError::new(file, path, format!("element {i} = {x} is outside [{lo}, {hi}]")));
+    if let Some((i, x)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !(**x >= lo && **x <= hi))
+    {
+        return Err(MapError::new(
+            file,
+            path,
+            format!("element {i} = {x} is outside [{lo}, {hi}]"),
+        ));
     }
     Ok(())
 }

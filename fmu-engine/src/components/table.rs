@@ -23,13 +23,21 @@ pub struct MapError {
 
 impl MapError {
     pub fn new(file: &str, field: &str, message: impl Into<String>) -> Self {
-        MapError { file: file.to_string(), field: field.to_string(), message: message.into() }
+        MapError {
+            file: file.to_string(),
+            field: field.to_string(),
+            message: message.into(),
+        }
     }
 }
 
 impl fmt::Display for MapError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "map {}: field `{}`: {}", self.file, self.field, self.message)
+        write!(
+            f,
+            "map {}: field `{}`: {}",
+            self.file, self.field, self.message
+        )
     }
 }
 
@@ -46,7 +54,10 @@ impl Axis {
     /// least two points.
     pub fn new(points: Vec<f64>) -> Result<Self, String> {
         if points.len() < 2 {
-            return Err(format!("needs at least 2 breakpoints, has {}", points.len()));
+            return Err(format!(
+                "needs at least 2 breakpoints, has {}",
+                points.len()
+            ));
         }
         for (i, p) in points.iter().enumerate() {
             if !p.is_finite() {
@@ -93,7 +104,7 @@ impl Axis {
     pub fn locate(&self, x: f64) -> (usize, f64) {
         let p = &self.points;
         let n = p.len();
-        if !(x > p[0]) {
+        if x.is_nan() || x <= p[0] {
             return (0, 0.0);
         }
         if x >= p[n - 1] {
@@ -118,7 +129,11 @@ impl Table1D {
     pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<Self, String> {
         let x = Axis::new(x).map_err(|e| format!("axis: {e}"))?;
         if y.len() != x.len() {
-            return Err(format!("has {} values for {} breakpoints", y.len(), x.len()));
+            return Err(format!(
+                "has {} values for {} breakpoints",
+                y.len(),
+                x.len()
+            ));
         }
         if let Some(i) = y.iter().position(|v| !v.is_finite()) {
             return Err(format!("value {i} is not a finite number"));
@@ -164,7 +179,11 @@ impl Table2D {
         let x = Axis::new(x).map_err(|e| format!("row axis: {e}"))?;
         let y = Axis::new(y).map_err(|e| format!("column axis: {e}"))?;
         if rows.len() != x.len() {
-            return Err(format!("has {} rows for {} row breakpoints", rows.len(), x.len()));
+            return Err(format!(
+                "has {} rows for {} row breakpoints",
+                rows.len(),
+                x.len()
+            ));
         }
         let mut z = Vec::with_capacity(x.len() * y.len());
         for (i, r) in rows.iter().enumerate() {
@@ -255,7 +274,12 @@ mod tests {
         assert_eq!(t.eval(5.0, 5.0), 12.0);
         assert!(Table2D::new(vec![0.0, 1.0], vec![0.0, 1.0], vec![vec![0.0, 1.0]]).is_err());
         assert!(
-            Table2D::new(vec![0.0, 1.0], vec![0.0, 1.0], vec![vec![0.0, 1.0], vec![0.0]]).is_err()
+            Table2D::new(
+                vec![0.0, 1.0],
+                vec![0.0, 1.0],
+                vec![vec![0.0, 1.0], vec![0.0]]
+            )
+            .is_err()
         );
     }
 }

@@ -35,7 +35,11 @@ impl TurbineMap {
         json::expect_kind(name, &v, &["turbine_map"])?;
         let er = json::vector(name, &v, "expansion_ratio.values")?;
         if er.first().is_some_and(|&e| e < 1.0) {
-            return Err(MapError::new(name, "expansion_ratio.values", "must start at 1 or above"));
+            return Err(MapError::new(
+                name,
+                "expansion_ratio.values",
+                "must start at 1 or above",
+            ));
         }
         let c0 = json::vector(name, &v, "c0.values")?;
         let phi = json::matrix(name, &v, "flow_coefficient.values")?;

@@ -36,7 +36,9 @@
 //! negative included); latching `stalled` below a stall speed is the caller's.
 
 use crate::components::ambient::Ambient;
-use crate::components::combustion::{CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction};
+use crate::components::combustion::{
+    CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction,
+};
 use crate::components::compressor::{Compressor, CompressorFlow, CompressorMap};
 use crate::components::crankshaft::Crankshaft;
 use crate::components::friction::LinearFriction;
@@ -99,14 +101,20 @@ pub struct DieselParams {
     /// Turbine interstage plenum volume V_4, m^3. Default 0.0375 (0.75 V_d).
     pub volume_turbine_interstage: f64,
     /// High-pressure stage (two stages). Defaults: two turbochargers in
-    /// parallel (QSK50: two per stage), wheels sized to the generic maps with
-    /// equations 56-65 at rated power (see `DieselParams::default`), rotor
-    /// inertia 4.5e-4 kg m^2 (modeling notes: 3-6e-4).
+    /// parallel per stage (QSK50 two-stage layout); compressor wheels 108 mm
+    /// (HP) and 144 mm (LP) from eq. 59 by hand at the rated air flow
+    /// (about 2.8 kg/s, phi_req about 0.2, equal stage pressure ratios);
+    /// turbine wheels 160 mm (HP) and 200 mm (LP) picked so the rotors
+    /// balance at a rated boost near 3.8 bar (not the full eq. 61-65 solve;
+    /// the HP stage then runs at efficiencies 0.55-0.65, below the maps'
+    /// best). Rotor inertia 4.5e-4 kg m^2 (modeling notes: 3-6e-4).
     pub hp: TurboStageParams,
     /// Low-pressure stage (two stages); inertia 1.0e-3 kg m^2 (modeling
     /// notes: 0.6-1.5e-3).
     pub lp: TurboStageParams,
-    /// The only stage when `turbo_stages` = 1 (permutation 1).
+    /// The only stage when `turbo_stages` = 1 (permutation 1): two
+    /// turbochargers, 130 mm compressor and 160 mm turbine wheels (hand
+    /// estimate, not calibrated), inertia 6e-4 kg m^2.
     pub single: TurboStageParams,
     /// Linear friction. Default 20 kW at 600 rpm (FMEP 0.8 bar) and 100 kW at
     /// 1900 rpm (FMEP 1.25 bar on 50.3 L; large diesels 1-1.5 bar at rated);
@@ -151,9 +159,24 @@ impl Default for DieselParams {
             volume_intake: 0.10,
             volume_exhaust: 0.075,
             volume_turbine_interstage: 0.0375,
-            hp: TurboStageParams { compressor_diameter: 0.108, turbine_diameter: 0.16, parallel: 2.0, inertia: 4.5e-4 },
-            lp: TurboStageParams { compressor_diameter: 0.144, turbine_diameter: 0.20, parallel: 2.0, inertia: 1.0e-3 },
-            single: TurboStageParams { compressor_diameter: 0.130, turbine_diameter: 0.16, parallel: 2.0, inertia: 6.0e-4 },
+            hp: TurboStageParams {
+                compressor_diameter: 0.108,
+                turbine_diameter: 0.16,
+                parallel: 2.0,
+                inertia: 4.5e-4,
+            },
+            lp: TurboStageParams {
+                compressor_diameter: 0.144,
+                turbine_diameter: 0.20,
+                parallel: 2.0,
+                inertia: 1.0e-3,
+            },
+            single: TurboStageParams {
+                compressor_diameter: 0.130,
+                turbine_diameter: 0.16,
+                parallel: 2.0,
+                inertia: 6.0e-4,
+            },
             friction: LinearFriction {
                 power_idle: 20.0e3,
                 speed_idle: 600.0 * RPM,
@@ -190,7 +213,10 @@ fn positive(name: &str, v: f64) -> Result<(), ParamError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ParamError { name: name.into(), message: format!("is {v}, must be a finite number > 0") })
+        Err(ParamError {
+            name: name.into(),
+            message: format!("is {v}, must be a finite number > 0"),
+        })
     }
 }
 
@@ -198,14 +224,23 @@ impl DieselParams {
     /// Check every parameter is in range.
     pub fn validate(&self) -> Result<(), ParamError> {
         if self.turbo_stages != 1 && self.turbo_stages != 2 {
-            return Err(ParamError { name: "turbo_stages".into(), message: format!("is {}, must be 1 or 2", self.turbo_stages) });
+            return Err(ParamError {
+                name: "turbo_stages".into(),
+                message: format!("is {}, must be 1 or 2", self.turbo_stages),
+            });
         }
         positive("displacement", self.displacement)?;
         positive("lhv", self.lhv)?;
         positive("ambient.pressure", self.ambient.pressure)?;
         positive("ambient.temperature", self.ambient.temperature)?;
-        positive("intake_manifold_temperature", self.intake_manifold_temperature)?;
-        positive("volume_compressor_interstage", self.volume_compressor_interstage)?;
+        positive(
+            "intake_manifold_temperature",
+            self.intake_manifold_temperature,
+        )?;
+        positive(
+            "volume_compressor_interstage",
+            self.volume_compressor_interstage,
+        )?;
         positive("volume_intake", self.volume_intake)?;
         positive("volume_exhaust", self.volume_exhaust)?;
         positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
@@ -215,19 +250,32 @@ impl DieselParams {
             positive(&format!("{n}.parallel"), s.parallel)?;
             positive(&format!("{n}.inertia"), s.inertia)?;
         }
-        self.friction.validate().map_err(|m| ParamError { name: "friction".into(), message: m })?;
+        self.friction.validate().map_err(|m| ParamError {
+            name: "friction".into(),
+            message: m,
+        })?;
         positive("crank_inertia", self.crank_inertia)?;
         positive("speed_floor", self.speed_floor)?;
         positive("stall_speed", self.stall_speed)?;
         if !(self.compressor_restriction.is_finite() && self.compressor_restriction >= 0.0) {
-            return Err(ParamError { name: "compressor_restriction".into(), message: "must be finite and >= 0".into() });
+            return Err(ParamError {
+                name: "compressor_restriction".into(),
+                message: "must be finite and >= 0".into(),
+            });
         }
-        self.governor().validate().map_err(|m| ParamError { name: "governor".into(), message: m })?;
+        self.governor().validate().map_err(|m| ParamError {
+            name: "governor".into(),
+            message: m,
+        })?;
         Ok(())
     }
 
     fn governor(&self) -> Governor {
-        Governor { afr_min: self.afr_min, fuel_min: self.fuel_min, derivative_filter: self.derivative_filter }
+        Governor {
+            afr_min: self.afr_min,
+            fuel_min: self.fuel_min,
+            derivative_filter: self.derivative_filter,
+        }
     }
 }
 
@@ -257,83 +305,38 @@ impl DieselMaps {
         "gain_schedule.json",
     ];
 
-    /// Parse one map file's text by its name (one of `FILES`).
-    fn parse_into(
-        name: &str,
-        text: &str,
-    ) -> Result<MapSlot, MapError> {
-        Ok(match name {
-            "compressor_map.json" => MapSlot::Compressor(CompressorMap::from_json(name, text)?),
-            "turbine_map.json" => MapSlot::Turbine(TurbineMap::from_json(name, text)?),
-            "volumetric_efficiency.json" => MapSlot::Ve(SpeedLoadMap::from_json(name, text, &["1"], 0.05, 1.5)?),
-            "thermal_efficiency.json" => MapSlot::Th(SpeedLoadMap::from_json(name, text, &["1"], 0.01, 0.7)?),
-            "exhaust_temperature.json" => MapSlot::Tx(SpeedLoadMap::from_json(name, text, &["K"], 200.0, 2000.0)?),
-            "max_torque.json" => MapSlot::MaxT(SpeedCurve::from_json(name, text, json::TORQUE_UNITS, 1.0, 1e7)?),
-            "max_fueling.json" => MapSlot::MaxF(SpeedCurve::from_json(name, text, &[("kg/s", 1.0)], 1e-6, 100.0)?),
-            "gain_schedule.json" => MapSlot::Gains(GainSchedule::from_json(name, text)?),
-            _ => return Err(MapError::new(name, "(file)", format!("is not one of the diesel maps {:?}", Self::FILES))),
-        })
-    }
-
     /// Load every map through `read(file_name)`, which returns the file's
     /// text or a message saying why it could not be read. Errors name the file
     /// and the field.
     pub fn load(mut read: impl FnMut(&str) -> Result<String, String>) -> Result<Self, MapError> {
-        let mut slots: Vec<MapSlot> = Vec::with_capacity(8);
-        for name in Self::FILES {
-            let text = read(name).map_err(|m| MapError::new(name, "(file)", m))?;
-            slots.push(Self::parse_into(name, &text)?);
-        }
-        let mut it = slots.into_iter();
-        let mut next = || it.next().ok_or_else(|| MapError::new("(maps)", "(file)", "missing"));
-        macro_rules! take {
-            ($v:ident) => {
-                match next()? {
-                    MapSlot::$v(m) => m,
-                    _ => return Err(MapError::new("(maps)", "(file)", "internal order")),
-                }
-            };
-        }
+        let mut text = |name: &str| read(name).map_err(|m| MapError::new(name, "(file)", m));
+        let [cm, tm, ve, th, tx, mt, mf, gs] = Self::FILES;
         Ok(DieselMaps {
-            compressor: take!(Compressor),
-            turbine: take!(Turbine),
-            volumetric_efficiency: take!(Ve),
-            thermal_efficiency: take!(Th),
-            exhaust_temperature: take!(Tx),
-            max_torque: take!(MaxT),
-            max_fueling: take!(MaxF),
-            gain_schedule: take!(Gains),
+            compressor: CompressorMap::from_json(cm, &text(cm)?)?,
+            turbine: TurbineMap::from_json(tm, &text(tm)?)?,
+            volumetric_efficiency: SpeedLoadMap::from_json(ve, &text(ve)?, &["1"], 0.05, 1.5)?,
+            thermal_efficiency: SpeedLoadMap::from_json(th, &text(th)?, &["1"], 0.01, 0.7)?,
+            exhaust_temperature: SpeedLoadMap::from_json(tx, &text(tx)?, &["K"], 200.0, 2000.0)?,
+            max_torque: SpeedCurve::from_json(mt, &text(mt)?, json::TORQUE_UNITS, 1.0, 1e7)?,
+            max_fueling: SpeedCurve::from_json(mf, &text(mf)?, &[("kg/s", 1.0)], 1e-6, 100.0)?,
+            gain_schedule: GainSchedule::from_json(gs, &text(gs)?)?,
         })
     }
 
-    /// The maps shipped in `fmu-engine/resources/`, compiled in.
-    pub fn bundled() -> Result<Self, MapError> {
+    /// Load every map from a folder (an FMU's `resources/`).
+    pub fn from_dir(dir: &std::path::Path) -> Result<Self, MapError> {
         Self::load(|name| {
-            Ok(match name {
-                "compressor_map.json" => include_str!("../resources/compressor_map.json"),
-                "turbine_map.json" => include_str!("../resources/turbine_map.json"),
-                "volumetric_efficiency.json" => include_str!("../resources/volumetric_efficiency.json"),
-                "thermal_efficiency.json" => include_str!("../resources/thermal_efficiency.json"),
-                "exhaust_temperature.json" => include_str!("../resources/exhaust_temperature.json"),
-                "max_torque.json" => include_str!("../resources/max_torque.json"),
-                "max_fueling.json" => include_str!("../resources/max_fueling.json"),
-                "gain_schedule.json" => include_str!("../resources/gain_schedule.json"),
-                _ => return Err("unknown map".to_string()),
-            }
-            .to_string())
+            let path = dir.join(name);
+            std::fs::read_to_string(&path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))
         })
     }
-}
 
-enum MapSlot {
-    Compressor(CompressorMap),
-    Turbine(TurbineMap),
-    Ve(SpeedLoadMap),
-    Th(SpeedLoadMap),
-    Tx(SpeedLoadMap),
-    MaxT(SpeedCurve),
-    MaxF(SpeedCurve),
-    Gains(GainSchedule),
+    /// The maps as shipped in the repository's `fmu-engine/resources/`
+    /// (tests and tools; an FMU reads its own `resources/`).
+    pub fn shipped() -> Result<Self, MapError> {
+        Self::from_dir(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("resources"))
+    }
 }
 
 /// Inputs of the right-hand side.
@@ -422,18 +425,36 @@ pub enum SteadyStateError {
     /// An input is NaN, infinite or out of range.
     InvalidInput { name: &'static str, value: f64 },
     /// The load exceeds what the engine can deliver at the commanded speed.
-    InfeasibleLoad { load_torque: f64, max_torque: f64, speed: f64, reason: String },
+    InfeasibleLoad {
+        load_torque: f64,
+        max_torque: f64,
+        speed: f64,
+        reason: String,
+    },
     /// The solver did not converge.
-    NotConverged { load_torque: f64, max_torque: f64, speed: f64, residual: f64 },
+    NotConverged {
+        load_torque: f64,
+        max_torque: f64,
+        speed: f64,
+        residual: f64,
+    },
 }
 
 impl fmt::Display for SteadyStateError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SteadyStateError::InvalidInput { name, value } => {
-                write!(f, "no steady state: input {name} = {value} is not a usable value")
+                write!(
+                    f,
+                    "no steady state: input {name} = {value} is not a usable value"
+                )
             }
-            SteadyStateError::InfeasibleLoad { load_torque, max_torque, speed, reason } => write!(
+            SteadyStateError::InfeasibleLoad {
+                load_torque,
+                max_torque,
+                speed,
+                reason,
+            } => write!(
                 f,
                 "no steady state: load torque {:.0} N.m ({:.0} lb-ft) at {:.0} rpm {}; the maximum torque at that speed is {:.0} N.m ({:.0} lb-ft)",
                 load_torque,
@@ -443,7 +464,12 @@ impl fmt::Display for SteadyStateError {
                 max_torque,
                 max_torque / 1.355_817_948_331_400_4
             ),
-            SteadyStateError::NotConverged { load_torque, max_torque, speed, residual } => write!(
+            SteadyStateError::NotConverged {
+                load_torque,
+                max_torque,
+                speed,
+                residual,
+            } => write!(
                 f,
                 "no steady state found for load torque {:.0} N.m at {:.0} rpm (maximum torque there {:.0} N.m): solver stopped at scaled residual {:.2e}",
                 load_torque,
@@ -475,9 +501,13 @@ pub struct StateLayout {
     pub dim: usize,
 }
 
-const NAMES_2: [&str; 12] = ["omega_e", "omega_hp", "omega_lp", "p1", "t1", "p2", "p3", "t3", "p4", "t4", "x_i", "x_d"];
+const NAMES_2: [&str; 12] = [
+    "omega_e", "omega_hp", "omega_lp", "p1", "t1", "p2", "p3", "t3", "p4", "t4", "x_i", "x_d",
+];
 const NAMES_1: [&str; 7] = ["omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d"];
-const NOMINAL_2: [f64; 12] = [100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0];
+const NOMINAL_2: [f64; 12] = [
+    100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0,
+];
 const NOMINAL_1: [f64; 7] = [100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0];
 
 /// Bounds applied to the states inside the right-hand side (never reached in
@@ -529,8 +559,12 @@ impl DieselPlant {
             gas: air,
             restriction_coefficient: params.compressor_restriction,
         };
-        let turbine =
-            |s: &TurboStageParams| Turbine { map: maps.turbine.clone(), diameter: s.turbine_diameter, parallel: s.parallel, gas: exh };
+        let turbine = |s: &TurboStageParams| Turbine {
+            map: maps.turbine.clone(),
+            diameter: s.turbine_diameter,
+            parallel: s.parallel,
+            gas: exh,
+        };
         let layout = if two {
             StateLayout {
                 omega_e: 0,
@@ -568,14 +602,31 @@ impl DieselPlant {
             layout,
             hp_compressor: compressor(&hp_p),
             hp_turbine: turbine(&hp_p),
-            hp_rotor: Rotor { inertia: hp_p.inertia },
+            hp_rotor: Rotor {
+                inertia: hp_p.inertia,
+            },
             lp_compressor: two.then(|| compressor(&params.lp)),
             lp_turbine: two.then(|| turbine(&params.lp)),
-            lp_rotor: two.then_some(Rotor { inertia: params.lp.inertia }),
-            compressor_interstage: AdiabaticPlenum { volume: params.volume_compressor_interstage, gas: air },
-            intake: IsothermalPlenum { volume: params.volume_intake, temperature: params.intake_manifold_temperature, gas: air },
-            exhaust_manifold: AdiabaticPlenum { volume: params.volume_exhaust, gas: exh },
-            turbine_interstage: AdiabaticPlenum { volume: params.volume_turbine_interstage, gas: exh },
+            lp_rotor: two.then_some(Rotor {
+                inertia: params.lp.inertia,
+            }),
+            compressor_interstage: AdiabaticPlenum {
+                volume: params.volume_compressor_interstage,
+                gas: air,
+            },
+            intake: IsothermalPlenum {
+                volume: params.volume_intake,
+                temperature: params.intake_manifold_temperature,
+                gas: air,
+            },
+            exhaust_manifold: AdiabaticPlenum {
+                volume: params.volume_exhaust,
+                gas: exh,
+            },
+            turbine_interstage: AdiabaticPlenum {
+                volume: params.volume_turbine_interstage,
+                gas: exh,
+            },
             intake_port: CombustorIntake {
                 displacement: params.displacement,
                 revolutions_per_cycle: 2.0,
@@ -587,16 +638,18 @@ impl DieselPlant {
                 exhaust_temperature: maps.exhaust_temperature.clone(),
                 speed_floor: params.speed_floor,
             },
-            crankshaft: Crankshaft { inertia: params.crank_inertia },
+            crankshaft: Crankshaft {
+                inertia: params.crank_inertia,
+            },
             governor: params.governor(),
             params,
             maps,
         })
     }
 
-    /// The default QSK50-class two-stage plant with the bundled maps.
+    /// The default QSK50-class two-stage plant with the shipped maps.
     pub fn qsk50() -> Result<Self, String> {
-        let maps = DieselMaps::bundled().map_err(|e| e.to_string())?;
+        let maps = DieselMaps::shipped().map_err(|e| e.to_string())?;
         DieselPlant::new(DieselParams::default(), maps).map_err(|e| e.to_string())
     }
 
@@ -619,12 +672,20 @@ impl DieselPlant {
 
     /// State names, in state-vector order.
     pub fn state_names(&self) -> &'static [&'static str] {
-        if self.layout.dim == 12 { &NAMES_2 } else { &NAMES_1 }
+        if self.layout.dim == 12 {
+            &NAMES_2
+        } else {
+            &NAMES_1
+        }
     }
 
     /// A typical magnitude of each state (for error-control tolerances).
     pub fn state_nominal(&self) -> &'static [f64] {
-        if self.layout.dim == 12 { &NOMINAL_2 } else { &NOMINAL_1 }
+        if self.layout.dim == 12 {
+            &NOMINAL_2
+        } else {
+            &NOMINAL_1
+        }
     }
 
     /// Maximum brake torque at engine speed `omega`, N.m (Table 8-9).
@@ -642,7 +703,11 @@ impl DieselPlant {
     /// load fraction the load is of the maximum torque at the setpoint.
     pub fn inputs(&self, speed_setpoint: f64, load_torque: f64) -> DieselInputs {
         let l = load_torque / self.max_torque(speed_setpoint).max(1.0);
-        DieselInputs { speed_setpoint, load_torque, gains: self.governor_gains(l) }
+        DieselInputs {
+            speed_setpoint,
+            load_torque,
+            gains: self.governor_gains(l),
+        }
     }
 
     /// Right-hand side dy/dt = f(y, inputs). Allocation-free; finite for any
@@ -679,9 +744,11 @@ impl DieselPlant {
 
         // --- intake path (compressors, interstage) ---
         let (p1, t1, w_lp) = match (l.p1, l.t1, l.omega_lp) {
-            (Some(a), Some(b), Some(c)) => {
-                (y[a].clamp(P_FLOOR, P_CEIL), y[b].clamp(T_FLOOR, T_CEIL), y[c].clamp(-WTC_CEIL, WTC_CEIL))
-            }
+            (Some(a), Some(b), Some(c)) => (
+                y[a].clamp(P_FLOOR, P_CEIL),
+                y[b].clamp(T_FLOOR, T_CEIL),
+                y[c].clamp(-WTC_CEIL, WTC_CEIL),
+            ),
             _ => (amb.pressure, amb.temperature, 0.0),
         };
         let lpc = match &self.lp_compressor {
@@ -705,7 +772,9 @@ impl DieselPlant {
         for _ in 0..LOAD_PASSES {
             air = self.intake_port.air_mass_flow(rho2, w, load);
             limits = self.governor.limits(air, mf_curve);
-            gov = self.governor.output(&inputs.gains, error, x_i, w, x_d, &limits);
+            gov = self
+                .governor
+                .output(&inputs.gains, error, x_i, w, x_d, &limits);
             tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
             load = load_fraction(tau_i - tau_f, tau_max);
         }
@@ -744,12 +813,19 @@ impl DieselPlant {
                 dy[it] = dt;
             }
             dy[l.p2] = self.intake.pressure_rate(hpc.mass_flow, air);
-            let (dp3, dt3) = self.exhaust_manifold.derivatives(p3, t3, m_exh, t_exh, hpt.mass_flow);
+            let (dp3, dt3) = self
+                .exhaust_manifold
+                .derivatives(p3, t3, m_exh, t_exh, hpt.mass_flow);
             dy[l.p3] = dp3;
             dy[l.t3] = dt3;
             if let (Some(ip), Some(it)) = (l.p4, l.t4) {
-                let (dp, dt) =
-                    self.turbine_interstage.derivatives(p4, t4, hpt.mass_flow, hpt.outlet_temperature, lpt.mass_flow);
+                let (dp, dt) = self.turbine_interstage.derivatives(
+                    p4,
+                    t4,
+                    hpt.mass_flow,
+                    hpt.outlet_temperature,
+                    lpt.mass_flow,
+                );
                 dy[ip] = dp;
                 dy[it] = dt;
             }
@@ -765,7 +841,11 @@ impl DieselPlant {
             fuel_mass_flow: fuel,
             air_mass_flow: air,
             exhaust_mass_flow: m_exh,
-            air_fuel_ratio: if fuel > 1e-9 { (air / fuel).min(1000.0) } else { 1000.0 },
+            air_fuel_ratio: if fuel > 1e-9 {
+                (air / fuel).min(1000.0)
+            } else {
+                1000.0
+            },
             load_fraction: load,
             max_torque: tau_max,
             intake_manifold_pressure: p2,
@@ -806,7 +886,9 @@ impl DieselPlant {
         let afr = 45.0 - 20.0 * load;
         let air = (afr * fuel).max(1e-3);
         let ev = self.maps.volumetric_efficiency.eval(w, load);
-        let cyl = ev * self.params.displacement * w / (4.0 * PI) / (GasProperties::AIR.r * self.params.intake_manifold_temperature);
+        let cyl = ev * self.params.displacement * w
+            / (4.0 * PI)
+            / (GasProperties::AIR.r * self.params.intake_manifold_temperature);
         let p2 = (air / cyl.max(1e-9)).max(1.05 * amb.pressure);
         let k = GasProperties::AIR.kappa();
         let ke = GasProperties::EXHAUST.kappa();
@@ -831,9 +913,13 @@ impl DieselPlant {
             y[ip4] = p4;
             y[it4] = t_exh * (1.0 - 0.7 * (1.0 - (p4 / p3).powf(ke)));
             y[iwl] = lpc.speed_for_surge_ratio(surge_for(p1 / amb.pressure), amb.temperature);
-            y[l.omega_hp] = self.hp_compressor.speed_for_surge_ratio(surge_for(p2 / p1), t1);
+            y[l.omega_hp] = self
+                .hp_compressor
+                .speed_for_surge_ratio(surge_for(p2 / p1), t1);
         } else {
-            y[l.omega_hp] = self.hp_compressor.speed_for_surge_ratio(surge_for(p2 / amb.pressure), amb.temperature);
+            y[l.omega_hp] = self
+                .hp_compressor
+                .speed_for_surge_ratio(surge_for(p2 / amb.pressure), amb.temperature);
         }
         y
     }
@@ -852,18 +938,31 @@ impl DieselPlant {
         let w = inputs.speed_setpoint;
         let load = inputs.load_torque;
         if !(w.is_finite() && w > 0.0) {
-            return Err(SteadyStateError::InvalidInput { name: "speed_setpoint", value: w });
+            return Err(SteadyStateError::InvalidInput {
+                name: "speed_setpoint",
+                value: w,
+            });
         }
         if !load.is_finite() {
-            return Err(SteadyStateError::InvalidInput { name: "load_torque", value: load });
+            return Err(SteadyStateError::InvalidInput {
+                name: "load_torque",
+                value: load,
+            });
         }
-        for (name, v) in [("gains.kp", inputs.gains.kp), ("gains.ki", inputs.gains.ki), ("gains.kd", inputs.gains.kd)] {
+        for (name, v) in [
+            ("gains.kp", inputs.gains.kp),
+            ("gains.ki", inputs.gains.ki),
+            ("gains.kd", inputs.gains.kd),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(SteadyStateError::InvalidInput { name, value: v });
             }
         }
-        if !(inputs.gains.ki > 0.0) {
-            return Err(SteadyStateError::InvalidInput { name: "gains.ki", value: inputs.gains.ki });
+        if inputs.gains.ki <= 0.0 {
+            return Err(SteadyStateError::InvalidInput {
+                name: "gains.ki",
+                value: inputs.gains.ki,
+            });
         }
         let tau_max = self.max_torque(w);
         let infeasible = |reason: &str| SteadyStateError::InfeasibleLoad {
@@ -877,7 +976,9 @@ impl DieselPlant {
         }
         let tau_f = self.params.friction.torque(w);
         if load < -tau_f {
-            return Err(infeasible("would drive the engine faster than its friction holds it with the fuel cut"));
+            return Err(infeasible(
+                "would drive the engine faster than its friction holds it with the fuel cut",
+            ));
         }
 
         let n = self.layout.dim;
@@ -887,7 +988,10 @@ impl DieselPlant {
         let mut f_new = vec![0.0; n];
         let mut jac = DMatrix::<f64>::zeros(n, n);
         let norm = |f: &[f64]| -> f64 {
-            f.iter().zip(scale.iter()).map(|(a, s)| (a / s).abs()).fold(0.0, f64::max)
+            f.iter()
+                .zip(scale.iter())
+                .map(|(a, s)| (a / s).abs())
+                .fold(0.0, f64::max)
         };
         let positive_states: Vec<usize> = (0..n).filter(|&i| i != self.layout.x_i).collect();
         self.rhs(&y, inputs, &mut f);
@@ -950,8 +1054,13 @@ impl DieselPlant {
                 }
             }
         }
-        if !(r < tol) {
-            return Err(SteadyStateError::NotConverged { load_torque: load, max_torque: tau_max, speed: w, residual: r });
+        if r.is_nan() || r >= tol {
+            return Err(SteadyStateError::NotConverged {
+                load_torque: load,
+                max_torque: tau_max,
+                speed: w,
+                residual: r,
+            });
         }
         let out = self.outputs(&y, inputs);
         if out.fuel_limited && out.fuel_demand > out.fuel_limit * (1.0 + 1e-6) {
@@ -963,7 +1072,12 @@ impl DieselPlant {
             return Err(infeasible(why));
         }
         if (out.engine_speed - w).abs() > 1e-6 * w {
-            return Err(SteadyStateError::NotConverged { load_torque: load, max_torque: tau_max, speed: w, residual: r });
+            return Err(SteadyStateError::NotConverged {
+                load_torque: load,
+                max_torque: tau_max,
+                speed: w,
+                residual: r,
+            });
         }
         Ok(y)
     }

@@ -1,0 +1,155 @@
+//! What every engine FMU shows its host, written once: the shared variables
+//! (SPEC section 3) and the crankshaft port in its two modes.
+//!
+//! `shaft_mode` 0: the FMU integrates the crankshaft, `J dw/dt = T_brake -
+//! T_load` (dissertation eq. 28), with `load_torque` in and `engine_speed` out.
+//! `shaft_mode` 1: a grid tool's machine model owns the rotor; the FMU is
+//! driven by `shaft_speed` and returns `brake_torque` (the inertia is then the
+//! machine model's to carry).
+
+use spool_fmi::units::{KILOGRAM_METRE2, NEWTON_METRE, RAD_PER_S, RPM_PER_RAD_S, WATT};
+use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+
+/// 1800 rpm, the commanded speed of the dissertation's tests.
+pub const RPM_1800: f64 = 1800.0 / RPM_PER_RAD_S;
+
+pub const fn speed_setpoint(v: RealVar) -> Var {
+    Var::real(v, "speed_setpoint", "commanded engine speed")
+        .input()
+        .unit(RAD_PER_S)
+        .display("rpm")
+        .start(RPM_1800)
+        .range(1.0, 400.0)
+}
+
+pub const fn load_torque(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "load_torque",
+        "torque the driven machine applies to the crankshaft; positive opposes rotation (shaft_mode 1: the torque to trim to at the steady start)",
+    )
+    .input()
+    .unit(NEWTON_METRE)
+    .display("lbf.ft")
+    .start(0.0)
+    .range(-1e6, 1e6)
+}
+
+pub const fn shaft_speed(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "shaft_speed",
+        "shaft speed imposed by the machine model when shaft_mode = 1 (unused in shaft_mode 0); must be positive",
+    )
+    .input()
+    .unit(RAD_PER_S)
+    .display("rpm")
+    .start(RPM_1800)
+    .range(1e-3, 1000.0)
+}
+
+pub const fn engine_speed(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "engine_speed",
+        "crankshaft speed (shaft_mode 1: the imposed shaft_speed)",
+    )
+    .output()
+    .unit(RAD_PER_S)
+    .display("rpm")
+    .depends_on(&["shaft_speed"])
+}
+
+pub const fn brake_torque(v: RealVar, description: &'static str) -> Var {
+    Var::real(v, "brake_torque", description)
+        .output()
+        .unit(NEWTON_METRE)
+        .display("lbf.ft")
+        .depends_on(&["shaft_speed"])
+}
+
+pub const fn mechanical_power(v: RealVar) -> Var {
+    Var::real(v, "mechanical_power", "brake torque times speed")
+        .output()
+        .unit(WATT)
+        .display("kW")
+        .depends_on(&["shaft_speed"])
+}
+
+pub const fn shaft_inertia(v: RealVar, start: f64, description: &'static str) -> Var {
+    Var::real(v, "shaft_inertia", description)
+        .tunable()
+        .unit(KILOGRAM_METRE2)
+        .start(start)
+        .range(0.01, 1e5)
+}
+
+pub const fn stall_speed(v: RealVar, start: f64) -> Var {
+    Var::real(
+        v,
+        "stall_speed",
+        "below this speed the engine has stalled: fuel is cut and stalled latches",
+    )
+    .tunable()
+    .unit(RAD_PER_S)
+    .display("rpm")
+    .start(start)
+    .range(0.0, 400.0)
+}
+
+pub const fn shaft_mode(v: IntVar) -> Var {
+    Var::integer(
+        v,
+        "shaft_mode",
+        "0: the FMU integrates the crankshaft (load_torque in, engine_speed out); 1: speed-driven by shaft_speed for grid tools whose machine model owns the rotor (brake_torque out)",
+    )
+    .fixed()
+    .start(0.0)
+    .range(0.0, 1.0)
+}
+
+pub const fn stalled(v: BoolVar) -> Var {
+    Var::boolean(
+        v,
+        "stalled",
+        "the engine has shut down (speed fell below stall_speed); latches",
+    )
+    .output()
+}
+
+/// Which side owns the crankshaft's inertia.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShaftMode {
+    Integrated,
+    SpeedDriven,
+}
+
+impl ShaftMode {
+    pub fn from_values(v: &Values, mode: IntVar) -> ShaftMode {
+        if v.integer(mode) == 1 {
+            ShaftMode::SpeedDriven
+        } else {
+            ShaftMode::Integrated
+        }
+    }
+
+    /// Number of states the crankshaft adds.
+    pub fn states(self) -> usize {
+        match self {
+            ShaftMode::Integrated => 1,
+            ShaftMode::SpeedDriven => 0,
+        }
+    }
+}
+
+/// Crankshaft acceleration (eq. 28); a stopped engine is not driven backwards
+/// by its load.
+pub fn crankshaft_acceleration(
+    speed: f64,
+    brake_torque: f64,
+    load_torque: f64,
+    inertia: f64,
+) -> f64 {
+    let dw = (brake_torque - load_torque) / inertia;
+    if speed <= 0.0 && dw < 0.0 { 0.0 } else { dw }
+}

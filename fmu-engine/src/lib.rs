@@ -2,17 +2,23 @@
 //! exports of the one shared library that carries them (an instance is matched
 //! to its model by the GUID in its modelDescription.xml).
 
-pub mod dead_time;
-pub mod engine_port;
 pub mod components;
+pub mod dead_time;
 pub mod diesel_engine;
+pub mod engine_port;
 pub mod simplified_diesel;
 
 use spool_fmi::model::{Model, ModelInfo};
 
-spool_fmi::export_fmi2!(crate::simplified_diesel::SimplifiedDiesel);
+spool_fmi::export_fmi2!(
+    crate::simplified_diesel::SimplifiedDiesel,
+    crate::diesel_engine::DieselEngine,
+);
 
 /// The models this library carries, for packaging.
 pub fn models() -> Vec<&'static ModelInfo> {
-    vec![simplified_diesel::SimplifiedDiesel::info()]
+    vec![
+        simplified_diesel::SimplifiedDiesel::info(),
+        diesel_engine::DieselEngine::info(),
+    ]
 }

@@ -1,5 +1,538 @@
-//! The two-stage turbocharged state-based diesel of dissertation chapter 2.
-//! `plant` holds the equations (components wired into a state vector).
+//! `DieselEngine`: the two-stage turbocharged state-based diesel of
+//! dissertation chapter 2 as an FMU. `plant` holds the equations (the shared
+//! components wired into a state vector); this module declares the FMU's
+//! variables and runs the plant on the kit's integrator.
+//!
+//! What the FMU adds to the plant:
+//! - the crankshaft port of [`crate::engine_port`] (shaft_mode 0 or 1, the
+//!   tunable `shaft_inertia`, the stall latch);
+//! - the governor's load signal for its gain schedule, a first-order filter of
+//!   the load fraction (an engine controller's load estimate). The gains are
+//!   then a continuous function of the state, so the trajectory does not depend
+//!   on the communication step.
 
 pub mod plant;
 pub use plant::*;
+
+use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
+
+use spool_fmi::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, OdeSystem};
+use spool_fmi::logger::Logger;
+use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::units::{
+    DIMENSIONLESS, KELVIN, KILOGRAM_PER_S, LBFFT_PER_NM, METRE, METRE3, NEWTON_METRE, PASCAL,
+    RAD_PER_S, RPM_PER_RAD_S, SECOND,
+};
+use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+
+use crate::engine_port::{self as port, ShaftMode};
+
+// Value references (each variable's properties are in VARIABLES below).
+pub const SPEED_SETPOINT: RealVar = RealVar(0);
+pub const LOAD_TORQUE: RealVar = RealVar(1);
+pub const SHAFT_SPEED: RealVar = RealVar(2);
+pub const ENGINE_SPEED: RealVar = RealVar(3);
+pub const BRAKE_TORQUE: RealVar = RealVar(4);
+pub const MECHANICAL_POWER: RealVar = RealVar(5);
+pub const FUEL_MASS_FLOW: RealVar = RealVar(6);
+pub const AIR_MASS_FLOW: RealVar = RealVar(7);
+pub const AIR_FUEL_RATIO: RealVar = RealVar(8);
+pub const LOAD_FRACTION: RealVar = RealVar(9);
+pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(10);
+pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(11);
+pub const TURBO_SPEED: RealVar = RealVar(12);
+pub const TURBO_SPEED_LP: RealVar = RealVar(13);
+pub const COMPRESSOR_INTERSTAGE_PRESSURE: RealVar = RealVar(14);
+pub const TURBINE_INTERSTAGE_PRESSURE: RealVar = RealVar(15);
+pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(16);
+pub const FUEL_DEMAND: RealVar = RealVar(17);
+pub const FUEL_LIMIT_SMOKE: RealVar = RealVar(18);
+pub const FUEL_LIMIT_MAX_FUELING: RealVar = RealVar(19);
+pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(20);
+pub const SHAFT_INERTIA: RealVar = RealVar(21);
+pub const STALL_SPEED: RealVar = RealVar(22);
+pub const AFR_MIN: RealVar = RealVar(23);
+pub const LOAD_FILTER_TIME: RealVar = RealVar(24);
+pub const DISPLACEMENT: RealVar = RealVar(25);
+pub const AMBIENT_PRESSURE: RealVar = RealVar(26);
+pub const AMBIENT_TEMPERATURE: RealVar = RealVar(27);
+pub const INTAKE_MANIFOLD_TEMPERATURE: RealVar = RealVar(28);
+pub const HP_COMPRESSOR_DIAMETER: RealVar = RealVar(29);
+pub const HP_TURBINE_DIAMETER: RealVar = RealVar(30);
+pub const LP_COMPRESSOR_DIAMETER: RealVar = RealVar(31);
+pub const LP_TURBINE_DIAMETER: RealVar = RealVar(32);
+pub const TURBO_STAGES: IntVar = IntVar(0);
+pub const SHAFT_MODE: IntVar = IntVar(1);
+pub const SMOKE_LIMITED: BoolVar = BoolVar(0);
+pub const STALLED: BoolVar = BoolVar(1);
+
+const fn pressure(v: RealVar, name: &'static str, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .output()
+        .unit(PASCAL)
+        .display("bar")
+}
+
+const fn fuel(v: RealVar, name: &'static str, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .output()
+        .unit(KILOGRAM_PER_S)
+}
+
+const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .fixed()
+        .unit(METRE)
+        .start(start)
+        .range(0.02, 1.0)
+}
+
+static VARIABLES: &[Var] = &[
+    port::speed_setpoint(SPEED_SETPOINT),
+    port::load_torque(LOAD_TORQUE),
+    port::shaft_speed(SHAFT_SPEED),
+    port::engine_speed(ENGINE_SPEED),
+    port::brake_torque(
+        BRAKE_TORQUE,
+        "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
+    ),
+    port::mechanical_power(MECHANICAL_POWER),
+    fuel(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
+    Var::real(AIR_MASS_FLOW, "air_mass_flow", "air mass flow into the cylinders (speed-density, eq. 23)")
+        .output()
+        .unit(KILOGRAM_PER_S),
+    Var::real(AIR_FUEL_RATIO, "air_fuel_ratio", "air-fuel ratio in the cylinders (1000 with the fuel cut)")
+        .output()
+        .unit(DIMENSIONLESS),
+    Var::real(LOAD_FRACTION, "load_fraction", "brake torque over the maximum torque at the current speed")
+        .output()
+        .unit(DIMENSIONLESS),
+    pressure(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold (boost) pressure p2"),
+    pressure(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
+    Var::real(TURBO_SPEED, "turbo_speed", "high-pressure (or only) turbocharger rotor speed")
+        .output()
+        .unit(RAD_PER_S)
+        .display("rpm"),
+    Var::real(TURBO_SPEED_LP, "turbo_speed_lp", "low-pressure turbocharger rotor speed; 0 with one stage")
+        .output()
+        .unit(RAD_PER_S)
+        .display("rpm"),
+    pressure(
+        COMPRESSOR_INTERSTAGE_PRESSURE,
+        "compressor_interstage_pressure",
+        "pressure between the low- and high-pressure compressors p1 (ambient with one stage)",
+    ),
+    pressure(
+        TURBINE_INTERSTAGE_PRESSURE,
+        "turbine_interstage_pressure",
+        "pressure between the high- and low-pressure turbines p4 (ambient with one stage)",
+    ),
+    Var::real(EXHAUST_MANIFOLD_TEMPERATURE, "exhaust_manifold_temperature", "exhaust manifold gas temperature T3")
+        .output()
+        .unit(KELVIN)
+        .display("degC"),
+    fuel(FUEL_DEMAND, "fuel_demand", "governor PID output before its limits"),
+    fuel(FUEL_LIMIT_SMOKE, "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"),
+    fuel(FUEL_LIMIT_MAX_FUELING, "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"),
+    Var::real(MAX_TORQUE_AT_SPEED, "max_torque_at_speed", "maximum brake torque at the current speed (Table 8-9)")
+        .output()
+        .unit(NEWTON_METRE)
+        .display("lbf.ft"),
+    port::shaft_inertia(
+        SHAFT_INERTIA,
+        40.0,
+        "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
+    ),
+    port::stall_speed(STALL_SPEED, 300.0 / RPM_PER_RAD_S),
+    Var::real(AFR_MIN, "afr_min", "smoke limit: the governor holds fuel at air mass flow / afr_min (20, chosen so the Table 2-6 ramps stay clear of it; Tier 2 calibrations 18-25)")
+        .fixed()
+        .unit(DIMENSIONLESS)
+        .start(20.0)
+        .range(10.0, 60.0),
+    Var::real(LOAD_FILTER_TIME, "load_filter_time", "time constant of the governor's load estimate that schedules its gains (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")
+        .fixed()
+        .unit(SECOND)
+        .start(0.02)
+        .range(0.001, 10.0),
+    Var::real(DISPLACEMENT, "displacement", "total displacement (QSK50: 50.3 L)")
+        .fixed()
+        .unit(METRE3)
+        .start(0.0503)
+        .range(0.001, 1.0),
+    Var::real(AMBIENT_PRESSURE, "ambient_pressure", "compressor inlet and turbine outlet pressure (ISO 3046: 100 kPa)")
+        .fixed()
+        .unit(PASCAL)
+        .display("bar")
+        .start(100e3)
+        .range(50e3, 120e3),
+    Var::real(AMBIENT_TEMPERATURE, "ambient_temperature", "compressor inlet temperature (ISO 3046: 298 K)")
+        .fixed()
+        .unit(KELVIN)
+        .display("degC")
+        .start(298.0)
+        .range(230.0, 330.0),
+    Var::real(INTAKE_MANIFOLD_TEMPERATURE, "intake_manifold_temperature", "intake manifold temperature held by the aftercooler (325 K, an estimate for low-temperature aftercooled Tier 2 engines)")
+        .fixed()
+        .unit(KELVIN)
+        .display("degC")
+        .start(325.0)
+        .range(260.0, 400.0),
+    diameter(HP_COMPRESSOR_DIAMETER, "hp_compressor_diameter", 0.108, "high-pressure (two stages) compressor wheel diameter; with one stage the only compressor is 130 mm (eq. 59, by hand at the rated air flow)"),
+    diameter(HP_TURBINE_DIAMETER, "hp_turbine_diameter", 0.16, "high-pressure (or only) turbine wheel diameter (chosen so the rotors balance at a rated boost near 3.8 bar)"),
+    diameter(LP_COMPRESSOR_DIAMETER, "lp_compressor_diameter", 0.144, "low-pressure compressor wheel diameter (two stages; eq. 59, by hand)"),
+    diameter(LP_TURBINE_DIAMETER, "lp_turbine_diameter", 0.20, "low-pressure turbine wheel diameter (two stages)"),
+    Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
+        .fixed()
+        .start(2.0)
+        .range(1.0, 2.0),
+    port::shaft_mode(SHAFT_MODE),
+    Var::boolean(SMOKE_LIMITED, "smoke_limited", "fuel is held at the smoke limit now").output(),
+    port::stalled(STALLED),
+];
+
+static INFO: ModelInfo = ModelInfo {
+    identifier: "DieselEngine",
+    description: "State-based mean-value turbocharged diesel (dissertation chapter 2): one or two turbocharger stages, governor PID with smoke limit, maximum fueling and load gain schedule",
+    documentation: "<h2>Model</h2>\n<p>Dissertation section 2.2 and Appendix I, permutations 1 (one stage) and 2 (two stages, the QSK50-class default). \
+States: crankshaft speed, turbocharger rotor speeds, pressures and temperatures of the compressor interstage, intake manifold (isothermal), exhaust \
+manifold and turbine interstage plenums, the governor integrator and its derivative filter, and the governor's load estimate.</p>\n\
+<ul><li>Compressors and turbines read the generic non-dimensional maps of chapter 5 (<code>compressor_map.json</code>, <code>turbine_map.json</code>: \
+mass-flow coefficient and efficiency against the surge-normalized pressure index or expansion ratio and the tip Mach number), scaled by wheel \
+diameter and two turbochargers in parallel per stage (eqs. 9-16, 66-72).</li>\n\
+<li>Rotors (eq. 17), adiabatic plenums (eqs. 18-19), isothermal intake manifold (eq. 20).</li>\n\
+<li>Combustion: speed-density air flow with the volumetric-efficiency map (eqs. 23-24, Table 8-6), exhaust flow (eq. 25), indicated torque from the \
+thermal-efficiency map (eq. 26, Table 8-8), exhaust temperature map (Table 8-7), maximum torque curve (Table 8-9), friction linear in speed.</li>\n\
+<li>Governor (section 2.2.7, Figure 2-6): PID on the speed error with clamping anti-windup; fuel limited to min(air mass flow / afr_min, maximum \
+fueling at the current speed); proportional and integral gains scheduled on load (one set below and one above 30 % of maximum torque, \
+<code>gain_schedule.json</code>, calibrated on Table 2-6).</li></ul>\n\
+<p>Calibrated (only what the dissertation leaves open): shaft_inertia and the gains on the Table 2-6 experiment ramps; afr_min so those ramps stay \
+clear of the smoke limit. Rated 2500 hp at 1900 rpm and 7081 lbf.ft at 1500 rpm are reproduced within 1 %.</p>\n\
+<p>A stall (speed below stall_speed) latches <code>stalled</code> and cuts the fuel; the engine then coasts down against its load and friction.</p>\n\
+<p>shaft_mode 1 (grid port): the crankshaft speed is the imposed shaft_speed (its state is held inert); brake_torque is the output the machine \
+model takes; everything else behaves as in shaft_mode 0.</p>",
+    variables: VARIABLES,
+    resources: &DieselMaps::FILES,
+    default_start: 0.0,
+    default_stop: 30.0,
+    default_step: 0.01,
+};
+
+/// Inputs and parameters the right-hand side reads, held over a step.
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    speed_setpoint: f64,
+    load_torque: f64,
+    shaft_speed: f64,
+    inertia: f64,
+    load_filter_time: f64,
+    mode: ShaftMode,
+    stalled: bool,
+}
+
+impl Held {
+    fn from_values(v: &Values, stalled: bool) -> Held {
+        Held {
+            speed_setpoint: v.real(SPEED_SETPOINT),
+            load_torque: v.real(LOAD_TORQUE),
+            shaft_speed: v.real(SHAFT_SPEED),
+            inertia: v.real(SHAFT_INERTIA),
+            load_filter_time: v.real(LOAD_FILTER_TIME),
+            mode: ShaftMode::from_values(v, SHAFT_MODE),
+            stalled,
+        }
+    }
+}
+
+/// Largest plant state vector (two stages).
+const MAX_PLANT: usize = 12;
+
+/// The plant plus the governor's load estimate, on the kit's integrator.
+struct System {
+    plant: DieselPlant,
+    held: Mutex<Held>,
+}
+
+fn lock(m: &Mutex<Held>) -> MutexGuard<'_, Held> {
+    // A panic while locked has already put the instance in the error state.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl System {
+    /// Plant inputs and the plant's view of the state (the imposed shaft
+    /// speed in shaft_mode 1), in a stack buffer.
+    fn view(&self, h: &Held, y: &[f64]) -> (DieselInputs, [f64; MAX_PLANT]) {
+        let n = self.plant.dim();
+        let mut yp = [0.0; MAX_PLANT];
+        yp[..n].copy_from_slice(&y[..n]);
+        if h.mode == ShaftMode::SpeedDriven {
+            yp[self.plant.layout().omega_e] = h.shaft_speed;
+        }
+        let inputs = DieselInputs {
+            // A stalled engine's controller has shut the fuel off.
+            speed_setpoint: if h.stalled { 0.0 } else { h.speed_setpoint },
+            load_torque: h.load_torque,
+            gains: self.plant.governor_gains(y[n]),
+        };
+        (inputs, yp)
+    }
+
+    fn outputs(&self, y: &[f64]) -> DieselOutputs {
+        let h = *lock(&self.held);
+        let (inputs, yp) = self.view(&h, y);
+        self.plant.outputs(&yp[..self.plant.dim()], &inputs)
+    }
+}
+
+impl OdeSystem for System {
+    fn dim(&self) -> usize {
+        self.plant.dim() + 1
+    }
+
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let h = *lock(&self.held);
+        let n = self.plant.dim();
+        let (inputs, yp) = self.view(&h, y);
+        let out = self.plant.rhs_outputs(&yp[..n], &inputs, &mut dy[..n]);
+        let w = self.plant.layout().omega_e;
+        dy[w] = match h.mode {
+            ShaftMode::Integrated => {
+                port::crankshaft_acceleration(yp[w], out.brake_torque, h.load_torque, h.inertia)
+            }
+            ShaftMode::SpeedDriven => 0.0,
+        };
+        dy[n] = (out.load_fraction - y[n]) / h.load_filter_time;
+    }
+}
+
+pub struct DieselEngine {
+    maps: DieselMaps,
+    integrator: Option<Integrator<System>>,
+}
+
+/// The plant for the fixed parameters now in `values`.
+fn plant(maps: &DieselMaps, v: &Values) -> Result<DieselPlant, String> {
+    let mut p = DieselParams {
+        turbo_stages: v.integer(TURBO_STAGES) as u32,
+        displacement: v.real(DISPLACEMENT),
+        intake_manifold_temperature: v.real(INTAKE_MANIFOLD_TEMPERATURE),
+        afr_min: v.real(AFR_MIN),
+        crank_inertia: v.real(SHAFT_INERTIA),
+        stall_speed: v.real(STALL_SPEED).max(1e-3),
+        ..DieselParams::default()
+    };
+    p.ambient.pressure = v.real(AMBIENT_PRESSURE);
+    p.ambient.temperature = v.real(AMBIENT_TEMPERATURE);
+    if p.turbo_stages == 2 {
+        p.hp.compressor_diameter = v.real(HP_COMPRESSOR_DIAMETER);
+        p.hp.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
+        p.lp.compressor_diameter = v.real(LP_COMPRESSOR_DIAMETER);
+        p.lp.turbine_diameter = v.real(LP_TURBINE_DIAMETER);
+    } else {
+        p.single.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
+    }
+    DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())
+}
+
+fn options(plant: &DieselPlant) -> IntegratorOptions {
+    let mut atol: Vec<f64> = plant.state_nominal().iter().map(|n| n * 1e-6).collect();
+    atol.push(1e-6);
+    IntegratorOptions {
+        rtol: 1e-6,
+        atol,
+        max_internal_step: None,
+        max_steps_per_advance: 1_000_000,
+    }
+}
+
+impl DieselEngine {
+    fn integrator(&self) -> Result<&Integrator<System>, String> {
+        self.integrator
+            .as_ref()
+            .ok_or_else(|| "the model was not initialized".to_string())
+    }
+
+    fn write_outputs(&self, values: &mut Values) -> Result<(), String> {
+        let int = self.integrator()?;
+        let sys = int.system();
+        let o = sys.outputs(int.state());
+        let stalled = lock(&sys.held).stalled;
+        let speed = o.engine_speed.max(0.0);
+        let set = |values: &mut Values, v: RealVar, x: f64| values.set_real(v, x);
+        set(values, ENGINE_SPEED, speed);
+        set(values, BRAKE_TORQUE, o.brake_torque);
+        set(values, MECHANICAL_POWER, o.brake_torque * speed);
+        set(values, FUEL_MASS_FLOW, o.fuel_mass_flow);
+        set(values, AIR_MASS_FLOW, o.air_mass_flow);
+        set(values, AIR_FUEL_RATIO, o.air_fuel_ratio);
+        set(values, LOAD_FRACTION, o.load_fraction);
+        set(values, INTAKE_MANIFOLD_PRESSURE, o.intake_manifold_pressure);
+        set(
+            values,
+            EXHAUST_MANIFOLD_PRESSURE,
+            o.exhaust_manifold_pressure,
+        );
+        set(values, TURBO_SPEED, o.turbo_speed);
+        set(values, TURBO_SPEED_LP, o.turbo_speed_lp);
+        set(
+            values,
+            COMPRESSOR_INTERSTAGE_PRESSURE,
+            o.compressor_interstage_pressure,
+        );
+        set(
+            values,
+            TURBINE_INTERSTAGE_PRESSURE,
+            o.turbine_interstage_pressure,
+        );
+        set(
+            values,
+            EXHAUST_MANIFOLD_TEMPERATURE,
+            o.exhaust_manifold_temperature,
+        );
+        set(values, FUEL_DEMAND, o.fuel_demand);
+        set(values, FUEL_LIMIT_SMOKE, o.fuel_limit_smoke);
+        set(values, FUEL_LIMIT_MAX_FUELING, o.fuel_limit_max_fueling);
+        set(values, MAX_TORQUE_AT_SPEED, o.max_torque);
+        values.set_boolean(SMOKE_LIMITED, o.smoke_limited && !stalled);
+        values.set_boolean(STALLED, stalled);
+        if values.reals.iter().any(|x| !x.is_finite()) {
+            return Err("an output became non-finite".into());
+        }
+        Ok(())
+    }
+}
+
+impl Model for DieselEngine {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+
+    fn instantiate(resources: &Path, _start: &Values) -> Result<Self, String> {
+        let maps = DieselMaps::from_dir(resources).map_err(|e| e.to_string())?;
+        Ok(DieselEngine {
+            maps,
+            integrator: None,
+        })
+    }
+
+    fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
+        let plant = plant(&self.maps, values)?;
+        let held = Held::from_values(values, false);
+        // The steady point: error zero at the speed the shaft turns at.
+        let speed = match held.mode {
+            ShaftMode::Integrated => held.speed_setpoint,
+            ShaftMode::SpeedDriven => held.shaft_speed,
+        };
+        let inputs = plant.inputs(speed, held.load_torque);
+        let mut y = plant.steady_state(&inputs).map_err(|e| {
+            format!(
+                "no steady operating point at speed_setpoint {:.0} rpm and load_torque {:.0} N.m ({:.0} lbf.ft): {e}",
+                speed * RPM_PER_RAD_S,
+                held.load_torque,
+                held.load_torque * LBFFT_PER_NM
+            )
+        })?;
+        let load = plant.outputs(&y, &inputs).load_fraction;
+        y.push(load);
+        let opts = options(&plant);
+        let system = System {
+            plant,
+            held: Mutex::new(held),
+        };
+        self.integrator = Some(Integrator::new(system, time, &y, opts).map_err(|e| e.to_string())?);
+        self.write_outputs(values)?;
+        log.event(&format!(
+            "steady start at {:.1} rpm, {:.0} N.m, load fraction {load:.3}",
+            speed * RPM_PER_RAD_S,
+            held.load_torque
+        ));
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        time: f64,
+        end: f64,
+        values: &mut Values,
+        log: &Logger,
+    ) -> Result<(), String> {
+        let Some(int) = self.integrator.as_mut() else {
+            return Err("the model was not initialized".into());
+        };
+        let stall_speed = values.real(STALL_SPEED);
+        let was_stalled = {
+            let mut h = lock(&int.system().held);
+            *h = Held::from_values(values, h.stalled);
+            h.stalled
+        };
+        let mut stalled_now = was_stalled;
+        let omega = int.system().plant.layout().omega_e;
+        let mode = ShaftMode::from_values(values, SHAFT_MODE);
+        let shaft_speed = values.real(SHAFT_SPEED);
+        int.advance_to(end, |_, y| {
+            let w = match mode {
+                ShaftMode::Integrated => y[omega],
+                ShaftMode::SpeedDriven => shaft_speed,
+            };
+            stalled_now |= w < stall_speed;
+        })
+        .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
+        if stalled_now && !was_stalled {
+            lock(&int.system().held).stalled = true;
+            log.event(&format!(
+                "engine stalled before t = {end} s (speed below stall_speed {:.0} rpm): fuel cut",
+                stall_speed * RPM_PER_RAD_S
+            ));
+            let y = int.state().to_vec();
+            int.reset(end, &y).map_err(|e| e.to_string())?;
+        }
+        self.write_outputs(values)
+    }
+
+    fn save(&self, out: &mut Vec<f64>) {
+        match &self.integrator {
+            Some(int) => {
+                out.push(f64::from(u8::from(lock(&int.system().held).stalled)));
+                int.snapshot().to_f64s(out);
+            }
+            None => out.push(-1.0),
+        }
+    }
+
+    fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
+        let flag = *data
+            .first()
+            .ok_or("the saved DieselEngine state is empty")?;
+        if flag < 0.0 {
+            self.integrator = None;
+            return Ok(());
+        }
+        let snap = IntegratorSnapshot::from_f64s(&data[1..]).map_err(|e| e.to_string())?;
+        if self.integrator.is_none() {
+            // A state saved after initialization, restored into a fresh
+            // instance: rebuild the plant from the restored parameters.
+            let plant = plant(&self.maps, values)?;
+            let opts = options(&plant);
+            let y = snap.state().to_vec();
+            let system = System {
+                plant,
+                held: Mutex::new(Held::from_values(values, false)),
+            };
+            self.integrator =
+                Some(Integrator::new(system, snap.time(), &y, opts).map_err(|e| e.to_string())?);
+        }
+        let int = self.integrator.as_mut().ok_or("no integrator")?;
+        *lock(&int.system().held) = Held::from_values(values, flag != 0.0);
+        int.restore(&snap).map_err(|e| e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variable_table_is_valid() {
+        INFO.table().unwrap();
+    }
+}

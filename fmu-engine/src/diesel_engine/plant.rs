@@ -721,6 +721,17 @@ impl DieselPlant {
         self.evaluate(y, inputs, Some(dy));
     }
 
+    /// Right-hand side and the outputs at the same state, in one evaluation
+    /// (the FMU layer needs the brake torque and load inside its own
+    /// right-hand side).
+    pub fn rhs_outputs(&self, y: &[f64], inputs: &DieselInputs, dy: &mut [f64]) -> DieselOutputs {
+        let n = self.layout.dim;
+        if y.len() < n || dy.len() < n {
+            return DieselOutputs::default();
+        }
+        self.evaluate(y, inputs, Some(dy))
+    }
+
     /// Outputs at a state.
     pub fn outputs(&self, y: &[f64], inputs: &DieselInputs) -> DieselOutputs {
         if y.len() < self.layout.dim {

@@ -1,0 +1,7 @@
+"""`python -m spool` is the `spool` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

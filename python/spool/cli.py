@@ -1,0 +1,99 @@
+"""The `spool` command: `spool run SCENARIO ...`, `spool sweep SCENARIO ...`, `spool demo` (SPEC section 2).
+
+Each scenario's options come from its `Option` table in `spool.scenarios`, so
+the command line, the sweep grid keys and the Python API accept the same
+names. Exit status: 0 when the run completed (a stalled engine is a result,
+not an error), 1 when an FMU, a file or an option was refused (the message
+names it), 2 for usage errors.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .cosim import FmuError
+from .scenarios import SCENARIOS, Scenario, write_result
+
+
+def _add_scenario_options(parser: argparse.ArgumentParser, scenario: Scenario):
+    group = parser.add_argument_group(f"{scenario.name} options")
+    for o in scenario.all_options():
+        default = "" if o.default is None else f" (default: {o.default})"
+        group.add_argument(f"--{o.name}", dest=o.dest, type=o.type, choices=o.choices, default=argparse.SUPPRESS,
+                           metavar=o.dest.upper() if not o.choices else None, help=o.help + default)
+    group.add_argument("--param", action="append", default=argparse.SUPPRESS, metavar="NAME=VALUE",
+                       help="set any FMU parameter before initialization (repeatable), e.g. shaft_inertia=12")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="spool",
+        description="Run Spool's engine FMUs through fmpy: dissertation scenarios, metrics, plots, sweeps.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,demo}")
+
+    run = commands.add_parser("run", help="run one scenario; writes summary.json, trace.csv and PNGs",
+                              description="Run one scenario and write DIR/summary.json, DIR/trace.csv, DIR/*.png.")
+    run_scenarios = run.add_subparsers(dest="scenario", required=True, metavar="SCENARIO")
+    sweep = commands.add_parser("sweep", help="run a scenario over a grid of options on Dask",
+                                description="Run a scenario over the Cartesian grid of --grid options in parallel "
+                                            "on Dask distributed; writes DIR/sweep.csv and DIR/sweep.png.")
+    sweep_scenarios = sweep.add_subparsers(dest="scenario", required=True, metavar="SCENARIO")
+
+    for scenario in SCENARIOS.values():
+        desc = (scenario.help[:1].upper() + scenario.help[1:] + ". " + scenario.description).strip()
+        p = run_scenarios.add_parser(scenario.name, help=scenario.help, description=desc)
+        _add_scenario_options(p, scenario)
+        p.add_argument("--out", type=Path, default=None, help="output folder (default: out/SCENARIO)")
+        p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+
+        s = sweep_scenarios.add_parser(scenario.name, help=scenario.help, description=desc +
+                                       " Options given outside --grid apply to every case.")
+        s.add_argument("--grid", action="append", required=True, metavar="OPTION=V1,V2,...",
+                       help="an option (or param.NAME) and its values; repeat for more dimensions")
+        s.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="address of a running Dask scheduler (default: a LocalCluster of worker processes)")
+        s.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: CPUs)")
+        s.add_argument("--keep-cases", action="store_true",
+                       help="also write each case's summary, trace and plots under DIR/cases/")
+        _add_scenario_options(s, scenario)
+        s.add_argument("--out", type=Path, default=None, help="output folder (default: out/sweep-SCENARIO)")
+    demo = commands.add_parser("demo", help="every scenario whose FMU is built, into out/, with a summary table",
+                               description="What `make demo` runs: each scenario's default case on every FMU "
+                                           "in dist/, written to OUT/<run>/, and a summary table.")
+    demo.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
+    demo.add_argument("--fmu", default=None, help="folder holding the FMUs (default: dist/ or SPOOL_DIST)")
+    return parser
+
+
+_META = {"command", "scenario", "out", "no_plots", "grid", "scheduler", "workers", "keep_cases"}
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    options = {k: v for k, v in vars(args).items() if k not in _META}
+    try:
+        if args.command == "demo":
+            from .demo import run_demo
+            return run_demo(args.out, args.fmu)
+        if args.command == "run":
+            from .scenarios import run_scenario
+            out = args.out or Path("out") / args.scenario
+            result = run_scenario(args.scenario, options)
+            write_result(result, out, plots=not args.no_plots)
+            print(f"{result.line()} -> {out}")
+        else:
+            from .sweep import parse_grid, run_sweep, summary_line
+            out = args.out or Path("out") / f"sweep-{args.scenario}"
+            rows = run_sweep(args.scenario, parse_grid(args.grid), options, out_dir=out,
+                             scheduler=args.scheduler, workers=args.workers, keep_cases=args.keep_cases)
+            print(summary_line(args.scenario, rows, out))
+    except (FmuError, FileNotFoundError, ValueError, KeyError) as e:
+        print(f"spool: error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

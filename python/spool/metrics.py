@@ -1,0 +1,163 @@
+"""Figures of merit computed from a recorded trace.
+
+These are the numbers the dissertation's tables and the genset standards
+report, computed the same way for every engine and scenario so that runs can be
+compared (SPEC section 2):
+
+* speed deviation: (commanded - actual) / commanded, in percent, maximised over
+  the run (positive = underspeed, the dip after a load increase);
+* recovery time: time from the start of the load event until the speed is back
+  within 1 % of the commanded speed *for good* (Table 2-3's definition); 0 when
+  it never left the band, ``None`` when it has not come back by the end of the
+  run (or the engine stalled);
+* frequency nadir and dip of a generator driven by the engine, and the ISO
+  8528-5 performance class the response reaches.
+
+Everything here is pure numpy on arrays, so it is unit-tested on synthetic
+traces without an FMU.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .units import frequency_hz, rads_to_rpm
+
+#: Half-width of the band the speed must settle in for the recovery time, in %.
+RECOVERY_BAND_PCT = 1.0
+
+
+def _as_arrays(t, speed, commanded):
+    t = np.asarray(t, dtype=float)
+    speed = np.asarray(speed, dtype=float)
+    commanded = np.broadcast_to(np.asarray(commanded, dtype=float), speed.shape)
+    if t.shape != speed.shape or t.ndim != 1 or t.size == 0:
+        raise ValueError("t and speed must be 1-D arrays of the same, non-zero length")
+    return t, speed, commanded
+
+
+def speed_deviation_pct(speed, commanded):
+    """Signed speed deviation (commanded - actual) / commanded in % (underspeed > 0)."""
+    speed = np.asarray(speed, dtype=float)
+    commanded = np.asarray(commanded, dtype=float)
+    return 100.0 * (commanded - speed) / commanded
+
+
+def max_speed_deviation_pct(speed, commanded) -> float:
+    """The SPEC's `max_speed_deviation_pct`: the largest underspeed over the run, in %."""
+    return float(np.max(speed_deviation_pct(speed, commanded)))
+
+
+def max_overspeed_pct(speed, commanded) -> float:
+    """The largest overspeed (actual - commanded) / commanded over the run, in % (load rejection)."""
+    return float(np.max(-speed_deviation_pct(speed, commanded)))
+
+
+def recovery_time_s(t, speed, commanded, t_event: float, band_pct: float = RECOVERY_BAND_PCT):
+    """Time from `t_event` until |speed - commanded| <= band for good, or None.
+
+    The crossing into the band is interpolated linearly between the last sample
+    outside the band and the next one, so the result does not snap to the
+    communication grid. Returns 0.0 if the speed never left the band after
+    `t_event`, and None if the last sample is still outside it (no recovery
+    within the run).
+    """
+    t, speed, commanded = _as_arrays(t, speed, commanded)
+    dev = np.abs(speed_deviation_pct(speed, commanded))
+    outside = (dev > band_pct) & (t >= t_event)
+    if not outside.any():
+        return 0.0
+    k = int(np.flatnonzero(outside)[-1])
+    if k == t.size - 1:
+        return None
+    d0, d1 = dev[k], dev[k + 1]
+    frac = (d0 - band_pct) / (d0 - d1) if d0 != d1 else 1.0
+    t_cross = t[k] + frac * (t[k + 1] - t[k])
+    return float(max(t_cross - t_event, 0.0))
+
+
+def speed_summary(t, speed, commanded, t_event: float, stalled: bool = False) -> dict:
+    """The SPEC summary fields of one run, from the speed trace (rad/s).
+
+    `stalled` is the FMU's latched `stalled` output at the end of the run; a
+    stalled engine has not recovered whatever its last samples say.
+    """
+    t, speed, commanded = _as_arrays(t, speed, commanded)
+    recovery = None if stalled else recovery_time_s(t, speed, commanded, t_event)
+    return {
+        "max_speed_deviation_pct": max_speed_deviation_pct(speed, commanded),
+        "recovery_time_s": recovery,
+        "min_speed_rpm": float(rads_to_rpm(np.min(speed))),
+        "stalled": bool(stalled),
+        "max_overspeed_pct": max_overspeed_pct(speed, commanded),
+        "final_speed_rpm": float(rads_to_rpm(speed[-1])),
+        "commanded_speed_rpm": float(rads_to_rpm(commanded[-1])),
+    }
+
+
+@dataclass(frozen=True)
+class IsoClass:
+    """One ISO 8528-5 performance class, as reprinted in manufacturers' documents.
+
+    `band_pct` is read as the half-width of the steady-state frequency band the
+    frequency has to re-enter within `recovery_s` (the standard's editions word
+    this differently; check the edition a contract cites).
+    """
+
+    name: str
+    dip_pct: float
+    rise_pct: float
+    recovery_s: float
+    band_pct: float
+
+
+#: Strictest first, so the first class met is the best one.
+ISO8528_CLASSES = (
+    IsoClass("G3", dip_pct=7.0, rise_pct=10.0, recovery_s=3.0, band_pct=0.5),
+    IsoClass("G2", dip_pct=10.0, rise_pct=12.0, recovery_s=5.0, band_pct=1.5),
+    IsoClass("G1", dip_pct=15.0, rise_pct=18.0, recovery_s=10.0, band_pct=2.5),
+)
+
+
+def iso8528_class(t, frequency, rated_frequency, t_event: float, stalled: bool = False):
+    """The best ISO 8528-5 class (G3, G2, G1) the frequency response meets, or None.
+
+    A class is met when the dip below and the rise above the rated frequency stay
+    within its limits and the frequency is back in its band for good within its
+    recovery time. The rise limit is the standard's one for a 100 % load
+    rejection, applied to any load decrease (stricter than the standard for
+    partial rejections).
+    """
+    if stalled:
+        return None
+    t, frequency, rated = _as_arrays(t, frequency, rated_frequency)
+    dip = max_speed_deviation_pct(frequency, rated)
+    rise = max_overspeed_pct(frequency, rated)
+    for cls in ISO8528_CLASSES:
+        rec = recovery_time_s(t, frequency, rated, t_event, band_pct=cls.band_pct)
+        if dip <= cls.dip_pct and rise <= cls.rise_pct and rec is not None and rec <= cls.recovery_s:
+            return cls.name
+    return None
+
+
+def frequency_summary(t, speed, commanded, t_event: float, stalled: bool = False, pole_pairs: int = 2) -> dict:
+    """Generator frequency figures for a genset whose shaft turns at `speed` (rad/s).
+
+    The frequency is rpm * pole_pairs / 60 (a 4-pole machine: 60 Hz at 1800
+    rpm); the rated frequency is the one at the commanded speed, so the dip in %
+    equals the speed deviation in %.
+    """
+    t, speed, commanded = _as_arrays(t, speed, commanded)
+    f = frequency_hz(rads_to_rpm(speed), pole_pairs)
+    f_rated = frequency_hz(rads_to_rpm(commanded), pole_pairs)
+    return {
+        "rated_frequency_hz": float(f_rated[-1]),
+        "frequency_nadir_hz": float(np.min(f)),
+        "frequency_peak_hz": float(np.max(f)),
+        "frequency_dip_pct": max_speed_deviation_pct(f, f_rated),
+        "frequency_rise_pct": max_overspeed_pct(f, f_rated),
+        "frequency_recovery_time_s": None if stalled else recovery_time_s(t, f, f_rated, t_event),
+        "iso8528_class": iso8528_class(t, f, f_rated, t_event, stalled),
+    }

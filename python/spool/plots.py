@@ -1,0 +1,294 @@
+"""Plots an engineer reads: display units, the commanded speed, the 1 % band.
+
+Every figure is drawn from a `Trace` (SI) and converted here: speed in rpm,
+torque in lb-ft, pressures in bar, turbocharger rotors in krpm, power in kW.
+Panels for the richer engines appear when the FMU has the outputs (air-fuel
+ratio against the smoke limit, manifold pressures, rotor speeds, throttle), so
+the same code plots SimplifiedDiesel and the state-based engines.
+
+matplotlib runs on the Agg backend: no display is needed (CI, Dask workers).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .metrics import RECOVERY_BAND_PCT  # noqa: E402
+from .units import PA_PER_BAR, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
+
+BAND_COLOR = "#d9e8f5"
+METRIC_LABELS = {
+    "max_speed_deviation_pct": "max speed deviation [%]",
+    "recovery_time_s": "recovery time [s]",
+    "min_speed_rpm": "min speed [rpm]",
+    "frequency_nadir_hz": "frequency nadir [Hz]",
+}
+DPI = 120
+
+
+def _finish(fig, path: Path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _mark_event(ax, case):
+    ax.axvline(case.event_time, color="0.5", lw=0.8, ls=":")
+    if case.event_end > case.event_time:
+        ax.axvline(case.event_end, color="0.5", lw=0.8, ls=":")
+
+
+def _mark_stall(ax, trace):
+    if "stalled" in trace and trace["stalled"].any():
+        t_stall = trace.time[np.argmax(trace["stalled"] > 0.5)]
+        ax.axvline(t_stall, color="red", lw=1.2)
+        ax.text(t_stall, ax.get_ylim()[0], " stalled", color="red", va="bottom")
+
+
+def speed_panel(ax, case, to_unit=rads_to_rpm, unit="engine speed [rpm]", label="engine speed"):
+    """Actual against commanded, the +-1 % band, and the recovery time marked."""
+    tr, s = case.trace, case.summary
+    t = tr.time
+    cmd = to_unit(tr["speed_setpoint"])
+    band = cmd * RECOVERY_BAND_PCT / 100.0
+    ax.fill_between(t, cmd - band, cmd + band, color=BAND_COLOR, label=f"commanded +-{RECOVERY_BAND_PCT:g} %")
+    ax.plot(t, cmd, color="0.3", lw=1, ls="--", label="commanded")
+    ax.plot(t, to_unit(tr["engine_speed"]), color="C0", lw=1.6, label=label)
+    _mark_event(ax, case)
+    rec = s.get("recovery_time_s")
+    if rec is not None:
+        t_rec = case.event_time + rec
+        ax.axvline(t_rec, color="C2", lw=1)
+        ax.annotate(f"recovered {rec:.2f} s after the {case.kind == 'ramp' and 'ramp start' or 'step'}",
+                    xy=(t_rec, float(np.interp(t_rec, t, to_unit(tr["engine_speed"])))), xytext=(10, -30),
+                    textcoords="offset points", color="C2", fontsize=8,
+                    arrowprops=dict(arrowstyle="->", color="C2"))
+    i_min = int(np.argmin(tr["engine_speed"]))
+    ax.plot(t[i_min], to_unit(tr["engine_speed"][i_min]), "v", color="C3")
+    ax.set_ylabel(unit)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    _mark_stall(ax, tr)
+
+
+def _title(case, what):
+    return f"{case.fmu.model_identifier} {case.name}: {what}"
+
+
+def speed_figure(case, path):
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    speed_panel(ax, case)
+    s = case.summary
+    rec = "never" if s["recovery_time_s"] is None else f"{s['recovery_time_s']:.2f} s"
+    ax.set_title(_title(case, f"max deviation {s['max_speed_deviation_pct']:.2f} %, recovery {rec}"))
+    from .scenarios import reference_text
+    ref = reference_text(s.get("reference"))
+    if ref:
+        ax.text(0.99, 0.97, "dissertation: " + ref, transform=ax.transAxes, fontsize=8, color="0.3",
+                ha="right", va="top")
+    ax.set_xlabel("time [s]")
+    return _finish(fig, path)
+
+
+def frequency_figure(case, path):
+    """Generator frequency (4-pole: f = rpm / 30) with the nadir and the ISO class reached."""
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    speed_panel(ax, case, to_unit=lambda w: frequency_hz(rads_to_rpm(w)), unit="frequency [Hz]",
+                label="generator frequency")
+    s = case.summary
+    ax.set_title(_title(case, f"nadir {s['frequency_nadir_hz']:.2f} Hz (dip {s['frequency_dip_pct']:.2f} %), "
+                              f"{s['iso8528_class'] or 'no ISO 8528-5 class'}"))
+    ax.set_xlabel("time [s]")
+    return _finish(fig, path)
+
+
+def torque_figure(case, path):
+    """Load torque applied and brake torque produced, in lb-ft."""
+    tr = case.trace
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(tr.time, nm_to_lbft(tr["load_torque"]), color="0.3", lw=1.2, ls="--", label="load torque")
+    ax.plot(tr.time, nm_to_lbft(tr["brake_torque"]), color="C1", lw=1.6, label="brake torque")
+    _mark_event(ax, case)
+    ax.set_ylabel("torque [lb-ft]")
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(_title(case, "torque"))
+    return _finish(fig, path)
+
+
+def _extra_panels(case):
+    """(title, [(label, x, y)], ylabel, extra) for every group of outputs the FMU has."""
+    tr, fmu = case.trace, case.fmu
+    units = {n: (fmu.variables[n].unit if n in fmu.variables else None) for n in tr.names}
+    t = tr.time
+    panels = []
+    if "air_fuel_ratio" in tr:
+        from .scenarios import afr_limit
+        panels.append(("air-fuel ratio", [("AFR", tr["air_fuel_ratio"])], "AFR [1]",
+                       {"hline": afr_limit(fmu, case.parameters), "shade": "smoke_limited"}))
+    pressures = [n for n in tr.names if units.get(n) == "Pa" and fmu.variables[n].causality == "output"]
+    if pressures:
+        panels.append(("pressures", [(n.replace("_", " "), tr[n] / PA_PER_BAR) for n in pressures],
+                       "pressure [bar]", {}))
+    rotors = [n for n in tr.names if units.get(n) == "rad/s" and n not in ("engine_speed", "speed_setpoint")
+              and fmu.variables[n].causality == "output" and np.any(tr[n] != 0)]
+    if rotors:
+        panels.append(("rotor speeds", [(n.replace("_", " "), rads_to_rpm(tr[n]) / 1000) for n in rotors],
+                       "speed [krpm]", {}))
+    if "throttle_position" in tr:
+        panels.append(("throttle", [("throttle position", 100 * tr["throttle_position"])], "open [%]", {}))
+    flows = [n for n in tr.names if units.get(n) == "kg/s"]
+    if flows:
+        panels.append(("mass flows", [(n.replace("_", " "), tr[n]) for n in flows], "flow [kg/s]", {}))
+    if "governor_output" in tr:
+        panels.append(("governor", [("governor output (before dead time)", tr["governor_output"])],
+                       "torque demand [pu]", {}))
+    if "load_fraction" in tr:
+        panels.append(("load fraction", [("brake / max torque", 100 * tr["load_fraction"])], "load [%]", {}))
+    if "mechanical_power" in tr:
+        panels.append(("power", [("mechanical power", tr["mechanical_power"] / 1000)], "power [kW]", {}))
+    return t, panels
+
+
+def engine_figure(case, path):
+    """The engine's other outputs, one panel per group; None if it has none."""
+    t, panels = _extra_panels(case)
+    if not panels:
+        return None
+    n = len(panels)
+    cols = 2 if n > 2 else 1
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(9 if cols == 1 else 12, 2.6 * rows), sharex=True, squeeze=False)
+    for ax, (title, lines, ylabel, extra) in zip(axes.flat, panels):
+        for i, (label, y) in enumerate(lines):
+            ax.plot(t, y, lw=1.3, color=f"C{i}", label=label)
+        if extra.get("hline") is not None:
+            ax.axhline(extra["hline"], color="C3", ls="--", lw=1, label="smoke limit")
+        shade = extra.get("shade")
+        if shade and shade in case.trace:
+            on = case.trace[shade] > 0.5
+            if on.any():
+                ax.fill_between(t, 0, 1, where=on, transform=ax.get_xaxis_transform(), color="C3", alpha=0.12,
+                                label=shade.replace("_", " "))
+        _mark_event(ax, case)
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(_title(case, "engine states"), fontsize=10)
+    return _finish(fig, path)
+
+
+def case_figures(case, out_dir: Path) -> list[Path]:
+    """Every PNG of one case: speed (or frequency), torque, engine states."""
+    out_dir = Path(out_dir)
+    paths = [speed_figure(case, out_dir / "speed.png"), torque_figure(case, out_dir / "torque.png")]
+    if case.kind == "genset":
+        paths.append(frequency_figure(case, out_dir / "frequency.png"))
+    extra = engine_figure(case, out_dir / "engine.png")
+    if extra:
+        paths.append(extra)
+    return paths
+
+
+def overlay_figure(cases, path: Path, title: str):
+    """Several ramps on one time axis from their ramp start (the layout of Figure 2-4)."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    for i, c in enumerate(cases):
+        t = c.trace.time - c.event_time
+        ax1.plot(t, rads_to_rpm(c.trace["engine_speed"]), color=f"C{i}", lw=1.4,
+                 label=f"{c.name}: {c.summary['max_speed_deviation_pct']:.2f} %, "
+                       f"{'never' if c.summary['recovery_time_s'] is None else format(c.summary['recovery_time_s'], '.2f') + ' s'}")
+        ax2.plot(t, nm_to_lbft(c.trace["load_torque"]), color=f"C{i}", ls="--", lw=1)
+        ax2.plot(t, nm_to_lbft(c.trace["brake_torque"]), color=f"C{i}", lw=1.4)
+    cmd = rads_to_rpm(cases[0].trace["speed_setpoint"][-1])
+    ax1.axhspan(cmd * (1 - RECOVERY_BAND_PCT / 100), cmd * (1 + RECOVERY_BAND_PCT / 100), color=BAND_COLOR)
+    ax1.axhline(cmd, color="0.3", ls="--", lw=1)
+    ax1.set_ylabel("engine speed [rpm]")
+    ax1.legend(fontsize=8, loc="lower right")
+    ax1.grid(alpha=0.3)
+    ax1.set_title(f"{title} ({cases[0].fmu.model_identifier}): speed and torque from the ramp start")
+    ax2.set_ylabel("torque [lb-ft] (dashed: load)")
+    ax2.set_xlabel("time from ramp start [s]")
+    ax2.grid(alpha=0.3)
+    return _finish(fig, path)
+
+
+def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "max_speed_deviation_pct"):
+    """One grid dimension: metric against it; two: a map of the metric with stalls marked.
+
+    More dimensions: one map per value of the third and further ones would
+    be unreadable; cases are plotted against their index instead.
+    """
+    def num(x):
+        try:
+            return float(x)
+        except (TypeError, ValueError):
+            return math.nan
+
+    vals = np.array([num(r.get(metric)) for r in rows])
+    stalled = np.array([bool(r.get("stalled")) for r in rows])
+    failed = np.array([bool(r.get("error")) for r in rows])
+    label = METRIC_LABELS.get(metric, metric.replace("_", " "))
+    if len(keys) == 1:
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        xs = [r[keys[0]] for r in rows]
+        numeric = all(not math.isnan(num(x)) for x in xs)
+        x = np.array([num(v) for v in xs]) if numeric else np.arange(len(xs))
+        order = np.argsort(x)
+        ax.plot(x[order], vals[order], "o-", color="C0", label=label)
+        if "recovery_time_s" in rows[0] and metric != "recovery_time_s":
+            ax2 = ax.twinx()
+            rec = np.array([num(r.get("recovery_time_s")) for r in rows])
+            ax2.plot(x[order], rec[order], "s--", color="C2", label="recovery time [s]")
+            ax2.set_ylabel("recovery time [s]", color="C2")
+        if stalled.any():
+            ax.plot(x[stalled], vals[stalled], "x", color="red", ms=12, mew=2, label="stalled")
+        if not numeric:
+            ax.set_xticks(x, xs)
+        ax.set_xlabel(keys[0])
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left")
+    else:
+        kx, ky = keys[0], keys[1]
+        xs = sorted({r[kx] for r in rows}, key=lambda v: (math.isnan(num(v)), num(v), str(v)))
+        ys = sorted({r[ky] for r in rows}, key=lambda v: (math.isnan(num(v)), num(v), str(v)))
+        grid = np.full((len(ys), len(xs)), np.nan)
+        mark = np.zeros_like(grid, dtype=bool)
+        for r, v, s in zip(rows, vals, stalled):
+            i, j = ys.index(r[ky]), xs.index(r[kx])
+            if math.isnan(grid[i, j]) or v > grid[i, j]:  # several cases per cell (more dims): the worst
+                grid[i, j] = v
+            mark[i, j] |= s
+        fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(xs), 1.6 + 0.9 * len(ys)))
+        im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+        fig.colorbar(im, ax=ax, label=label)
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                text = "stall" if mark[i, j] else ("" if math.isnan(grid[i, j]) else f"{grid[i, j]:.2f}")
+                bright = not math.isnan(grid[i, j]) and im.norm(grid[i, j]) > 0.6
+                color = "red" if mark[i, j] else ("black" if bright else "white")
+                ax.text(j, i, text, ha="center", va="center", color=color, fontsize=9,
+                        fontweight="bold" if mark[i, j] else None)
+        ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+        ax.set_yticks(range(len(ys)), [str(v) for v in ys])
+        ax.set_xlabel(kx)
+        ax.set_ylabel(ky)
+    if failed.any():
+        fig.text(0.01, 0.01, f"{failed.sum()} case(s) failed: see sweep.csv", color="red", fontsize=8)
+    ax.set_title(f"sweep: {label}", fontsize=10)
+    return _finish(fig, path)

@@ -1,0 +1,135 @@
+"""`spool sweep`: one scenario over a Cartesian grid of its options, on Dask distributed.
+
+Each case is an independent `spool run` (its own FMU instance in a worker
+process), so the sweep is embarrassingly parallel: a LocalCluster of worker
+*processes* by default (FMU instances are cheap, but the Python master loop
+holds the GIL), or any running Dask cluster with ``--scheduler``. A case that
+fails (the FMU refuses the load, a bad option) becomes a row with an `error`
+column instead of aborting the sweep.
+
+Grid keys are the scenario's option names (``to-lbft``, ``rpm``,
+``inertia-kgm2``) or ``param.NAME`` for any FMU parameter
+(``param.shaft_inertia``).
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import logging
+import os
+import re
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from .scenarios import SCENARIOS, parse_value, run_scenario, write_json, write_result
+
+#: Summary fields listed first in sweep.csv, in this order.
+LEADING_FIELDS = ("max_speed_deviation_pct", "recovery_time_s", "min_speed_rpm", "stalled")
+
+
+def parse_grid(items: Sequence[str]) -> dict[str, list]:
+    """``["to-lbft=2200,3700", "rpm=1800"]`` -> {"to-lbft": [2200, 3700], "rpm": [1800]}."""
+    grid: dict[str, list] = {}
+    for item in items:
+        key, sep, values = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not values.strip():
+            raise ValueError(f"--grid wants option=v1,v2,..., got {item!r}")
+        if key in grid:
+            raise ValueError(f"--grid {key} given twice")
+        grid[key] = [parse_value(v.strip()) for v in values.split(",") if v.strip()]
+    if not grid:
+        raise ValueError("a sweep needs at least one --grid option=v1,v2,...")
+    return grid
+
+
+def expand(grid: Mapping[str, Sequence]) -> list[dict]:
+    """Every combination of the grid values, first key varying slowest."""
+    keys = list(grid)
+    return [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+
+
+def _case_dir_name(index: int, point: Mapping) -> str:
+    text = "_".join(f"{k}={v}" for k, v in point.items())
+    return f"{index:03d}_" + re.sub(r"[^A-Za-z0-9_.=+-]", "-", text)
+
+
+def _scalar_fields(summary: Mapping) -> dict:
+    return {k: v for k, v in summary.items()
+            if k not in ("line", "options", "scenario") and (v is None or isinstance(v, (int, float, str, bool)))}
+
+
+def run_case(scenario: str, options: Mapping, point: Mapping, out_dir: str | None = None) -> dict:
+    """One sweep case (runs in a Dask worker): the grid point plus its summary fields, or an error."""
+    row = dict(point)
+    try:
+        result = run_scenario(scenario, {**options, **point})
+        if out_dir:
+            write_result(result, out_dir)
+        row = {**_scalar_fields(result.summary), **point, "error": ""}  # grid values as the user gave them
+    except Exception as e:  # a failed case is a result of the sweep, not its end
+        row["error"] = f"{type(e).__name__}: {e}"
+    return row
+
+
+def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | None = None, *,
+              out_dir: str | os.PathLike, scheduler: str | None = None, workers: int | None = None,
+              keep_cases: bool = False) -> list[dict]:
+    """Run every grid point on Dask, write sweep.csv and sweep.png into `out_dir`, return the rows."""
+    from dask.distributed import Client, LocalCluster
+
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; known: {', '.join(SCENARIOS)}")
+    options = dict(options or {})
+    if options.get("fmu"):  # workers resolve it from their own cwd otherwise
+        options["fmu"] = str(Path(options["fmu"]).resolve())
+    points = expand(grid)
+    SCENARIOS[scenario].normalize({**options, **points[0]})  # reject unknown options before starting
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    case_dirs = [str(out / "cases" / _case_dir_name(i, p)) if keep_cases else None for i, p in enumerate(points)]
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        n = workers or min(len(points), os.cpu_count() or 1)
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        futures = client.map(run_case, [scenario] * len(points), [options] * len(points), points, case_dirs,
+                             pure=False)
+        rows = client.gather(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    write_table(rows, list(grid), out / "sweep.csv")
+    write_json(out / "sweep.json", {"scenario": scenario, "grid": dict(grid), "options": options, "cases": rows})
+    from .plots import sweep_figure
+    sweep_figure(rows, list(grid), out / "sweep.png")
+    return rows
+
+
+def write_table(rows: list[dict], keys: list[str], path: Path):
+    fields = list(keys) + [f for f in LEADING_FIELDS if any(f in r for r in rows)]
+    for r in rows:
+        fields += [k for k in r if k not in fields and k != "error"]
+    fields.append("error")
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields, restval="")
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+
+
+def summary_line(scenario: str, rows: list[dict], out_dir) -> str:
+    failed = sum(1 for r in rows if r.get("error"))
+    stalled = sum(1 for r in rows if r.get("stalled") is True)
+    devs = [r["max_speed_deviation_pct"] for r in rows if isinstance(r.get("max_speed_deviation_pct"), float)]
+    span = f"deviation {min(devs):.2f} .. {max(devs):.2f} %" if devs else "no deviation computed"
+    return (f"sweep {scenario}: {len(rows)} cases, {span}, {stalled} stalled, {failed} failed "
+            f"-> {Path(out_dir) / 'sweep.csv'}")

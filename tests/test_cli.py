@@ -1,0 +1,95 @@
+"""The `spool` command as a user runs it: files written, one-line summary, errors with a message."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from exercise import DIST
+
+SPOOL = Path(sys.executable).with_name("spool")
+
+
+def spool(*args, timeout=300, env=None):
+    cmd = [str(SPOOL)] if SPOOL.exists() else [sys.executable, "-m", "spool"]
+    return subprocess.run(cmd + [str(a) for a in args], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+@pytest.fixture
+def simplified_fmu():
+    path = DIST / "SimplifiedDiesel.fmu"
+    if not path.is_file():
+        pytest.fail(f"{path} is missing: `make fmus` must build it")
+    return path
+
+
+def test_genset_load_step_writes_summary_trace_and_plots(simplified_fmu, tmp_path):
+    out = tmp_path / "genset"
+    run = spool("run", "genset-load-step", "--engine", "simplified", "--fmu", simplified_fmu, "--out", out)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.strip().splitlines()
+    assert len(lines) == 1 and "Hz" in lines[0], run.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("max_speed_deviation_pct", "recovery_time_s", "min_speed_rpm", "stalled",
+                "frequency_nadir_hz", "frequency_dip_pct", "iso8528_class"):
+        assert key in summary, key
+    assert isinstance(summary["stalled"], bool)
+    assert summary["rated_frequency_hz"] == pytest.approx(60.0)
+    assert summary["frequency_dip_pct"] == pytest.approx(summary["max_speed_deviation_pct"])
+    assert summary["shaft_inertia_kgm2"] == 100.0
+    assert summary["frequency_nadir_hz"] < 60.0
+    for png in ("speed.png", "torque.png", "frequency.png"):
+        assert (out / png).stat().st_size > 10_000, png
+    with open(out / "trace.csv") as f:
+        header = next(csv.reader(f))
+    assert header[:3] == ["time", "speed_setpoint", "load_torque"]
+    assert {"engine_speed", "brake_torque", "stalled"} <= set(header)
+
+
+def test_run_reports_a_refused_load_with_the_fmus_message(simplified_fmu, tmp_path):
+    run = spool("run", "simplified-ramp", "--fmu", simplified_fmu, "--from-lbft", "20000", "--to-lbft", "21000",
+                "--out", tmp_path / "x")
+    assert run.returncode == 1
+    assert "fmi2ExitInitializationMode" in run.stderr, run.stderr
+
+
+def test_run_names_a_missing_fmu(tmp_path):
+    run = spool("run", "diesel-ramp", "--fmu", tmp_path / "nowhere", "--out", tmp_path / "x")
+    assert run.returncode == 1 and "make fmus" in run.stderr, run.stderr
+
+
+def test_unknown_option_is_a_usage_error(tmp_path):
+    run = spool("run", "simplified-ramp", "--pressure-psi", "3000", "--out", tmp_path)
+    assert run.returncode == 2
+
+
+def test_sweep_on_a_2x1_grid_with_two_workers(simplified_fmu, tmp_path):
+    out = tmp_path / "sweep"
+    run = spool("sweep", "simplified-ramp", "--grid", "rate-lbft-s=833,1666", "--grid", "rpm=1800",
+                "--from-lbft", "2200", "--to-lbft", "3700", "--after-s", "8", "--workers", "2",
+                "--fmu", simplified_fmu, "--out", out)
+    assert run.returncode == 0, run.stderr
+    assert "2 cases" in run.stdout
+    with open(out / "sweep.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["rate-lbft-s"] for r in rows] == ["833", "1666"]
+    assert all(r["rpm"] == "1800" and r["error"] == "" for r in rows), rows
+    devs = [float(r["max_speed_deviation_pct"]) for r in rows]
+    assert devs[0] < devs[1], "a faster ramp must dip deeper"
+    assert (out / "sweep.png").stat().st_size > 5_000
+
+
+def test_demo_writes_the_simplified_results(simplified_fmu, tmp_path):
+    """What `make demo` runs: the simplified-ramp and genset results with plots, and a table."""
+    run = spool("demo", "--out", tmp_path, "--fmu", simplified_fmu.parent)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "3700-5200lbft" in run.stdout and "0-750kW" in run.stdout, run.stdout
+    for case in ("700-2200lbft", "2200-3700lbft", "3700-5200lbft"):
+        assert (tmp_path / "simplified-ramp" / case / "speed.png").is_file()
+    assert (tmp_path / "simplified-ramp" / "ramps.png").is_file()
+    assert json.loads((tmp_path / "genset-load-step" / "summary.json").read_text())["engine"] == "SimplifiedDiesel"

@@ -1,0 +1,81 @@
+"""spool.plots on synthetic traces: the panels of the richer engines appear when their outputs exist.
+
+DieselEngine and GasEngine are built later; this draws their outputs (SPEC
+section 3 names) from a made-up trace, so the plotting code is exercised now.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from spool import metrics, plots
+from spool.cosim import Trace, Variable
+from spool.scenarios import Case
+from spool.units import rpm_to_rads
+
+OUTPUTS = {  # name: (unit, type)
+    "engine_speed": ("rad/s", "Real"), "brake_torque": ("N.m", "Real"), "mechanical_power": ("W", "Real"),
+    "fuel_mass_flow": ("kg/s", "Real"), "air_mass_flow": ("kg/s", "Real"), "air_fuel_ratio": ("1", "Real"),
+    "load_fraction": ("1", "Real"), "intake_manifold_pressure": ("Pa", "Real"),
+    "exhaust_manifold_pressure": ("Pa", "Real"), "turbo_speed": ("rad/s", "Real"),
+    "turbo_speed_lp": ("rad/s", "Real"), "throttle_position": ("1", "Real"),
+    "smoke_limited": (None, "Boolean"), "stalled": (None, "Boolean"),
+}
+
+
+def fake_engine():
+    def var(name, causality, unit, type_="Real", start=None):
+        return Variable(name, 0, type_, causality, "continuous", None, start, None, None, unit, None, None)
+    variables = {n: var(n, "output", u, t) for n, (u, t) in OUTPUTS.items()}
+    variables["speed_setpoint"] = var("speed_setpoint", "input", "rad/s")
+    variables["load_torque"] = var("load_torque", "input", "N.m")
+    variables["smoke_limit_afr"] = var("smoke_limit_afr", "parameter", "1", start=20.0)
+    return SimpleNamespace(model_identifier="DieselEngine", variables=variables)
+
+
+def fake_case(tmp_path=None):
+    t = np.arange(0, 12.0, 0.01)
+    w0 = rpm_to_rads(1800)
+    dip = np.where(t < 2, 0, 0.04 * np.exp(-(t - 2) / 1.0) * np.sin(np.clip(t - 2, 0, None) * 2))
+    cols = {
+        "time": t, "speed_setpoint": np.full_like(t, w0), "load_torque": np.where(t < 2, 3000.0, 5000.0),
+        "engine_speed": w0 * (1 - dip), "brake_torque": np.where(t < 2.3, 3000.0, 5000.0),
+        "mechanical_power": 5000.0 * w0 * (1 - dip), "fuel_mass_flow": np.full_like(t, 0.05),
+        "air_mass_flow": np.full_like(t, 1.2), "air_fuel_ratio": 24 - 6 * np.exp(-(t - 2).clip(0)),
+        "load_fraction": np.full_like(t, 0.5), "intake_manifold_pressure": np.full_like(t, 2.5e5),
+        "exhaust_manifold_pressure": np.full_like(t, 2.2e5), "turbo_speed": np.full_like(t, 9000.0),
+        "turbo_speed_lp": np.full_like(t, 6000.0), "throttle_position": np.full_like(t, 0.8),
+        "smoke_limited": ((t > 2) & (t < 3)).astype(float), "stalled": np.zeros_like(t),
+    }
+    trace = Trace(list(cols), np.column_stack(list(cols.values())))
+    summary = metrics.speed_summary(t, cols["engine_speed"], w0, 2.0)
+    return Case("3000-5000Nm", fake_engine(), trace, summary, 2.0, 2.0, {}, "ramp")
+
+
+def test_engine_panels_follow_the_outputs():
+    case = fake_case()
+    _, panels = plots._extra_panels(case)
+    titles = [p[0] for p in panels]
+    assert titles[:4] == ["air-fuel ratio", "pressures", "rotor speeds", "throttle"]
+    afr = panels[0]
+    assert afr[3]["hline"] == 20.0 and afr[3]["shade"] == "smoke_limited"
+    pressures = dict(panels[1][1])
+    assert np.allclose(pressures["intake manifold pressure"], 2.5)  # bar
+    rotors = dict(panels[2][1])
+    assert np.allclose(rotors["turbo speed"], 9000 * 30 / np.pi / 1000)  # krpm
+
+
+def test_case_figures_are_written(tmp_path):
+    paths = plots.case_figures(fake_case(), tmp_path)
+    assert {p.name for p in paths} == {"speed.png", "torque.png", "engine.png"}
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_sweep_figure_one_and_two_dimensions(tmp_path):
+    rows = [{"rpm": r, "to-kw": k, "max_speed_deviation_pct": r / 1000 + k / 100, "recovery_time_s": 1.0,
+             "stalled": k > 800, "error": ""} for r in (1500, 1800) for k in (300, 900)]
+    assert plots.sweep_figure(rows, ["rpm", "to-kw"], tmp_path / "map.png").stat().st_size > 5_000
+    line = [r for r in rows if r["rpm"] == 1800]
+    assert plots.sweep_figure(line, ["to-kw"], tmp_path / "line.png").stat().st_size > 5_000

@@ -69,7 +69,7 @@ int main(int argc, char **argv) {
         }
         EXPECT(DoStep(c, t + 1.0, 0.01, 1) == fmi2Error); /* not the last point */
         fmi2Real out[1];
-        fmi2ValueReference speed = 2;
+        fmi2ValueReference speed = 3; /* engine_speed */
         EXPECT(GetReal(c, &speed, 1, out) == fmi2OK);
         EXPECT(out[0] > 100.0 && out[0] < 300.0);
         size_t size = 0;

@@ -54,19 +54,19 @@ static VARIABLES: &[Var] = &[
     port::mechanical_power(MECHANICAL_POWER),
     Var::real(GOVERNOR_OUTPUT, "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
         .output().unit(DIMENSIONLESS),
-    port::shaft_inertia(SHAFT_INERTIA, 60.0, "rotating inertia on the crankshaft (shaft_mode 0); 60 kg.m2 calibrated on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
+    port::shaft_inertia(SHAFT_INERTIA, 75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
     Var::real(MAX_TORQUE, "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
         .tunable().unit(NEWTON_METRE).display("lbf.ft").start(7000.0 / LBFFT_PER_NM).range(1.0, 1e6),
     Var::real(DROOP, "droop", "speed droop (per-unit speed per per-unit torque); 0 is isochronous as in the tests")
         .tunable().unit(DIMENSIONLESS).start(0.0).range(0.0, 0.2),
-    Var::real(GOVERNOR_GAIN, "governor_gain", "actuator gain K (per-unit torque per second per per-unit speed error); 4.45 calibrated with shaft_inertia on Table 2-3 (SimPowerSystems' default 40 is unstable on the test cell's inertia)")
-        .tunable().unit(DIMENSIONLESS).start(4.45).range(0.001, 1000.0),
+    Var::real(GOVERNOR_GAIN, "governor_gain", "actuator gain K (per-unit torque per second per per-unit speed error); 2.75 calibrated with shaft_inertia and control_box_t3 on Table 2-3 (SimPowerSystems' default 40 is unstable on the test cell's inertia)")
+        .tunable().unit(DIMENSIONLESS).start(2.75).range(0.001, 1000.0),
     Var::real(T1, "control_box_t1", "electric control box time constant T1 (SimPowerSystems default)")
         .tunable().unit(SECOND).start(0.01).range(1e-4, 10.0),
     Var::real(T2, "control_box_t2", "electric control box time constant T2 (SimPowerSystems default)")
         .tunable().unit(SECOND).start(0.02).range(1e-4, 10.0),
-    Var::real(T3, "control_box_t3", "electric control box lead time constant T3 (SimPowerSystems default)")
-        .tunable().unit(SECOND).start(0.2).range(0.0, 10.0),
+    Var::real(T3, "control_box_t3", "electric control box lead time constant T3; 1.0 s calibrated on Table 2-3 so that the speed recovers without overshooting the 1 % band (SimPowerSystems default 0.2 s)")
+        .tunable().unit(SECOND).start(1.0).range(0.0, 10.0),
     Var::real(T4, "actuator_t4", "actuator lead time constant T4 (SimPowerSystems default)")
         .tunable().unit(SECOND).start(0.25).range(0.0, 10.0),
     Var::real(T5, "actuator_t5", "actuator lag time constant T5 (SimPowerSystems default)")
@@ -92,8 +92,8 @@ The per-unit speed error e = (speed_setpoint - engine_speed)/speed_setpoint - dr
 (1 + T3 s)/(1 + T1 s + T1 T2 s<sup>2</sup>) and the actuator K (1 + T4 s)/(s (1 + T5 s)(1 + T6 s)), whose integrator is clamped to \
 [torque_limit_min, torque_limit_max] (clamping anti-windup). After the dead time TD the per-unit torque times max_torque acts on the shaft: \
 J d(omega)/dt = brake_torque - load_torque.</p>\n<p>The dead time is exact on any step sequence: the actuator output's history is kept on a \
-grid of TD/64 and the solver never steps further than TD.</p>\n<p>Calibration: the time constants are SimPowerSystems' defaults; K = 4.45 and \
-J = 60 kg.m2 reproduce the simplified-model columns of Table 2-3 (20 % torque ramps at 833 lbf.ft/s, 1800 rpm) within 0.5 points of speed \
+grid of TD/64 and the solver never steps further than TD.</p>\n<p>Calibration: the time constants are SimPowerSystems' defaults but T3 = 1.0 s; K = 2.75, T3 and \
+J = 75 kg.m2 reproduce the simplified-model columns of Table 2-3 (20 % torque ramps at 833 lbf.ft/s, 1800 rpm) within 0.5 points of speed \
 deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) cuts the torque; the shaft then coasts under the load and stops at zero speed.</p>\n\
 <p>shaft_mode 1 (grid port): the shaft speed state goes away; shaft_speed drives the governor and brake_torque is the output the machine model takes.</p>",
     variables: VARIABLES,

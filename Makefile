@@ -32,7 +32,7 @@ fmus: deps
 
 lint: deps
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy -q --all-targets -- -D warnings
+	$(CARGO) clippy -q --workspace --all-targets -- -D warnings
 
 test-rust: deps
 	$(CARGO) test -q --workspace

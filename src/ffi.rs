@@ -26,10 +26,13 @@ use crate::variables::VarType;
 
 include!(concat!(env!("OUT_DIR"), "/fmi2.rs"));
 
+/// A new instance, or the logger back with the reason it could not be made.
+pub type Created = Result<Box<dyn Fmi2Api>, (Logger, String)>;
+
 /// How to make an instance of one model: what a registry entry holds.
 pub struct Factory {
     pub info: fn() -> &'static ModelInfo,
-    pub create: fn(&str, &str, PathBuf, Logger) -> Result<Box<dyn Fmi2Api>, (Logger, String)>,
+    pub create: fn(&str, &str, PathBuf, Logger) -> Created,
 }
 
 fn create<M: Model>(
@@ -37,7 +40,7 @@ fn create<M: Model>(
     guid: &str,
     resources: PathBuf,
     log: Logger,
-) -> Result<Box<dyn Fmi2Api>, (Logger, String)> {
+) -> Created {
     Ok(Box::new(Instance::<M>::new(name, guid, resources, log)?))
 }
 

@@ -614,7 +614,7 @@ mod tests {
         i.do_step(0.0, 0.3);
         let s = i.get_fmu_state().unwrap();
         let bytes = i.serialize_fmu_state(&s).unwrap();
-        let mut run = |i: &mut Instance<Lag>| {
+        let run = |i: &mut Instance<Lag>| {
             (0..5)
                 .map(|k| {
                     i.do_step(0.3 + 0.1 * k as f64, 0.1);

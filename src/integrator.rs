@@ -19,6 +19,9 @@
 //!   with stop times: when the step the solver is about to take is longer than the limit, a stop
 //!   time is set at `t + max_internal_step`, which makes diffsol rescale its history to land
 //!   exactly there (changing `h` through `state_mut` would throw the history away instead).
+//! * Steady stepping does not allocate (`tests-rust/integrator_alloc.rs` checks it): the only
+//!   late allocation diffsol made was the LU's pivot list growing the first time a Jacobian
+//!   needed row swaps, so every new solver first factorises a matrix that needs all of them.
 
 use std::any::Any;
 use std::fmt;
@@ -30,9 +33,9 @@ use diffsol::error::OdeSolverError;
 use diffsol::ode_solver::state::StateCommon;
 use diffsol::{
     Bdf, BdfState, ConstantOp, DenseMatrix, DiffsolError, NalgebraContext, NalgebraLU, NalgebraMat,
-    NalgebraVec, NonLinearOp, NonLinearOpJacobian, Op, OdeEquations, OdeEquationsRef,
-    OdeSolverMethod, OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason,
-    UnitCallable, Vector,
+    NalgebraVec, NonLinearOp, NonLinearOpJacobian, OdeEquations, OdeEquationsRef, OdeSolverMethod,
+    OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason, Op, UnitCallable,
+    Vector,
 };
 use self_cell::self_cell;
 
@@ -265,8 +268,7 @@ delegate_op!(InitOp);
 
 impl NonLinearOp for RhsOp<'_> {
     fn call_inplace(&self, x: &V, t: f64, y: &mut V) {
-        self.0
-            .eval(t, x.batch_as_slice(0), y.batch_as_mut_slice(0));
+        self.0.eval(t, x.batch_as_slice(0), y.batch_as_mut_slice(0));
     }
 }
 
@@ -436,7 +438,7 @@ impl IntegratorSnapshot {
         let (t, h) = (data[2], data[3]);
         let y = data[Self::HEADER..Self::HEADER + n].to_vec();
         let dy = data[Self::HEADER + n..].to_vec();
-        if !t.is_finite() || !(h > 0.0 && h.is_finite()) {
+        if !(t.is_finite() && h > 0.0 && h.is_finite()) {
             return Err(IntegratorError::BadSnapshot(format!(
                 "time {t} or step size {h} is not usable"
             )));
@@ -573,9 +575,7 @@ impl<S: OdeSystem> Integrator<S> {
             ic_options: Default::default(),
             ode_options,
         };
-        let cell = SolverCell::try_new(problem, |problem| {
-            new_solver(problem, t0, h0, y0, &f0)
-        })?;
+        let cell = SolverCell::try_new(problem, |problem| new_solver(problem, t0, h0, y0, &f0))?;
         Ok(Self {
             system,
             cell,
@@ -624,8 +624,9 @@ impl<S: OdeSystem> Integrator<S> {
         if t_end == t {
             return Ok(());
         }
-        if self.restart_pending.swap(false, Ordering::Relaxed) {
+        if self.restart_pending.load(Ordering::Relaxed) {
             self.rebuild()?;
+            self.restart_pending.store(false, Ordering::Relaxed);
         }
         let hmax = self.max_internal_step;
         let max_steps = self.max_steps_per_advance;
@@ -653,7 +654,8 @@ impl<S: OdeSystem> Integrator<S> {
     }
 
     /// Restarts from (t, y) after a discontinuity (a state reset, a stall latch), reusing the
-    /// solver: diffsol drops to first order from `y` and `f(t, y)` on the next step.
+    /// solver: diffsol drops to first order from `y` and `f(t, y)` on the next step, with a
+    /// fresh initial step size. Does not allocate.
     pub fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), IntegratorError> {
         check_point(self.n, t, y)?;
         self.system.rhs(t, y, &mut self.work_f0);
@@ -733,6 +735,13 @@ impl<S: OdeSystem> Integrator<S> {
         self.cell.with_dependent_mut(|problem, solver| {
             let s = solver.state();
             let (t, y, dy) = (s.t, s.y.batch_as_slice(0), s.dy.batch_as_slice(0));
+            if let Some(index) = y.iter().chain(dy).position(|v| !v.is_finite()) {
+                // after a failure the caller has to reset() or restore() first
+                return Err(IntegratorError::NonFiniteState {
+                    t,
+                    index: index % y.len(),
+                });
+            }
             let h = if s.h > 0.0 && s.h.is_finite() {
                 s.h
             } else {
@@ -795,7 +804,11 @@ fn advance_solver(
             }
         }
         if steps >= max_steps {
-            return Err(Failure::Clean(IntegratorError::TooManySteps { t, t_end, steps }));
+            return Err(Failure::Clean(IntegratorError::TooManySteps {
+                t,
+                t_end,
+                steps,
+            }));
         }
         let reason = match catch_unwind(AssertUnwindSafe(|| solver.step())) {
             Ok(Ok(reason)) => reason,
@@ -814,7 +827,10 @@ fn advance_solver(
         let s = solver.state();
         let y = s.y.batch_as_slice(0);
         if let Some(index) = y.iter().position(|v| !v.is_finite()) {
-            return Err(Failure::Solver(IntegratorError::NonFiniteState { t: s.t, index }));
+            return Err(Failure::Solver(IntegratorError::NonFiniteState {
+                t: s.t,
+                index,
+            }));
         }
         on_step(s.t, y);
     }
@@ -916,20 +932,18 @@ fn validate_options(n: usize, opts: &IntegratorOptions) -> Result<(), Integrator
             opts.atol.len()
         ));
     }
-    if let Some(i) = opts
-        .atol
-        .iter()
-        .position(|a| !(*a > 0.0 && a.is_finite()))
-    {
+    if let Some(i) = opts.atol.iter().position(|a| !(*a > 0.0 && a.is_finite())) {
         return bad(format!(
             "atol[{i}] = {} must be positive and finite",
             opts.atol[i]
         ));
     }
-    if let Some(h) = opts.max_internal_step {
-        if !(h > 0.0 && h.is_finite()) {
-            return bad(format!("max_internal_step = {h} must be positive and finite"));
-        }
+    if let Some(h) = opts.max_internal_step
+        && !(h > 0.0 && h.is_finite())
+    {
+        return bad(format!(
+            "max_internal_step = {h} must be positive and finite"
+        ));
     }
     if opts.max_steps_per_advance == 0 {
         return bad("max_steps_per_advance must be at least 1".into());
@@ -1139,7 +1153,11 @@ mod tests {
         for t_end in [0.01, 0.5, 3.0, 40.0] {
             integ
                 .advance_to(t_end, |t, _| {
-                    assert!(t - last <= hmax * (1.0 + 1e-12), "step {} > {hmax}", t - last);
+                    assert!(
+                        t - last <= hmax * (1.0 + 1e-12),
+                        "step {} > {hmax}",
+                        t - last
+                    );
                     last = t;
                     count += 1;
                 })
@@ -1217,7 +1235,11 @@ mod tests {
         let run = |integ: &mut Integrator<StiffSix>| {
             integ.reset(7.0, &kicked).unwrap();
             integ.advance_to(9.0, |_, _| {}).unwrap();
-            integ.state().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            integ
+                .state()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
         };
         let first = run(&mut integ);
         integ.restore(&snap).unwrap();
@@ -1257,7 +1279,10 @@ mod tests {
                 *w = w.max(e);
             }
         }
-        assert!(reference.state()[0] < -1.0, "the relaxation jump did not happen");
+        assert!(
+            reference.state()[0] < -1.0,
+            "the relaxation jump did not happen"
+        );
         let r = reference.state();
         let at_end = [
             weighted_err(coarse.state(), r, &opts),
@@ -1268,7 +1293,10 @@ mod tests {
         // other; just after the jump near t = 22.5 s the 1 s run lags by about 0.3 ms, which is
         // a couple of hundred tolerance units in the states that follow the jump
         assert!(at_end.iter().all(|e| *e < 5.0), "at t = 60: {at_end:?}");
-        assert!(worst.iter().all(|e| *e < 1e3), "worst on the grid: {worst:?}");
+        assert!(
+            worst.iter().all(|e| *e < 1e3),
+            "worst on the grid: {worst:?}"
+        );
     }
 
     #[test]
@@ -1344,7 +1372,14 @@ mod tests {
         let mut integ = Integrator::new(Decay { k: 1.0 }, 0.0, &[1.0], opts).unwrap();
         let err = integ.advance_to(10.0, |_, _| {}).unwrap_err();
         assert!(
-            matches!(err, IntegratorError::TooManySteps { steps: 5, t_end: 10.0, .. }),
+            matches!(
+                err,
+                IntegratorError::TooManySteps {
+                    steps: 5,
+                    t_end: 10.0,
+                    ..
+                }
+            ),
             "{err:?}"
         );
         let t = integ.time();

@@ -109,7 +109,9 @@ mod tests {
     use super::*;
     use std::sync::{Arc, Mutex};
 
-    fn capture() -> (Logger, Arc<Mutex<Vec<(Status, String, String)>>>) {
+    type Captured = Arc<Mutex<Vec<(Status, String, String)>>>;
+
+    fn capture() -> (Logger, Captured) {
         let got = Arc::new(Mutex::new(Vec::new()));
         let g = got.clone();
         let sink: Sink = Box::new(move |s, c, m| {

@@ -8,6 +8,7 @@ the FMUs; a run that the FMU refuses is reported and makes the exit status 1.
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 from .cosim import FmuError, dist_dir
@@ -23,6 +24,32 @@ DEMO_RUNS = (
     ("gas-ramp-b", "gas-ramp", {"from-pct": 40.0, "to-pct": 65.0}, "GasEngine"),
     ("genset-load-step-gas", "genset-load-step", {"engine": "gas"}, "GasEngine"),
 )
+
+
+#: (output folder, scenario, fixed options, grid, FMU it needs): sweeps whose
+#: regimes.png maps the outcomes (clear, limit-bound and recovered, stall).
+DEMO_SWEEPS = (
+    ("diesel-ramp", "diesel-ramp", {"from-lbft": 700.0},
+     {"to-lbft": [3700.0, 5200.0, 6000.0, 6300.0, 6650.0], "rate-lbft-s": [833.0, 3000.0, 10000.0, 60000.0]},
+     "DieselEngine"),
+)
+
+
+def run_demo_sweeps(out: Path, dist: Path, skipped: list, failed: list) -> list[str]:
+    """Each demo sweep on a local Dask cluster; its regimes.png goes beside the scenario's results."""
+    from .sweep import run_sweep, summary_line
+
+    lines = []
+    for folder, scenario, options, grid, needs in DEMO_SWEEPS:
+        if not (dist / f"{needs}.fmu").is_file():
+            skipped.append(f"{folder} regimes ({needs}.fmu not built)")
+            continue
+        sweep_dir = out / folder / "regimes"
+        rows = run_sweep(scenario, grid, {**options, "fmu": str(dist)}, out_dir=sweep_dir)
+        failed.extend(f"{folder} regimes: {r['error']}" for r in rows if r.get("error"))
+        shutil.copy(sweep_dir / "regimes.png", out / folder / "regimes.png")
+        lines.append(summary_line(scenario, rows, sweep_dir) + f"; map {out / folder / 'regimes.png'}")
+    return lines
 
 
 def _fmt(x, spec):
@@ -65,7 +92,10 @@ def run_demo(out_dir: str | Path = "out", fmu_dir: str | None = None) -> int:
             continue
         write_result(result, out / folder)
         rows.extend(_rows(folder, result.summary))
+    sweep_lines = run_demo_sweeps(out, dist, skipped, failed)
     print(table(rows) if rows else "no scenario ran")
+    for line in sweep_lines:
+        print(line)
     if skipped:
         print("skipped: " + "; ".join(skipped))
     for f in failed:

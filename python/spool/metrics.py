@@ -97,6 +97,36 @@ def speed_summary(t, speed, commanded, t_event: float, stalled: bool = False) ->
     }
 
 
+def limit_summary(t, trace, t_event: float, stalled: bool) -> dict:
+    """How the engine's own limits took part, from whichever outputs it has.
+
+    ``smoke_limited_s`` (diesel: time the fuel was held at the smoke limit),
+    ``throttle_saturated_s`` (gas: time the throttle was wide open),
+    ``min_air_fuel_ratio`` after the event, and the ``regime`` of the run:
+    ``stall``, ``smoke-limited`` or ``throttle-saturated`` (a limit bound and
+    the engine recovered), or ``clear``.
+    """
+    t = np.asarray(t, dtype=float)
+    dt = np.diff(t, prepend=t[0])
+    after = t >= t_event
+    out: dict = {}
+    regime = "clear"
+    if "air_fuel_ratio" in trace:
+        out["min_air_fuel_ratio"] = float(np.min(np.asarray(trace["air_fuel_ratio"])[after]))
+    if "throttle_position" in trace:
+        wide_open = np.asarray(trace["throttle_position"]) >= 0.999
+        out["throttle_saturated_s"] = float(np.sum(dt[wide_open & after]))
+        if out["throttle_saturated_s"] > 0:
+            regime = "throttle-saturated"
+    if "smoke_limited" in trace:
+        on = np.asarray(trace["smoke_limited"]) > 0.5
+        out["smoke_limited_s"] = float(np.sum(dt[on & after]))
+        if out["smoke_limited_s"] > 0:
+            regime = "smoke-limited"
+    out["regime"] = "stall" if stalled else regime
+    return out
+
+
 @dataclass(frozen=True)
 class IsoClass:
     """One ISO 8528-5 performance class, as reprinted in manufacturers' documents.

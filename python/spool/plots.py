@@ -146,9 +146,12 @@ def _extra_panels(case):
                        "speed [krpm]", {}))
     if "throttle_position" in tr:
         panels.append(("throttle", [("throttle position", 100 * tr["throttle_position"])], "open [%]", {}))
-    flows = [n for n in tr.names if units.get(n) == "kg/s"]
-    if flows:
-        panels.append(("mass flows", [(n.replace("_", " "), tr[n]) for n in flows], "flow [kg/s]", {}))
+    if "air_mass_flow" in tr:
+        panels.append(("air mass flow", [("air into the cylinders", tr["air_mass_flow"])], "flow [kg/s]", {}))
+    fuels = [n for n in tr.names if units.get(n) == "kg/s" and n.startswith("fuel")]
+    if fuels:
+        panels.append(("fuel against its limits", [(n.replace("_", " "), 1000 * tr[n]) for n in fuels],
+                       "fuel [g/s]", {"shade": "smoke_limited"}))
     if "governor_output" in tr:
         panels.append(("governor", [("governor output (before dead time)", tr["governor_output"])],
                        "torque demand [pu]", {}))
@@ -172,7 +175,7 @@ def engine_figure(case, path):
         for i, (label, y) in enumerate(lines):
             ax.plot(t, y, lw=1.3, color=f"C{i}", label=label)
         if extra.get("hline") is not None:
-            ax.axhline(extra["hline"], color="C3", ls="--", lw=1, label="smoke limit")
+            ax.axhline(extra["hline"], color="C3", ls="--", lw=1, label="smoke limit (afr_min)")
         shade = extra.get("shade")
         if shade and shade in case.trace:
             on = case.trace[shade] > 0.5
@@ -291,4 +294,45 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
     if failed.any():
         fig.text(0.01, 0.01, f"{failed.sum()} case(s) failed: see sweep.csv", color="red", fontsize=8)
     ax.set_title(f"sweep: {label}", fontsize=10)
+    return _finish(fig, path)
+
+
+#: Colours of the outcome classes of `metrics.limit_summary`.
+REGIME_COLORS = {"clear": "#4c9f70", "throttle-saturated": "#e0a030", "smoke-limited": "#e0a030",
+                 "stall": "#c0392b"}
+
+
+def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "outcome of each case"):
+    """A map of outcomes over two grid dimensions: clear, limit-bound but
+    recovered, or stalled, with the speed deviation written in each cell."""
+    kx, ky = keys[0], keys[1]
+
+    def order(v):
+        try:
+            return (0, float(v), "")
+        except (TypeError, ValueError):
+            return (1, 0.0, str(v))
+
+    xs = sorted({r[kx] for r in rows}, key=order)
+    ys = sorted({r[ky] for r in rows}, key=order)
+    fig, ax = plt.subplots(figsize=(2.0 + 1.4 * len(xs), 1.8 + 0.8 * len(ys)))
+    seen = {}
+    for r in rows:
+        i, j = ys.index(r[ky]), xs.index(r[kx])
+        regime = r.get("regime") or ("error" if r.get("error") else "clear")
+        color = REGIME_COLORS.get(regime, "#999999")
+        ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color=color, alpha=0.85))
+        dev = r.get("max_speed_deviation_pct")
+        text = "stall" if regime == "stall" else (f"{dev:.1f} %" if isinstance(dev, float) else "?")
+        ax.text(j, i, text, ha="center", va="center", fontsize=9, color="white", fontweight="bold")
+        seen[regime] = color
+    ax.set_xlim(-0.5, len(xs) - 0.5)
+    ax.set_ylim(-0.5, len(ys) - 0.5)
+    ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [str(v) for v in ys])
+    ax.set_xlabel(kx)
+    ax.set_ylabel(ky)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in seen.values()]
+    ax.legend(handles, list(seen), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_title(f"{title} (cell text: max speed deviation)", fontsize=10)
     return _finish(fig, path)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping
@@ -279,13 +278,11 @@ def max_torque_at(fmu: Fmu, speed: float, parameters: Mapping[str, object] | Non
 
 
 def afr_limit(fmu: Fmu, parameters: Mapping[str, object]) -> float | None:
-    """The smoke-limit air-fuel ratio, if the FMU has a parameter for it (used by the plots)."""
-    for name, v in fmu.variables.items():
-        if v.causality == "parameter" and v.type == "Real" and re.search(r"smoke", name) \
-                and re.search(r"afr|air_fuel|ratio|lambda", name):
-            value = float(parameters.get(name, v.start))
-            return value * 14.5 if "lambda" in name else value
-    return None
+    """The smoke-limit air-fuel ratio (DieselEngine's ``afr_min``), if the FMU has one (used by the plots)."""
+    v = fmu.variables.get("afr_min")
+    if v is None or v.causality != "parameter":
+        return None
+    return float(parameters.get("afr_min", v.start))
 
 
 # --------------------------------------------------------------------------
@@ -355,6 +352,7 @@ def _case_summary(fmu: Fmu, trace: Trace, event_time: float) -> dict:
     stalled = bool(trace["stalled"][-1]) if "stalled" in trace else False
     summary = metrics.speed_summary(trace.time, trace["engine_speed"], trace["speed_setpoint"],
                                     event_time, stalled)
+    summary.update(metrics.limit_summary(trace.time, trace, event_time, stalled))
     summary["engine"] = fmu.model_identifier
     summary["fmu"] = str(fmu.path)
     summary["trace_units"] = trace.units

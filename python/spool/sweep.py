@@ -109,8 +109,10 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
 
     write_table(rows, list(grid), out / "sweep.csv")
     write_json(out / "sweep.json", {"scenario": scenario, "grid": dict(grid), "options": options, "cases": rows})
-    from .plots import sweep_figure
+    from .plots import regimes_figure, sweep_figure
     sweep_figure(rows, list(grid), out / "sweep.png")
+    if len(grid) >= 2 and any(r.get("regime") for r in rows):
+        regimes_figure(rows, list(grid), out / "regimes.png", title=f"{scenario}: outcome of each case")
     return rows
 
 

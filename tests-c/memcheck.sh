@@ -9,7 +9,7 @@ make -s fmus
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 gcc -std=c11 -Wall -Wextra -Werror -Iinclude -o "$work/host" tests-c/host.c -ldl -lm
-for fmu in dist/SimplifiedDiesel.fmu; do
+for fmu in dist/SimplifiedDiesel.fmu dist/DieselEngine.fmu; do
   name=$(basename "$fmu" .fmu)
   dir="$work/$name unpacked é"
   mkdir -p "$dir"

@@ -35,12 +35,7 @@ pub struct Factory {
     pub create: fn(&str, &str, PathBuf, Logger) -> Created,
 }
 
-fn create<M: Model>(
-    name: &str,
-    guid: &str,
-    resources: PathBuf,
-    log: Logger,
-) -> Created {
+fn create<M: Model>(name: &str, guid: &str, resources: PathBuf, log: Logger) -> Created {
     Ok(Box::new(Instance::<M>::new(name, guid, resources, log)?))
 }
 

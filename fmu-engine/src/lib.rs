@@ -5,6 +5,7 @@
 pub mod components;
 pub mod dead_time;
 pub mod diesel_engine;
+pub mod engine_fmu;
 pub mod engine_port;
 pub mod simplified_diesel;
 

@@ -15,18 +15,16 @@ pub mod plant;
 pub use plant::*;
 
 use std::path::Path;
-use std::sync::{Mutex, MutexGuard};
 
-use spool_fmi::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, OdeSystem};
-use spool_fmi::logger::Logger;
-use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{
-    DIMENSIONLESS, KELVIN, KILOGRAM_PER_S, LBFFT_PER_NM, METRE, METRE3, NEWTON_METRE, PASCAL,
-    RAD_PER_S, RPM_PER_RAD_S, SECOND,
+    DIMENSIONLESS, KELVIN, KILOGRAM_PER_S, METRE, METRE3, NEWTON_METRE, PASCAL, RAD_PER_S,
+    RPM_PER_RAD_S, SECOND,
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_port::{self as port, ShaftMode};
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortVars};
+use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
 pub const SPEED_SETPOINT: RealVar = RealVar(0);
@@ -218,312 +216,156 @@ model takes; everything else behaves as in shaft_mode 0.</p>",
     default_step: 0.01,
 };
 
-/// Inputs and parameters the right-hand side reads, held over a step.
-#[derive(Debug, Clone, Copy)]
-struct Held {
-    speed_setpoint: f64,
-    load_torque: f64,
-    shaft_speed: f64,
-    inertia: f64,
-    load_filter_time: f64,
-    mode: ShaftMode,
-    stalled: bool,
-}
-
-impl Held {
-    fn from_values(v: &Values, stalled: bool) -> Held {
-        Held {
-            speed_setpoint: v.real(SPEED_SETPOINT),
-            load_torque: v.real(LOAD_TORQUE),
-            shaft_speed: v.real(SHAFT_SPEED),
-            inertia: v.real(SHAFT_INERTIA),
-            load_filter_time: v.real(LOAD_FILTER_TIME),
-            mode: ShaftMode::from_values(v, SHAFT_MODE),
-            stalled,
-        }
-    }
-}
-
-/// Largest plant state vector (two stages).
-const MAX_PLANT: usize = 12;
-
-/// The plant plus the governor's load estimate, on the kit's integrator.
-struct System {
+/// The diesel plant plus the governor's load estimate (the last state), as
+/// the engine FMU's plant.
+pub struct Diesel {
     plant: DieselPlant,
-    held: Mutex<Held>,
+    load_filter_time: f64,
 }
 
-fn lock(m: &Mutex<Held>) -> MutexGuard<'_, Held> {
-    // A panic while locked has already put the instance in the error state.
-    m.lock().unwrap_or_else(|e| e.into_inner())
-}
+/// The FMU: the shared engine port around the diesel plant.
+pub type DieselEngine = EngineFmu<Diesel>;
 
-impl System {
-    /// Plant inputs and the plant's view of the state (the imposed shaft
-    /// speed in shaft_mode 1), in a stack buffer.
-    fn view(&self, h: &Held, y: &[f64]) -> (DieselInputs, [f64; MAX_PLANT]) {
-        let n = self.plant.dim();
-        let mut yp = [0.0; MAX_PLANT];
-        yp[..n].copy_from_slice(&y[..n]);
-        if h.mode == ShaftMode::SpeedDriven {
-            yp[self.plant.layout().omega_e] = h.shaft_speed;
+impl Diesel {
+    fn inputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> DieselInputs {
+        DieselInputs {
+            speed_setpoint,
+            load_torque,
+            gains: self.plant.governor_gains(y[self.plant.dim()]),
         }
-        let inputs = DieselInputs {
-            // A stalled engine's controller has shut the fuel off.
-            speed_setpoint: if h.stalled { 0.0 } else { h.speed_setpoint },
-            load_torque: h.load_torque,
-            gains: self.plant.governor_gains(y[n]),
-        };
-        (inputs, yp)
-    }
-
-    fn outputs(&self, y: &[f64]) -> DieselOutputs {
-        let h = *lock(&self.held);
-        let (inputs, yp) = self.view(&h, y);
-        self.plant.outputs(&yp[..self.plant.dim()], &inputs)
     }
 }
 
-impl OdeSystem for System {
-    fn dim(&self) -> usize {
-        self.plant.dim() + 1
-    }
+impl EnginePlant for Diesel {
+    type Maps = DieselMaps;
+    type Outputs = DieselOutputs;
 
-    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        let h = *lock(&self.held);
-        let n = self.plant.dim();
-        let (inputs, yp) = self.view(&h, y);
-        let out = self.plant.rhs_outputs(&yp[..n], &inputs, &mut dy[..n]);
-        let w = self.plant.layout().omega_e;
-        dy[w] = match h.mode {
-            ShaftMode::Integrated => {
-                port::crankshaft_acceleration(yp[w], out.brake_torque, h.load_torque, h.inertia)
-            }
-            ShaftMode::SpeedDriven => 0.0,
-        };
-        dy[n] = (out.load_fraction - y[n]) / h.load_filter_time;
-    }
-}
-
-pub struct DieselEngine {
-    maps: DieselMaps,
-    integrator: Option<Integrator<System>>,
-}
-
-/// The plant for the fixed parameters now in `values`.
-fn plant(maps: &DieselMaps, v: &Values) -> Result<DieselPlant, String> {
-    let mut p = DieselParams {
-        turbo_stages: v.integer(TURBO_STAGES) as u32,
-        displacement: v.real(DISPLACEMENT),
-        intake_manifold_temperature: v.real(INTAKE_MANIFOLD_TEMPERATURE),
-        afr_min: v.real(AFR_MIN),
-        crank_inertia: v.real(SHAFT_INERTIA),
-        stall_speed: v.real(STALL_SPEED).max(1e-3),
-        ..DieselParams::default()
-    };
-    p.ambient.pressure = v.real(AMBIENT_PRESSURE);
-    p.ambient.temperature = v.real(AMBIENT_TEMPERATURE);
-    if p.turbo_stages == 2 {
-        p.hp.compressor_diameter = v.real(HP_COMPRESSOR_DIAMETER);
-        p.hp.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
-        p.lp.compressor_diameter = v.real(LP_COMPRESSOR_DIAMETER);
-        p.lp.turbine_diameter = v.real(LP_TURBINE_DIAMETER);
-    } else {
-        p.single.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
-    }
-    DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())
-}
-
-fn options(plant: &DieselPlant) -> IntegratorOptions {
-    let mut atol: Vec<f64> = plant.state_nominal().iter().map(|n| n * 1e-6).collect();
-    atol.push(1e-6);
-    IntegratorOptions {
-        rtol: 1e-6,
-        atol,
-        max_internal_step: None,
-        max_steps_per_advance: 1_000_000,
-    }
-}
-
-impl DieselEngine {
-    fn integrator(&self) -> Result<&Integrator<System>, String> {
-        self.integrator
-            .as_ref()
-            .ok_or_else(|| "the model was not initialized".to_string())
-    }
-
-    fn write_outputs(&self, values: &mut Values) -> Result<(), String> {
-        let int = self.integrator()?;
-        let sys = int.system();
-        let o = sys.outputs(int.state());
-        let stalled = lock(&sys.held).stalled;
-        let speed = o.engine_speed.max(0.0);
-        let set = |values: &mut Values, v: RealVar, x: f64| values.set_real(v, x);
-        set(values, ENGINE_SPEED, speed);
-        set(values, BRAKE_TORQUE, o.brake_torque);
-        set(values, MECHANICAL_POWER, o.brake_torque * speed);
-        set(values, FUEL_MASS_FLOW, o.fuel_mass_flow);
-        set(values, AIR_MASS_FLOW, o.air_mass_flow);
-        set(values, AIR_FUEL_RATIO, o.air_fuel_ratio);
-        set(values, LOAD_FRACTION, o.load_fraction);
-        set(values, INTAKE_MANIFOLD_PRESSURE, o.intake_manifold_pressure);
-        set(
-            values,
-            EXHAUST_MANIFOLD_PRESSURE,
-            o.exhaust_manifold_pressure,
-        );
-        set(values, TURBO_SPEED, o.turbo_speed);
-        set(values, TURBO_SPEED_LP, o.turbo_speed_lp);
-        set(
-            values,
-            COMPRESSOR_INTERSTAGE_PRESSURE,
-            o.compressor_interstage_pressure,
-        );
-        set(
-            values,
-            TURBINE_INTERSTAGE_PRESSURE,
-            o.turbine_interstage_pressure,
-        );
-        set(
-            values,
-            EXHAUST_MANIFOLD_TEMPERATURE,
-            o.exhaust_manifold_temperature,
-        );
-        set(values, FUEL_DEMAND, o.fuel_demand);
-        set(values, FUEL_LIMIT_SMOKE, o.fuel_limit_smoke);
-        set(values, FUEL_LIMIT_MAX_FUELING, o.fuel_limit_max_fueling);
-        set(values, MAX_TORQUE_AT_SPEED, o.max_torque);
-        values.set_boolean(SMOKE_LIMITED, o.smoke_limited && !stalled);
-        values.set_boolean(STALLED, stalled);
-        if values.reals.iter().any(|x| !x.is_finite()) {
-            return Err("an output became non-finite".into());
-        }
-        Ok(())
-    }
-}
-
-impl Model for DieselEngine {
     fn info() -> &'static ModelInfo {
         &INFO
     }
 
-    fn instantiate(resources: &Path, _start: &Values) -> Result<Self, String> {
-        let maps = DieselMaps::from_dir(resources).map_err(|e| e.to_string())?;
-        Ok(DieselEngine {
-            maps,
-            integrator: None,
+    fn port() -> PortVars {
+        PortVars {
+            speed_setpoint: SPEED_SETPOINT,
+            load_torque: LOAD_TORQUE,
+            shaft_speed: SHAFT_SPEED,
+            engine_speed: ENGINE_SPEED,
+            brake_torque: BRAKE_TORQUE,
+            mechanical_power: MECHANICAL_POWER,
+            shaft_inertia: SHAFT_INERTIA,
+            stall_speed: STALL_SPEED,
+            shaft_mode: SHAFT_MODE,
+            stalled: STALLED,
+        }
+    }
+
+    fn load_maps(resources: &Path) -> Result<DieselMaps, String> {
+        DieselMaps::from_dir(resources).map_err(|e| e.to_string())
+    }
+
+    fn build(maps: &DieselMaps, v: &Values) -> Result<Diesel, String> {
+        let mut p = DieselParams {
+            turbo_stages: v.integer(TURBO_STAGES) as u32,
+            displacement: v.real(DISPLACEMENT),
+            intake_manifold_temperature: v.real(INTAKE_MANIFOLD_TEMPERATURE),
+            afr_min: v.real(AFR_MIN),
+            crank_inertia: v.real(SHAFT_INERTIA),
+            stall_speed: v.real(STALL_SPEED).max(1e-3),
+            ..DieselParams::default()
+        };
+        p.ambient.pressure = v.real(AMBIENT_PRESSURE);
+        p.ambient.temperature = v.real(AMBIENT_TEMPERATURE);
+        if p.turbo_stages == 2 {
+            p.hp.compressor_diameter = v.real(HP_COMPRESSOR_DIAMETER);
+            p.hp.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
+            p.lp.compressor_diameter = v.real(LP_COMPRESSOR_DIAMETER);
+            p.lp.turbine_diameter = v.real(LP_TURBINE_DIAMETER);
+        } else {
+            p.single.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
+        }
+        Ok(Diesel {
+            plant: DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())?,
+            load_filter_time: v.real(LOAD_FILTER_TIME),
         })
     }
 
-    fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
-        let plant = plant(&self.maps, values)?;
-        let held = Held::from_values(values, false);
-        // The steady point: error zero at the speed the shaft turns at.
-        let speed = match held.mode {
-            ShaftMode::Integrated => held.speed_setpoint,
-            ShaftMode::SpeedDriven => held.shaft_speed,
-        };
-        let inputs = plant.inputs(speed, held.load_torque);
-        let mut y = plant.steady_state(&inputs).map_err(|e| {
-            format!(
-                "no steady operating point at speed_setpoint {:.0} rpm and load_torque {:.0} N.m ({:.0} lbf.ft): {e}",
-                speed * RPM_PER_RAD_S,
-                held.load_torque,
-                held.load_torque * LBFFT_PER_NM
-            )
-        })?;
-        let load = plant.outputs(&y, &inputs).load_fraction;
+    fn dim(&self) -> usize {
+        self.plant.dim() + 1
+    }
+
+    fn omega_index(&self) -> usize {
+        self.plant.layout().omega_e
+    }
+
+    fn atol(&self) -> Vec<f64> {
+        let mut atol: Vec<f64> = self
+            .plant
+            .state_nominal()
+            .iter()
+            .map(|n| n * 1e-6)
+            .collect();
+        atol.push(1e-6);
+        atol
+    }
+
+    fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
+        let inputs = self.plant.inputs(speed, load_torque);
+        let mut y = self
+            .plant
+            .steady_state(&inputs)
+            .map_err(|e| e.to_string())?;
+        let load = self.plant.outputs(&y, &inputs).load_fraction;
         y.push(load);
-        let opts = options(&plant);
-        let system = System {
-            plant,
-            held: Mutex::new(held),
-        };
-        self.integrator = Some(Integrator::new(system, time, &y, opts).map_err(|e| e.to_string())?);
-        self.write_outputs(values)?;
-        log.event(&format!(
-            "steady start at {:.1} rpm, {:.0} N.m, load fraction {load:.3}",
-            speed * RPM_PER_RAD_S,
-            held.load_torque
-        ));
-        Ok(())
+        Ok(y)
     }
 
-    fn do_step(
-        &mut self,
-        time: f64,
-        end: f64,
-        values: &mut Values,
-        log: &Logger,
-    ) -> Result<(), String> {
-        let Some(int) = self.integrator.as_mut() else {
-            return Err("the model was not initialized".into());
-        };
-        let stall_speed = values.real(STALL_SPEED);
-        let was_stalled = {
-            let mut h = lock(&int.system().held);
-            *h = Held::from_values(values, h.stalled);
-            h.stalled
-        };
-        let mut stalled_now = was_stalled;
-        let omega = int.system().plant.layout().omega_e;
-        let mode = ShaftMode::from_values(values, SHAFT_MODE);
-        let shaft_speed = values.real(SHAFT_SPEED);
-        int.advance_to(end, |_, y| {
-            let w = match mode {
-                ShaftMode::Integrated => y[omega],
-                ShaftMode::SpeedDriven => shaft_speed,
-            };
-            stalled_now |= w < stall_speed;
-        })
-        .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
-        if stalled_now && !was_stalled {
-            lock(&int.system().held).stalled = true;
-            log.event(&format!(
-                "engine stalled before t = {end} s (speed below stall_speed {:.0} rpm): fuel cut",
-                stall_speed * RPM_PER_RAD_S
-            ));
-            let y = int.state().to_vec();
-            int.reset(end, &y).map_err(|e| e.to_string())?;
-        }
-        self.write_outputs(values)
+    fn rhs(
+        &self,
+        y: &[f64],
+        speed_setpoint: f64,
+        load_torque: f64,
+        dy: &mut [f64],
+    ) -> DieselOutputs {
+        let n = self.plant.dim();
+        let inputs = self.inputs(y, speed_setpoint, load_torque);
+        let out = self.plant.rhs_outputs(&y[..n], &inputs, &mut dy[..n]);
+        dy[n] = (out.load_fraction - y[n]) / self.load_filter_time;
+        out
     }
 
-    fn save(&self, out: &mut Vec<f64>) {
-        match &self.integrator {
-            Some(int) => {
-                out.push(f64::from(u8::from(lock(&int.system().held).stalled)));
-                int.snapshot().to_f64s(out);
-            }
-            None => out.push(-1.0),
-        }
+    fn outputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> DieselOutputs {
+        let inputs = self.inputs(y, speed_setpoint, load_torque);
+        self.plant.outputs(&y[..self.plant.dim()], &inputs)
     }
 
-    fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
-        let flag = *data
-            .first()
-            .ok_or("the saved DieselEngine state is empty")?;
-        if flag < 0.0 {
-            self.integrator = None;
-            return Ok(());
+    fn brake_torque(out: &DieselOutputs) -> f64 {
+        out.brake_torque
+    }
+
+    fn write_outputs(o: &DieselOutputs, stalled: bool, values: &mut Values) {
+        for (v, x) in [
+            (FUEL_MASS_FLOW, o.fuel_mass_flow),
+            (AIR_MASS_FLOW, o.air_mass_flow),
+            (AIR_FUEL_RATIO, o.air_fuel_ratio),
+            (LOAD_FRACTION, o.load_fraction),
+            (INTAKE_MANIFOLD_PRESSURE, o.intake_manifold_pressure),
+            (EXHAUST_MANIFOLD_PRESSURE, o.exhaust_manifold_pressure),
+            (TURBO_SPEED, o.turbo_speed),
+            (TURBO_SPEED_LP, o.turbo_speed_lp),
+            (
+                COMPRESSOR_INTERSTAGE_PRESSURE,
+                o.compressor_interstage_pressure,
+            ),
+            (TURBINE_INTERSTAGE_PRESSURE, o.turbine_interstage_pressure),
+            (EXHAUST_MANIFOLD_TEMPERATURE, o.exhaust_manifold_temperature),
+            (FUEL_DEMAND, o.fuel_demand),
+            (FUEL_LIMIT_SMOKE, o.fuel_limit_smoke),
+            (FUEL_LIMIT_MAX_FUELING, o.fuel_limit_max_fueling),
+            (MAX_TORQUE_AT_SPEED, o.max_torque),
+        ] {
+            values.set_real(v, x);
         }
-        let snap = IntegratorSnapshot::from_f64s(&data[1..]).map_err(|e| e.to_string())?;
-        if self.integrator.is_none() {
-            // A state saved after initialization, restored into a fresh
-            // instance: rebuild the plant from the restored parameters.
-            let plant = plant(&self.maps, values)?;
-            let opts = options(&plant);
-            let y = snap.state().to_vec();
-            let system = System {
-                plant,
-                held: Mutex::new(Held::from_values(values, false)),
-            };
-            self.integrator =
-                Some(Integrator::new(system, snap.time(), &y, opts).map_err(|e| e.to_string())?);
-        }
-        let int = self.integrator.as_mut().ok_or("no integrator")?;
-        *lock(&int.system().held) = Held::from_values(values, flag != 0.0);
-        int.restore(&snap).map_err(|e| e.to_string())
+        values.set_boolean(SMOKE_LIMITED, o.smoke_limited && !stalled);
     }
 }
 

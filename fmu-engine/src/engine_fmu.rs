@@ -1,0 +1,337 @@
+//! The FMU side every state-based engine shares, written once: the held
+//! inputs, the crankshaft port in both `shaft_mode`s, the steady start, the
+//! stall latch, and the integrator with its state snapshot. A model supplies
+//! its plant through [`EnginePlant`] and its variable table; [`EngineFmu`]
+//! is then its `spool_fmi::model::Model`.
+
+use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
+
+use spool_fmi::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, OdeSystem};
+use spool_fmi::logger::Logger;
+use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::units::{LBFFT_PER_NM, RPM_PER_RAD_S};
+use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values};
+
+use crate::engine_port::{self as port, ShaftMode};
+
+/// Value references of the port variables (the same names in every engine).
+#[derive(Debug, Clone, Copy)]
+pub struct PortVars {
+    pub speed_setpoint: RealVar,
+    pub load_torque: RealVar,
+    pub shaft_speed: RealVar,
+    pub engine_speed: RealVar,
+    pub brake_torque: RealVar,
+    pub mechanical_power: RealVar,
+    pub shaft_inertia: RealVar,
+    pub stall_speed: RealVar,
+    pub shaft_mode: IntVar,
+    pub stalled: BoolVar,
+}
+
+/// What the shared part asks of an engine's plant.
+pub trait EnginePlant: Send + Sync + Sized + 'static {
+    /// The maps the plant reads, loaded once at instantiation.
+    type Maps: Send + 'static;
+    /// What the plant reports at a state (for its outputs).
+    type Outputs;
+
+    fn info() -> &'static ModelInfo;
+    fn port() -> PortVars;
+    fn load_maps(resources: &Path) -> Result<Self::Maps, String>;
+    /// The plant for the fixed parameters now in `values`.
+    fn build(maps: &Self::Maps, values: &Values) -> Result<Self, String>;
+
+    fn dim(&self) -> usize;
+    /// Index of the crankshaft speed in the state vector.
+    fn omega_index(&self) -> usize;
+    /// Absolute tolerance of each state.
+    fn atol(&self) -> Vec<f64>;
+    /// Every state at the steady point of `speed` and `load_torque`.
+    fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String>;
+    /// The right-hand side; the crankshaft's derivative is the port's (it
+    /// overwrites `dy[omega_index]`). Returns the outputs at `y`.
+    fn rhs(
+        &self,
+        y: &[f64],
+        speed_setpoint: f64,
+        load_torque: f64,
+        dy: &mut [f64],
+    ) -> Self::Outputs;
+    fn outputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> Self::Outputs;
+    fn brake_torque(out: &Self::Outputs) -> f64;
+    /// Writes the model's own outputs (the port's are written by the caller).
+    fn write_outputs(out: &Self::Outputs, stalled: bool, values: &mut Values);
+}
+
+/// Largest state vector an engine may have (the stack buffer of the port).
+pub const MAX_STATES: usize = 20;
+
+/// Inputs and parameters the right-hand side reads, held over a step.
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    speed_setpoint: f64,
+    load_torque: f64,
+    shaft_speed: f64,
+    inertia: f64,
+    mode: ShaftMode,
+    stalled: bool,
+}
+
+impl Held {
+    fn new(p: &PortVars, v: &Values, stalled: bool) -> Held {
+        Held {
+            speed_setpoint: v.real(p.speed_setpoint),
+            load_torque: v.real(p.load_torque),
+            shaft_speed: v.real(p.shaft_speed),
+            inertia: v.real(p.shaft_inertia),
+            mode: ShaftMode::from_values(v, p.shaft_mode),
+            stalled,
+        }
+    }
+
+    /// A stalled engine's controller has shut it down: a setpoint of zero
+    /// drives the governor to its closed limit.
+    fn setpoint(&self) -> f64 {
+        if self.stalled {
+            0.0
+        } else {
+            self.speed_setpoint
+        }
+    }
+}
+
+/// The plant with the port around it, on the kit's integrator.
+struct System<P> {
+    plant: P,
+    held: Mutex<Held>,
+}
+
+fn lock(m: &Mutex<Held>) -> MutexGuard<'_, Held> {
+    // A panic while locked has already put the instance in the error state.
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+impl<P: EnginePlant> System<P> {
+    /// The plant's view of the state: in shaft_mode 1 the crankshaft turns at
+    /// the imposed shaft speed (its state is held inert).
+    fn view(&self, h: &Held, y: &[f64]) -> [f64; MAX_STATES] {
+        let n = self.plant.dim();
+        let mut yp = [0.0; MAX_STATES];
+        yp[..n].copy_from_slice(&y[..n]);
+        if h.mode == ShaftMode::SpeedDriven {
+            yp[self.plant.omega_index()] = h.shaft_speed;
+        }
+        yp
+    }
+
+    fn outputs(&self, y: &[f64]) -> (P::Outputs, Held, f64) {
+        let h = *lock(&self.held);
+        let yp = self.view(&h, y);
+        let n = self.plant.dim();
+        let out = self.plant.outputs(&yp[..n], h.setpoint(), h.load_torque);
+        (out, h, yp[self.plant.omega_index()])
+    }
+}
+
+impl<P: EnginePlant> OdeSystem for System<P> {
+    fn dim(&self) -> usize {
+        self.plant.dim()
+    }
+
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        let h = *lock(&self.held);
+        let yp = self.view(&h, y);
+        let n = self.plant.dim();
+        let out = self
+            .plant
+            .rhs(&yp[..n], h.setpoint(), h.load_torque, &mut dy[..n]);
+        let w = self.plant.omega_index();
+        dy[w] = match h.mode {
+            ShaftMode::Integrated => port::crankshaft_acceleration(
+                yp[w],
+                P::brake_torque(&out),
+                h.load_torque,
+                h.inertia,
+            ),
+            ShaftMode::SpeedDriven => 0.0,
+        };
+    }
+}
+
+/// An engine plant as an FMU model.
+pub struct EngineFmu<P: EnginePlant> {
+    maps: P::Maps,
+    integrator: Option<Integrator<System<P>>>,
+}
+
+fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
+    IntegratorOptions {
+        rtol: 1e-6,
+        atol: plant.atol(),
+        max_internal_step: None,
+        max_steps_per_advance: 1_000_000,
+    }
+}
+
+impl<P: EnginePlant> EngineFmu<P> {
+    fn new_integrator(
+        plant: P,
+        held: Held,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Integrator<System<P>>, String> {
+        if plant.dim() > MAX_STATES {
+            return Err(format!(
+                "the plant has {} states; at most {MAX_STATES} are supported",
+                plant.dim()
+            ));
+        }
+        let opts = options(&plant);
+        let system = System {
+            plant,
+            held: Mutex::new(held),
+        };
+        Integrator::new(system, t, y, opts).map_err(|e| e.to_string())
+    }
+
+    fn write_outputs(&self, values: &mut Values) -> Result<(), String> {
+        let int = self
+            .integrator
+            .as_ref()
+            .ok_or("the model was not initialized")?;
+        let p = P::port();
+        let (out, h, speed) = int.system().outputs(int.state());
+        let speed = speed.max(0.0);
+        let brake = P::brake_torque(&out);
+        values.set_real(p.engine_speed, speed);
+        values.set_real(p.brake_torque, brake);
+        values.set_real(p.mechanical_power, brake * speed);
+        values.set_boolean(p.stalled, h.stalled);
+        P::write_outputs(&out, h.stalled, values);
+        match values.reals.iter().position(|x| !x.is_finite()) {
+            Some(i) => Err(format!("output with value reference {i} became non-finite")),
+            None => Ok(()),
+        }
+    }
+}
+
+impl<P: EnginePlant> Model for EngineFmu<P> {
+    fn info() -> &'static ModelInfo {
+        P::info()
+    }
+
+    fn instantiate(resources: &Path, _start: &Values) -> Result<Self, String> {
+        Ok(EngineFmu {
+            maps: P::load_maps(resources)?,
+            integrator: None,
+        })
+    }
+
+    fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
+        let p = P::port();
+        let plant = P::build(&self.maps, values)?;
+        let held = Held::new(&p, values, false);
+        // The steady point: speed error zero at the speed the shaft turns at.
+        let speed = match held.mode {
+            ShaftMode::Integrated => held.speed_setpoint,
+            ShaftMode::SpeedDriven => held.shaft_speed,
+        };
+        let y = plant.steady_state(speed, held.load_torque).map_err(|e| {
+            format!(
+                "no steady operating point at {:.0} rpm and load_torque {:.0} N.m ({:.0} lbf.ft): {e}",
+                speed * RPM_PER_RAD_S,
+                held.load_torque,
+                held.load_torque * LBFFT_PER_NM
+            )
+        })?;
+        self.integrator = Some(Self::new_integrator(plant, held, time, &y)?);
+        self.write_outputs(values)?;
+        log.event(&format!(
+            "steady start at {:.1} rpm, {:.0} N.m",
+            speed * RPM_PER_RAD_S,
+            held.load_torque
+        ));
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        time: f64,
+        end: f64,
+        values: &mut Values,
+        log: &Logger,
+    ) -> Result<(), String> {
+        let p = P::port();
+        let int = self
+            .integrator
+            .as_mut()
+            .ok_or("the model was not initialized")?;
+        let was_stalled = {
+            let mut h = lock(&int.system().held);
+            *h = Held::new(&p, values, h.stalled);
+            h.stalled
+        };
+        let stall_speed = values.real(p.stall_speed);
+        let omega = int.system().plant.omega_index();
+        let h = *lock(&int.system().held);
+        let mut stalled_now = was_stalled;
+        int.advance_to(end, |_, y| {
+            let w = match h.mode {
+                ShaftMode::Integrated => y[omega],
+                ShaftMode::SpeedDriven => h.shaft_speed,
+            };
+            stalled_now |= w < stall_speed;
+        })
+        .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
+        if stalled_now && !was_stalled {
+            lock(&int.system().held).stalled = true;
+            log.event(&format!(
+                "engine stalled before t = {end} s (speed below stall_speed {:.0} rpm): shut down",
+                stall_speed * RPM_PER_RAD_S
+            ));
+            // The controller switched: restart the solver from here.
+            let y = int.state().to_vec();
+            int.reset(end, &y).map_err(|e| e.to_string())?;
+        }
+        self.write_outputs(values)
+    }
+
+    fn save(&self, out: &mut Vec<f64>) {
+        match &self.integrator {
+            Some(int) => {
+                out.push(f64::from(u8::from(lock(&int.system().held).stalled)));
+                int.snapshot().to_f64s(out);
+            }
+            None => out.push(-1.0),
+        }
+    }
+
+    fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
+        let p = P::port();
+        let flag = *data.first().ok_or("the saved engine state is empty")?;
+        if flag < 0.0 {
+            self.integrator = None;
+            return Ok(());
+        }
+        let snap = IntegratorSnapshot::from_f64s(&data[1..]).map_err(|e| e.to_string())?;
+        let held = Held::new(&p, values, flag != 0.0);
+        match self.integrator.as_mut() {
+            Some(int) => *lock(&int.system().held) = held,
+            None => {
+                // Saved after initialization, restored into a fresh instance:
+                // rebuild the plant from the restored parameters.
+                let plant = P::build(&self.maps, values)?;
+                self.integrator = Some(Self::new_integrator(
+                    plant,
+                    held,
+                    snap.time(),
+                    snap.state(),
+                )?);
+            }
+        }
+        let int = self.integrator.as_mut().ok_or("no integrator")?;
+        int.restore(&snap).map_err(|e| e.to_string())
+    }
+}

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+use fmu_engine::diesel_engine::DieselEngine;
 use fmu_engine::simplified_diesel::{LOAD_TORQUE, SimplifiedDiesel};
 use spool_fmi::instance::{Fmi2Api, Instance};
 use spool_fmi::logger::{Logger, Status};
@@ -85,4 +86,7 @@ fn main() {
     );
     let (a, us) = measure::<SimplifiedDiesel>(LOAD_TORQUE.0, (700.0 * lbft, 5200.0 * lbft));
     println!("{:<18}{:>20.3}{:>19.2} us", "SimplifiedDiesel", a, us);
+    let load = fmu_engine::diesel_engine::LOAD_TORQUE.0;
+    let (a, us) = measure::<DieselEngine>(load, (700.0 * lbft, 5200.0 * lbft));
+    println!("{:<18}{:>20.3}{:>19.2} us", "DieselEngine", a, us);
 }

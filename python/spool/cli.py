@@ -1,4 +1,5 @@
-"""The `spool` command: `spool run SCENARIO ...`, `spool sweep SCENARIO ...`, `spool demo` (SPEC section 2).
+"""The `spool` command: `spool run SCENARIO ...`, `spool sweep SCENARIO ...`, `spool demo`,
+`spool turbo ...` (SPEC sections 2 and 6).
 
 Each scenario's options come from its `Option` table in `spool.scenarios`, so
 the command line, the sweep grid keys and the Python API accept the same
@@ -15,6 +16,7 @@ from pathlib import Path
 
 from .cosim import FmuError
 from .scenarios import SCENARIOS, Scenario, write_result
+from .turbo import add_turbo_parser, run_turbo
 
 
 def _add_scenario_options(parser: argparse.ArgumentParser, scenario: Scenario):
@@ -31,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spool",
         description="Run Spool's engine FMUs through fmpy: dissertation scenarios, metrics, plots, sweeps.")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,demo}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,demo,turbo}")
 
     run = commands.add_parser("run", help="run one scenario; writes summary.json, trace.csv and PNGs",
                               description="Run one scenario and write DIR/summary.json, DIR/trace.csv, DIR/*.png.")
@@ -64,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                                            "in dist/, written to OUT/<run>/, and a summary table.")
     demo.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
     demo.add_argument("--fmu", default=None, help="folder holding the FMUs (default: dist/ or SPOOL_DIST)")
+    add_turbo_parser(commands)
     return parser
 
 
@@ -74,6 +77,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     options = {k: v for k, v in vars(args).items() if k not in _META}
     try:
+        if args.command == "turbo":
+            return run_turbo(args)
         if args.command == "demo":
             from .demo import run_demo
             return run_demo(args.out, args.fmu)

@@ -22,5 +22,7 @@ pub mod plenum;
 pub mod rotor;
 pub mod table;
 pub mod turbine;
+pub mod turbo_normalize;
+pub mod turbo_sizing;
 
 pub use table::MapError;

@@ -1,0 +1,761 @@
+//! `spool-turbo`: the chapter 5 turbocharger map toolkit as a command-line
+//! tool (SPEC section 6). The map logic is the engine crate's
+//! (`fmu_engine::components::{compressor, turbine, turbo_normalize,
+//! turbo_sizing}`); this crate reads arguments and files, builds the genset
+//! plants of section 5.3 and prints results.
+//!
+//! Subcommands (see [`USAGE`]):
+//! - `normalize --compressor DATA.csv --diameter D [--out MAP.json]` and
+//!   `normalize --turbine DATA.csv --diameter D [--out MAP.json]`: section 5.1,
+//!   equations 49-55;
+//! - `size --power-kw W --displacement-l V [...] [--json]`: section 5.2,
+//!   equations 56-65;
+//! - `points ...`: steady operating points of a one-stage DieselPlant on the
+//!   normalized maps (section 5.3, Figures 5-9 to 5-11).
+
+use fmu_engine::components::compressor::CompressorMap;
+use fmu_engine::components::turbine::TurbineMap;
+use fmu_engine::components::turbo_normalize::{self as norm, Device, NormalizeOptions, Referred};
+use fmu_engine::components::turbo_sizing::{self as sizing, SizingInputs, SizingResult};
+use fmu_engine::diesel_engine::{DieselMaps, DieselOutputs, DieselParams, DieselPlant};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+const RPM: f64 = PI / 30.0;
+
+/// The command-line help.
+pub const USAGE: &str = "\
+spool-turbo: turbocharger maps of dissertation chapter 5
+
+usage:
+  spool-turbo normalize --compressor DATA.csv --diameter D [--out MAP.json] [options]
+  spool-turbo normalize --turbine DATA.csv --diameter D [--out MAP.json] [options]
+      D in metres. Options: --t-ref K --p-ref KPA (referred data columns [rpm], [kg/s]),
+      --surge-index X (P_idx of each speed line's last point, default 58/59),
+      --efficiency-floor F (default 0.2 compressor, 0.1 turbine), --tolerance T (default 0.01).
+      Without --out the map is printed; the fit report goes to stderr.
+  spool-turbo size --power-kw W --displacement-l V [--speed-rpm N] [--afr R] [--json] [options]
+      options (defaults): --thermal-efficiency 0.39 --volumetric-efficiency 0.835 --afr 23 --lhv-mj-kg 42.8
+      --manifold-temperature-k 325 --ambient-pressure-kpa 100 --ambient-temperature-k 298
+      --filter-loss-kpa 0 --aftercooler-loss-kpa 0 --surge-margin 0.12 --parallel 1
+      --exhaust-temperature-k 840 --turbine-outlet-loss-kpa 0 --mechanical-efficiency 1
+      --compressor-map MAP.json --turbine-map MAP.json (default: the shipped generic maps)
+  spool-turbo points --power-kw W --displacement-l V [--compressor-diameter D --turbine-diameter D]
+      [--loads 20,40,60,80,100] [--speed-rpm N] [--parallel N] [--compressor-map F] [--turbine-map F]
+      [--label NAME] [--json]
+  spool-turbo points --table-5-1 [--loads ...] [--json]
+      Section 5.3: the four gensets of Table 5-1 sized with the plant's own assumptions and simulated.
+      Steady states of a one-stage DieselPlant scaled to the engine (max torque W / omega at N,
+      friction, volumes and inertias with displacement); without the diameters it sizes them first
+      (the size options apply).
+";
+
+/// Parsed `--name value` options and bare flags.
+#[derive(Debug, Default)]
+pub struct Options {
+    values: BTreeMap<String, String>,
+    flags: Vec<String>,
+    used: std::cell::RefCell<Vec<String>>,
+}
+
+const FLAGS: [&str; 3] = ["json", "help", "table-5-1"];
+
+impl Options {
+    /// Parse `args` (without the subcommand).
+    pub fn parse(args: &[String]) -> Result<Self, String> {
+        let mut o = Options::default();
+        let mut i = 0;
+        while i < args.len() {
+            let a = &args[i];
+            let Some(name) = a.strip_prefix("--") else {
+                return Err(format!("unexpected argument `{a}` (options start with --)"));
+            };
+            let (name, inline) = match name.split_once('=') {
+                Some((n, v)) => (n.to_string(), Some(v.to_string())),
+                None => (name.to_string(), None),
+            };
+            if FLAGS.contains(&name.as_str()) {
+                o.flags.push(name);
+                i += 1;
+                continue;
+            }
+            let v = match inline {
+                Some(v) => v,
+                None => {
+                    i += 1;
+                    args.get(i)
+                        .cloned()
+                        .ok_or_else(|| format!("option --{name} needs a value"))?
+                }
+            };
+            if o.values.insert(name.clone(), v).is_some() {
+                return Err(format!("option --{name} given twice"));
+            }
+            i += 1;
+        }
+        Ok(o)
+    }
+
+    pub fn flag(&self, name: &str) -> bool {
+        self.flags.iter().any(|f| f == name)
+    }
+
+    pub fn str(&self, name: &str) -> Option<&str> {
+        self.used.borrow_mut().push(name.to_string());
+        self.values.get(name).map(String::as_str)
+    }
+
+    /// A number option; `None` when absent, an error when not a finite number.
+    pub fn num(&self, name: &str) -> Result<Option<f64>, String> {
+        match self.str(name) {
+            None => Ok(None),
+            Some(s) => match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some(v)),
+                _ => Err(format!("option --{name}: `{s}` is not a finite number")),
+            },
+        }
+    }
+
+    pub fn required(&self, name: &str) -> Result<f64, String> {
+        self.num(name)?
+            .ok_or_else(|| format!("option --{name} is required"))
+    }
+
+    /// Error on options nobody asked for (typos).
+    pub fn check_unused(&self) -> Result<(), String> {
+        let used = self.used.borrow();
+        for k in self.values.keys() {
+            if !used.contains(k) {
+                return Err(format!("unknown option --{k}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The shipped generic maps' folder (`fmu-engine/resources`).
+pub fn resources_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu-engine/resources")
+}
+
+fn read(path: &Path) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))
+}
+
+/// The compressor and turbine maps: the files given, or the shipped ones.
+pub fn turbo_maps(
+    compressor: Option<&str>,
+    turbine: Option<&str>,
+) -> Result<(CompressorMap, TurbineMap), String> {
+    let res = resources_dir();
+    let cp = compressor.map_or_else(|| res.join("compressor_map.json"), PathBuf::from);
+    let tp = turbine.map_or_else(|| res.join("turbine_map.json"), PathBuf::from);
+    let c = CompressorMap::from_json(&cp.display().to_string(), &read(&cp)?)
+        .map_err(|e| e.to_string())?;
+    let t =
+        TurbineMap::from_json(&tp.display().to_string(), &read(&tp)?).map_err(|e| e.to_string())?;
+    Ok((c, t))
+}
+
+// ------------------------------------------------------------ normalize
+
+/// `normalize`: returns (map JSON text, report text).
+pub fn normalize(o: &Options) -> Result<(String, String), String> {
+    let (device, path) = match (o.str("compressor"), o.str("turbine")) {
+        (Some(p), None) => (Device::Compressor, p.to_string()),
+        (None, Some(p)) => (Device::Turbine, p.to_string()),
+        (Some(_), Some(_)) => return Err("give one of --compressor and --turbine, not both".into()),
+        (None, None) => {
+            return Err("normalize needs --compressor DATA.csv or --turbine DATA.csv".into());
+        }
+    };
+    let d = o.required("diameter")?;
+    let mut opts = NormalizeOptions::new(device, d);
+    if let Some(x) = o.num("surge-index")? {
+        opts.surge_point_index = x;
+    }
+    if let Some(x) = o.num("efficiency-floor")? {
+        opts.efficiency_floor = x;
+    }
+    if let Some(x) = o.num("tolerance")? {
+        opts.interpolation_tolerance = x;
+    }
+    let referred = Referred {
+        temperature: o.num("t-ref")?,
+        pressure: o.num("p-ref")?.map(|p| p * 1e3),
+    };
+    o.str("out");
+    o.check_unused()?;
+    let text = read(Path::new(&path))?;
+    let pts = norm::parse_csv(&path, &text, device, referred).map_err(|e| e.to_string())?;
+    let lines = norm::speed_lines(&path, &pts, device).map_err(|e| e.to_string())?;
+    let (json, report) = match device {
+        Device::Compressor => {
+            let n = norm::normalize_compressor(&path, &lines, &opts).map_err(|e| e.to_string())?;
+            let rep = format!(
+                "compressor {path}: {} speed lines, {} points, D = {} m -> c0 up to {:.4}\n  \
+                 surge line:  rms {:.2e}, max {:.2e} (pressure ratio; row {})\n  \
+                 flow coeff.: rms {:.2e}, max {:.2e} ({:.2} % of the point; row {})\n  \
+                 efficiency:  rms {:.2e}, max {:.2e} (row {})\n  \
+                 table {} P_idx x {} c0, interpolation within {:.3} % of the fit",
+                n.speed_lines,
+                n.points,
+                d,
+                n.table.c0.last().copied().unwrap_or(0.0),
+                n.surge_residuals.rms,
+                n.surge_residuals.max_abs,
+                n.surge_residuals.worst_row,
+                n.flow_residuals.rms,
+                n.flow_residuals.max_abs,
+                100.0 * n.flow_residuals.max_rel,
+                n.flow_residuals.worst_row,
+                n.efficiency_residuals.rms,
+                n.efficiency_residuals.max_abs,
+                n.efficiency_residuals.worst_row,
+                n.table.rows.len(),
+                n.table.c0.len(),
+                100.0 * n.table.interpolation_error
+            );
+            (n.to_json(&path), rep)
+        }
+        Device::Turbine => {
+            let n = norm::normalize_turbine(&path, &lines, &opts).map_err(|e| e.to_string())?;
+            let rep = format!(
+                "turbine {path}: {} speed lines, {} points, D = {} m -> c0 up to {:.4}, ER up to {:.3}\n  \
+                 flow coeff.: rms {:.2e}, max {:.2e} ({:.2} % of the point; row {})\n  \
+                 efficiency:  rms {:.2e}, max {:.2e} (row {})\n  \
+                 table {} ER x {} c0, interpolation within {:.3} % of the fit",
+                n.speed_lines,
+                n.points,
+                d,
+                n.table.c0.last().copied().unwrap_or(0.0),
+                n.table.rows.last().copied().unwrap_or(1.0),
+                n.flow_residuals.rms,
+                n.flow_residuals.max_abs,
+                100.0 * n.flow_residuals.max_rel,
+                n.flow_residuals.worst_row,
+                n.efficiency_residuals.rms,
+                n.efficiency_residuals.max_abs,
+                n.efficiency_residuals.worst_row,
+                n.table.rows.len(),
+                n.table.c0.len(),
+                100.0 * n.table.interpolation_error
+            );
+            (n.to_json(&path), rep)
+        }
+    };
+    let text = serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?;
+    // the file must read back as the engines read it
+    match device {
+        Device::Compressor => CompressorMap::from_json("(normalized map)", &text)
+            .map(|_| ())
+            .map_err(|e| e.to_string())?,
+        Device::Turbine => TurbineMap::from_json("(normalized map)", &text)
+            .map(|_| ())
+            .map_err(|e| e.to_string())?,
+    }
+    Ok((text, report))
+}
+
+// ------------------------------------------------------------ size
+
+/// Sizing inputs from the options (the defaults of [`SizingInputs::new`]).
+pub fn sizing_inputs(o: &Options) -> Result<SizingInputs, String> {
+    let mut s = SizingInputs::new(
+        o.required("power-kw")? * 1e3,
+        o.required("displacement-l")? * 1e-3,
+    );
+    let set = |name: &str, f: &mut f64, scale: f64| -> Result<(), String> {
+        if let Some(v) = o.num(name)? {
+            *f = v * scale;
+        }
+        Ok(())
+    };
+    set("speed-rpm", &mut s.speed_rpm, 1.0)?;
+    set("afr", &mut s.air_fuel_ratio, 1.0)?;
+    set("thermal-efficiency", &mut s.thermal_efficiency, 1.0)?;
+    set("lhv-mj-kg", &mut s.lhv, 1e6)?;
+    set("volumetric-efficiency", &mut s.volumetric_efficiency, 1.0)?;
+    set("manifold-temperature-k", &mut s.manifold_temperature, 1.0)?;
+    set("ambient-pressure-kpa", &mut s.ambient_pressure, 1e3)?;
+    set("ambient-temperature-k", &mut s.ambient_temperature, 1.0)?;
+    set("filter-loss-kpa", &mut s.filter_loss, 1e3)?;
+    set("aftercooler-loss-kpa", &mut s.aftercooler_loss, 1e3)?;
+    set("surge-margin", &mut s.surge_margin, 1.0)?;
+    set("parallel", &mut s.parallel, 1.0)?;
+    set("exhaust-temperature-k", &mut s.exhaust_temperature, 1.0)?;
+    set("turbine-outlet-loss-kpa", &mut s.turbine_outlet_loss, 1e3)?;
+    set("mechanical-efficiency", &mut s.mechanical_efficiency, 1.0)?;
+    s.validate().map_err(|e| e.to_string())?;
+    Ok(s)
+}
+
+/// The sizing result as JSON (diameters first, then the design points).
+pub fn sizing_json(s: &SizingInputs, r: &SizingResult, tm: &TurbineMap) -> Value {
+    let c = &r.compressor;
+    let t = &r.turbine;
+    json!({
+        "compressor_diameter_m": c.diameter,
+        "turbine_diameter_m": t.diameter,
+        "parallel": s.parallel,
+        "air_mass_flow_kg_s": c.air_mass_flow,
+        "manifold_pressure_kpa": c.manifold_pressure / 1e3,
+        "rotor_speed_rpm": c.rotor_speed / RPM,
+        "compressor": {"pressure_ratio": c.pressure_ratio, "p_idx": c.p_idx, "c0": c.c0,
+                       "flow_coefficient": c.flow_coefficient, "efficiency": c.efficiency,
+                       "torque_nm": c.torque},
+        "turbine": {"expansion_ratio": t.expansion_ratio, "inlet_pressure_kpa": t.inlet_pressure / 1e3,
+                    "c0": t.c0, "flow_coefficient": t.flow_coefficient, "efficiency": t.efficiency,
+                    "mass_flow_kg_s": t.mass_flow, "torque_nm": t.torque,
+                    "c0_beyond_map": t.c0 > tm.flow.y_axis().last()},
+    })
+}
+
+/// `size`: the JSON result and a human-readable text.
+pub fn size(o: &Options) -> Result<(Value, String), String> {
+    let s = sizing_inputs(o)?;
+    let (cm, tm) = turbo_maps(o.str("compressor-map"), o.str("turbine-map"))?;
+    o.check_unused()?;
+    let r = sizing::size(&s, &cm, &tm).map_err(|e| e.to_string())?;
+    let c = &r.compressor;
+    let t = &r.turbine;
+    let text = format!(
+        "engine {:.0} kW, {:.1} L at {:.0} rpm, AFR {:.1}, {} turbocharger(s)\n  \
+         air {:.3} kg/s (eq. 56), manifold {:.1} kPa (eq. 57), compressor PR {:.3} (eq. 58)\n  \
+         compressor design point P_idx {:.3}, c0 {:.3}, phi {:.4}, eta {:.3} -> D_C = {:.4} m (eq. 59), rotor {:.0} rpm\n  \
+         turbine ER {:.3}, c0 {:.3}, phi {:.4}, eta {:.3} -> D_T = {:.4} m (eqs. 61-65)",
+        s.power / 1e3,
+        s.displacement * 1e3,
+        s.speed_rpm,
+        s.air_fuel_ratio,
+        s.parallel,
+        c.air_mass_flow,
+        c.manifold_pressure / 1e3,
+        c.pressure_ratio,
+        c.p_idx,
+        c.c0,
+        c.flow_coefficient,
+        c.efficiency,
+        c.diameter,
+        c.rotor_speed / RPM,
+        t.expansion_ratio,
+        t.c0,
+        t.flow_coefficient,
+        t.efficiency,
+        t.diameter
+    );
+    let mut text = text;
+    if t.c0 > tm.flow.y_axis().last() {
+        text.push_str(&format!(
+            "\n  note: the turbine's c0 {:.3} lies beyond the map's {:.3}; the map is read at its edge, as the engine models read it",
+            t.c0,
+            tm.flow.y_axis().last()
+        ));
+    }
+    Ok((sizing_json(&s, &r, &tm), text))
+}
+
+// ------------------------------------------------------------ gensets (section 5.3)
+
+/// An engine of section 5.3: power, displacement, speed and its wheels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Genset {
+    /// Rated power at `speed_rpm`, W (100 % load).
+    pub power: f64,
+    /// Displacement, m^3.
+    pub displacement: f64,
+    pub speed_rpm: f64,
+    pub compressor_diameter: f64,
+    pub turbine_diameter: f64,
+    pub parallel: f64,
+}
+
+/// Table 5-1's four gensets (power kW, displacement L).
+pub const TABLE_5_1: [(f64, f64); 4] = [
+    (507.0, 15.0),
+    (1470.0, 50.3),
+    (1975.0, 60.2),
+    (2515.0, 77.6),
+];
+
+/// The QSK50 displacement the shipped plant parameters are for, m^3.
+const BASE_DISPLACEMENT: f64 = 0.0503;
+
+fn scale_field(text: &str, path: &[&str], factor: f64) -> Result<String, String> {
+    let mut v: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let mut node = &mut v;
+    for p in path {
+        node = node
+            .get_mut(*p)
+            .ok_or_else(|| format!("map has no field {}", path.join(".")))?;
+    }
+    let arr = node
+        .as_array_mut()
+        .ok_or_else(|| format!("{} is not an array", path.join(".")))?;
+    for x in arr.iter_mut() {
+        let f = x.as_f64().ok_or("not a number")?;
+        *x = json!(f * factor);
+    }
+    Ok(v.to_string())
+}
+
+/// The diesel plant of one genset: the shipped one-stage plant (Appendix II
+/// permutation 1) with the given wheels on the given compressor and turbine maps, scaled
+/// to the engine: maximum torque and maximum fueling curves by
+/// (power / omega) / tau_max,QSK50(omega) so that 100 % load is the rated
+/// power at `speed_rpm`; friction, manifold volumes and crankshaft inertia
+/// with displacement (equal friction mean effective pressure, volumes as
+/// multiples of V_d, modeling notes); governor gains with the torque scale;
+/// rotor inertia with D_C^5 (modeling notes). Speed-load maps (volumetric and
+/// thermal efficiency, exhaust temperature: Tables 8-6 to 8-8) are per load
+/// and shared.
+pub fn genset_plant(
+    g: &Genset,
+    compressor: &CompressorMap,
+    turbine: &TurbineMap,
+) -> Result<DieselPlant, String> {
+    let res = resources_dir();
+    let base = DieselMaps::from_dir(&res).map_err(|e| e.to_string())?;
+    let w = g.speed_rpm * RPM;
+    let factor = g.power / w / base.max_torque.eval(w);
+    let r = g.displacement / BASE_DISPLACEMENT;
+    let mut p = DieselParams {
+        turbo_stages: 1,
+        displacement: g.displacement,
+        ..DieselParams::default()
+    };
+    p.volume_compressor_interstage *= r;
+    p.volume_intake *= r;
+    p.volume_exhaust *= r;
+    p.volume_turbine_interstage *= r;
+    p.friction.power_idle *= r;
+    p.friction.power_rated *= r;
+    p.crank_inertia *= r;
+    p.single.compressor_diameter = g.compressor_diameter;
+    p.single.turbine_diameter = g.turbine_diameter;
+    p.single.parallel = g.parallel;
+    p.single.inertia *= (g.compressor_diameter / 0.13).powi(5);
+    let (friction, lhv) = (p.friction, p.lhv);
+    let maps = DieselMaps::load(|name| {
+        let text = std::fs::read_to_string(res.join(name)).map_err(|e| e.to_string())?;
+        match name {
+            "max_torque.json" => scale_field(&text, &["values", "data"], factor),
+            "max_fueling.json" => {
+                // the fuel for the scaled maximum torque plus the scaled
+                // friction at full load (as build_engine_maps.py derives the
+                // shipped curve), with 5 % headroom so that 100 % load is
+                // not held on the limit
+                let mut v: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+                let unit = v["speed"]["unit"].as_str().unwrap_or("rpm");
+                let to_rad = if unit == "rpm" { RPM } else { 1.0 };
+                let speeds: Vec<f64> = v["speed"]["values"]
+                    .as_array()
+                    .ok_or("max_fueling.json: no speed.values")?
+                    .iter()
+                    .filter_map(Value::as_f64)
+                    .collect();
+                let data: Vec<Value> = speeds
+                    .iter()
+                    .map(|&n| {
+                        let om = n * to_rad;
+                        let tau = factor * base.max_torque.eval(om) + friction.torque(om);
+                        let eta = base.thermal_efficiency.eval(om, 1.0);
+                        json!(1.05 * tau * om / (eta * lhv))
+                    })
+                    .collect();
+                v["values"]["data"] = Value::Array(data);
+                v["values"]["unit"] = json!("kg/s");
+                Ok(v.to_string())
+            }
+            "gain_schedule.json" => {
+                let t = scale_field(&text, &["kp", "values"], factor)?;
+                let t = scale_field(&t, &["ki", "values"], factor)?;
+                scale_field(&t, &["kd", "values"], factor)
+            }
+            _ => Ok(text),
+        }
+    });
+    let mut maps = maps.map_err(|e| e.to_string())?;
+    maps.compressor = compressor.clone();
+    maps.turbine = turbine.clone();
+    DieselPlant::new(p, maps).map_err(|e| e.to_string())
+}
+
+/// One steady operating point on the normalized maps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPoint {
+    /// Load fraction (brake torque over maximum torque).
+    pub load: f64,
+    pub outputs: DieselOutputs,
+}
+
+/// Steady states at the load fractions `loads` (section 5.3).
+pub fn operating_points(
+    plant: &DieselPlant,
+    g: &Genset,
+    loads: &[f64],
+) -> Result<Vec<OperatingPoint>, String> {
+    let w = g.speed_rpm * RPM;
+    let tau_max = plant.max_torque(w);
+    loads
+        .iter()
+        .map(|&l| {
+            let inp = plant.inputs(w, l * tau_max);
+            let y = plant
+                .steady_state(&inp)
+                .map_err(|e| format!("load {:.0} %: {e}", 100.0 * l))?;
+            Ok(OperatingPoint {
+                load: l,
+                outputs: plant.outputs(&y, &inp),
+            })
+        })
+        .collect()
+}
+
+/// Sizing inputs for a Table 5-1 engine that make the assumptions of
+/// eqs. 56-65 the plant's own at 1800 rpm, full load: thermal efficiency from
+/// Table 8-8 as shipped less the plant's friction (scaled with displacement),
+/// volumetric efficiency (Table 8-6) and exhaust temperature (Table 8-7) as
+/// shipped, the plant's ambient and manifold temperature, no filter or
+/// aftercooler loss (the plant has none), one turbocharger, and the default
+/// air-fuel ratio of 23.
+pub fn table_5_1_inputs(power_kw: f64, displacement_l: f64) -> Result<SizingInputs, String> {
+    let base = DieselMaps::from_dir(&resources_dir()).map_err(|e| e.to_string())?;
+    let p = DieselParams::default();
+    let w = 1800.0 * RPM;
+    let friction = p.friction.torque(w) * w * displacement_l * 1e-3 / BASE_DISPLACEMENT;
+    let mut s = SizingInputs::new(power_kw * 1e3, displacement_l * 1e-3);
+    s.air_fuel_ratio = 23.0;
+    s.thermal_efficiency = base.thermal_efficiency.eval(w, 1.0) * s.power / (s.power + friction);
+    s.volumetric_efficiency = base.volumetric_efficiency.eval(w, 1.0);
+    s.exhaust_temperature = base.exhaust_temperature.eval(w, 1.0);
+    s.manifold_temperature = p.intake_manifold_temperature;
+    s.ambient_pressure = p.ambient.pressure;
+    s.ambient_temperature = p.ambient.temperature;
+    Ok(s)
+}
+
+/// One engine of the section 5.3 study.
+#[derive(Debug, Clone)]
+pub struct StudyEngine {
+    pub genset: Genset,
+    pub sizing: SizingResult,
+    pub points: Vec<OperatingPoint>,
+}
+
+/// Section 5.3: size the four gensets of Table 5-1 on the maps (eqs. 56-65,
+/// [`table_5_1_inputs`]) and simulate their steady states at `loads`.
+pub fn section_5_3(
+    cm: &CompressorMap,
+    tm: &TurbineMap,
+    loads: &[f64],
+) -> Result<Vec<StudyEngine>, String> {
+    TABLE_5_1
+        .iter()
+        .enumerate()
+        .map(|(k, &(kw, l))| {
+            let s = table_5_1_inputs(kw, l)?;
+            let r = sizing::size(&s, cm, tm).map_err(|e| format!("engine {}: {e}", k + 1))?;
+            let g = Genset {
+                power: s.power,
+                displacement: s.displacement,
+                speed_rpm: s.speed_rpm,
+                compressor_diameter: r.compressor.diameter,
+                turbine_diameter: r.turbine.diameter,
+                parallel: s.parallel,
+            };
+            let plant = genset_plant(&g, cm, tm)?;
+            let points = operating_points(&plant, &g, loads)
+                .map_err(|e| format!("engine {}: {e}", k + 1))?;
+            Ok(StudyEngine {
+                genset: g,
+                sizing: r,
+                points,
+            })
+        })
+        .collect()
+}
+
+/// The points as JSON rows (for plotting: Figures 5-9 to 5-11).
+pub fn points_json(label: &str, g: &Genset, pts: &[OperatingPoint]) -> Value {
+    let rows: Vec<Value> = pts
+        .iter()
+        .map(|p| {
+            let o = &p.outputs;
+            let c = &o.hp_compressor;
+            let t = &o.hp_turbine;
+            json!({
+                "load": p.load,
+                "brake_power_kw": o.mechanical_power / 1e3,
+                "air_fuel_ratio": o.air_fuel_ratio,
+                "intake_manifold_pressure_kpa": o.intake_manifold_pressure / 1e3,
+                "exhaust_manifold_pressure_kpa": o.exhaust_manifold_pressure / 1e3,
+                "turbo_speed_rpm": o.turbo_speed / RPM,
+                "compressor": {"p_idx": c.p_idx, "c0": c.c0, "flow_coefficient": c.flow_coefficient,
+                               "pressure_ratio": c.pressure_ratio, "efficiency": c.efficiency,
+                               "mass_flow_kg_s": c.mass_flow},
+                "turbine": {"expansion_ratio": t.expansion_ratio, "c0": t.c0,
+                            "flow_coefficient": t.flow_coefficient, "efficiency": t.efficiency,
+                            "mass_flow_kg_s": t.mass_flow},
+            })
+        })
+        .collect();
+    json!({
+        "kind": "operating_points",
+        "label": label,
+        "engine": {"power_kw": g.power / 1e3, "displacement_l": g.displacement * 1e3,
+                   "speed_rpm": g.speed_rpm, "compressor_diameter_m": g.compressor_diameter,
+                   "turbine_diameter_m": g.turbine_diameter, "parallel": g.parallel},
+        "points": rows,
+    })
+}
+
+fn parse_loads(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|x| {
+            let v: f64 = x
+                .trim()
+                .parse()
+                .map_err(|_| format!("--loads: `{x}` is not a number"))?;
+            if !(v > 0.0 && v <= 100.0) {
+                return Err(format!("--loads: {v} is outside (0, 100] percent"));
+            }
+            Ok(v / 100.0)
+        })
+        .collect()
+}
+
+/// `points --table-5-1`: the section 5.3 study, every engine.
+fn points_table_5_1(o: &Options) -> Result<(Value, String), String> {
+    let (cm, tm) = turbo_maps(o.str("compressor-map"), o.str("turbine-map"))?;
+    let loads = parse_loads(o.str("loads").unwrap_or("20,40,60,80,100"))?;
+    o.check_unused()?;
+    let study = section_5_3(&cm, &tm, &loads)?;
+    let mut text = String::from(
+        "section 5.3, Table 5-1 gensets (AFR 23 at rated, the plant's own assumptions)",
+    );
+    let mut engines = Vec::new();
+    for (k, e) in study.iter().enumerate() {
+        let label = format!(
+            "engine {} ({:.0} kW, {:.1} L)",
+            k + 1,
+            e.genset.power / 1e3,
+            e.genset.displacement * 1e3
+        );
+        text.push_str(&format!(
+            "\n  {label}: D_C = {:.4} m, D_T = {:.4} m",
+            e.genset.compressor_diameter, e.genset.turbine_diameter
+        ));
+        engines.push(points_json(&label, &e.genset, &e.points));
+    }
+    Ok((
+        json!({"kind": "operating_points_set", "engines": engines}),
+        text,
+    ))
+}
+
+/// `points`: JSON and text.
+pub fn points(o: &Options) -> Result<(Value, String), String> {
+    if o.flag("table-5-1") {
+        return points_table_5_1(o);
+    }
+    let s = sizing_inputs(o)?;
+    let (cm, tm) = turbo_maps(o.str("compressor-map"), o.str("turbine-map"))?;
+    let loads = parse_loads(o.str("loads").unwrap_or("20,40,60,80,100"))?;
+    let label = o.str("label").unwrap_or("engine").to_string();
+    let (dc, dt) = match (o.num("compressor-diameter")?, o.num("turbine-diameter")?) {
+        (Some(c), Some(t)) => (c, t),
+        (None, None) => {
+            let r = sizing::size(&s, &cm, &tm).map_err(|e| e.to_string())?;
+            (r.compressor.diameter, r.turbine.diameter)
+        }
+        _ => return Err("give both --compressor-diameter and --turbine-diameter, or neither (then they are sized)".into()),
+    };
+    for (n, v) in [("compressor-diameter", dc), ("turbine-diameter", dt)] {
+        if !(v > 0.005 && v < 5.0) {
+            return Err(format!("option --{n}: {v} m is outside (0.005, 5) m"));
+        }
+    }
+    o.check_unused()?;
+    let g = Genset {
+        power: s.power,
+        displacement: s.displacement,
+        speed_rpm: s.speed_rpm,
+        compressor_diameter: dc,
+        turbine_diameter: dt,
+        parallel: s.parallel,
+    };
+    let plant = genset_plant(&g, &cm, &tm)?;
+    let pts = operating_points(&plant, &g, &loads)?;
+    let mut text = format!(
+        "{label}: {:.0} kW, {:.1} L, D_C {:.4} m, D_T {:.4} m\n  load   P_idx   c0_C   phi_C    PR     ER    c0_T   phi_T   AFR",
+        g.power / 1e3,
+        g.displacement * 1e3,
+        dc,
+        dt
+    );
+    for p in &pts {
+        let c = &p.outputs.hp_compressor;
+        let t = &p.outputs.hp_turbine;
+        text.push_str(&format!(
+            "\n  {:4.0}% {:6.3} {:6.3} {:7.4} {:6.3} {:6.3} {:6.3} {:7.4} {:5.1}",
+            100.0 * p.load,
+            c.p_idx,
+            c.c0,
+            c.flow_coefficient,
+            c.pressure_ratio,
+            t.expansion_ratio,
+            t.c0,
+            t.flow_coefficient,
+            p.outputs.air_fuel_ratio
+        ));
+    }
+    Ok((points_json(&label, &g, &pts), text))
+}
+
+/// Run a command line (without the program name); returns what to print on
+/// stdout and on stderr.
+pub fn run(args: &[String]) -> Result<(String, String), String> {
+    let Some(cmd) = args.first() else {
+        return Err(format!("no subcommand\n\n{USAGE}"));
+    };
+    if cmd == "--help" || cmd == "-h" || cmd == "help" {
+        return Ok((USAGE.to_string(), String::new()));
+    }
+    let o = Options::parse(&args[1..])?;
+    if o.flag("help") {
+        return Ok((USAGE.to_string(), String::new()));
+    }
+    match cmd.as_str() {
+        "normalize" => {
+            let (map, report) = normalize(&o)?;
+            match o.str("out") {
+                Some(out) => {
+                    std::fs::write(out, map + "\n")
+                        .map_err(|e| format!("cannot write {out}: {e}"))?;
+                    Ok((format!("{report}\nwrote {out}"), String::new()))
+                }
+                None => Ok((map, report)),
+            }
+        }
+        "size" => {
+            let (v, text) = size(&o)?;
+            if o.flag("json") {
+                Ok((v.to_string(), String::new()))
+            } else {
+                Ok((text, String::new()))
+            }
+        }
+        "points" => {
+            let (v, text) = points(&o)?;
+            if o.flag("json") {
+                Ok((v.to_string(), String::new()))
+            } else {
+                Ok((text, String::new()))
+            }
+        }
+        other => Err(format!("unknown subcommand `{other}`\n\n{USAGE}")),
+    }
+}

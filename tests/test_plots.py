@@ -31,7 +31,7 @@ def fake_engine():
     variables = {n: var(n, "output", u, t) for n, (u, t) in OUTPUTS.items()}
     variables["speed_setpoint"] = var("speed_setpoint", "input", "rad/s")
     variables["load_torque"] = var("load_torque", "input", "N.m")
-    variables["smoke_limit_afr"] = var("smoke_limit_afr", "parameter", "1", start=20.0)
+    variables["afr_min"] = var("afr_min", "parameter", "1", start=20.0)
     return SimpleNamespace(model_identifier="DieselEngine", variables=variables)
 
 

@@ -5,8 +5,10 @@
 pub mod components;
 pub mod dead_time;
 pub mod diesel_engine;
+pub mod engine_common;
 pub mod engine_fmu;
 pub mod engine_port;
+pub mod gas_engine;
 pub mod simplified_diesel;
 
 use spool_fmi::model::{Model, ModelInfo};

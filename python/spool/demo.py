@@ -23,7 +23,16 @@ DEMO_RUNS = (
     ("gas-ramp", "gas-ramp", {}, "GasEngine"),
     ("gas-ramp-b", "gas-ramp", {"from-pct": 40.0, "to-pct": 65.0}, "GasEngine"),
     ("genset-load-step-gas", "genset-load-step", {"engine": "gas"}, "GasEngine"),
+    ("microgrid-simplified", "microgrid", {"engine": "simplified"}, "SimplifiedDiesel"),
+    ("microgrid-diesel", "microgrid", {"engine": "diesel"}, "DieselEngine"),
+    ("microgrid-gas", "microgrid", {"engine": "gas"}, "GasEngine"),
 )
+
+#: The ISO 8528-5 class chart: load steps from no load, in % of each engine's
+#: rated power (engines of different sizes compare), on the ANDES island.
+CLASS_SWEEP_FOLDER = "microgrid-classes"
+CLASS_SWEEP_STEPS_PCT = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 85.0, 100.0)
+CLASS_SWEEP_ENGINES = (("simplified", "SimplifiedDiesel"), ("diesel", "DieselEngine"), ("gas", "GasEngine"))
 
 
 #: (output folder, scenario, fixed options, grid, FMU it needs): sweeps whose
@@ -49,6 +58,53 @@ def run_demo_sweeps(out: Path, dist: Path, skipped: list, failed: list) -> list[
         failed.extend(f"{folder} regimes: {r['error']}" for r in rows if r.get("error"))
         shutil.copy(sweep_dir / "regimes.png", out / folder / "regimes.png")
         lines.append(summary_line(scenario, rows, sweep_dir) + f"; map {out / folder / 'regimes.png'}")
+    return lines
+
+
+def run_class_sweep(out: Path, dist: Path, skipped: list, failed: list) -> list[str]:
+    """The largest load step each engine takes in each ISO 8528-5 class, on the ANDES island.
+
+    One Dask sweep over engines x step sizes (one cluster start), then one
+    chart of step size against class for all engines (classes.png) and the
+    largest step per class and engine (classes.json).
+    """
+    from .metrics import largest_step_per_class, steps_worse_than_bigger
+    from .plots import class_figure
+    from .scenarios import write_json
+    from .sweep import run_sweep
+
+    engines = [(e, name) for e, name in CLASS_SWEEP_ENGINES if (dist / f"{name}.fmu").is_file()]
+    skipped.extend(f"{CLASS_SWEEP_FOLDER} {e} ({name}.fmu not built)" for e, name in CLASS_SWEEP_ENGINES
+                   if (e, name) not in engines)
+    if not engines:
+        return []
+    sweep_dir = out / CLASS_SWEEP_FOLDER
+    rows = run_sweep("microgrid", {"engine": [e for e, _ in engines], "to-pct": list(CLASS_SWEEP_STEPS_PCT)},
+                     {"fmu": str(dist)}, out_dir=sweep_dir)
+    failed.extend(f"{CLASS_SWEEP_FOLDER}: {r['engine']} {r['to-pct']} %: {r['error']}" for r in rows if r.get("error"))
+    series, table = {}, {}
+    for e, name in engines:
+        mine = [r for r in rows if r["engine"] == e and not r.get("error")]
+        rated = mine[0]["rated_power_kw"] if mine else None
+        label = f"{name} ({rated:.0f} kW)" if rated else name
+        series[label] = mine
+        pcts, classes = [r["step_pct_of_rated"] for r in mine], [r.get("iso8528_class") for r in mine]
+        table[name] = {cls: None if v is None else {"step_pct_of_rated": v, "step_kw": v / 100.0 * rated}
+                       for cls, v in largest_step_per_class(pcts, classes).items()}
+        table[name]["worse_than_a_bigger_step_pct"] = steps_worse_than_bigger(pcts, classes)
+    class_figure(series, sweep_dir / "classes.png", x_field="step_pct_of_rated",
+                 title="engine FMUs under an ANDES GENROU machine")
+    write_json(sweep_dir / "classes.json", {"largest_step_per_class": table,
+                                            "steps_pct_of_rated": list(CLASS_SWEEP_STEPS_PCT)})
+    lines = []
+    for name, classes in table.items():
+        text = ", ".join(f"{c} {v['step_kw']:.0f} kW ({v['step_pct_of_rated']:.0f} %)" if v else f"{c} none"
+                         for c, v in classes.items() if c.startswith("G"))
+        worse = classes["worse_than_a_bigger_step_pct"]
+        if worse:
+            text += f"; worse class than a bigger step at {', '.join(f'{w:.0f}' for w in worse)} %"
+        lines.append(f"largest load step from no load, {name}: {text}")
+    lines.append(f"class chart {sweep_dir / 'classes.png'}")
     return lines
 
 
@@ -93,6 +149,7 @@ def run_demo(out_dir: str | Path = "out", fmu_dir: str | None = None) -> int:
         write_result(result, out / folder)
         rows.extend(_rows(folder, result.summary))
     sweep_lines = run_demo_sweeps(out, dist, skipped, failed)
+    sweep_lines += run_class_sweep(out, dist, skipped, failed)
     print(table(rows) if rows else "no scenario ran")
     for line in sweep_lines:
         print(line)

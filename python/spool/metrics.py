@@ -191,3 +191,33 @@ def frequency_summary(t, speed, commanded, t_event: float, stalled: bool = False
         "frequency_recovery_time_s": None if stalled else recovery_time_s(t, f, f_rated, t_event),
         "iso8528_class": iso8528_class(t, f, f_rated, t_event, stalled),
     }
+
+
+#: Order of the classes, worst first: no class, G1, G2, G3.
+ISO8528_RANK = {None: 0, **{c.name: len(ISO8528_CLASSES) - i for i, c in enumerate(ISO8528_CLASSES)}}
+
+
+def class_rank(name: str | None) -> int:
+    """0 for no class, 1 for G1, 2 for G2, 3 for G3: a bigger number is a better class."""
+    return ISO8528_RANK[name or None]
+
+
+def largest_step_per_class(steps, classes) -> dict:
+    """For each class, the largest load step of a sweep that reaches it (or a better one), or None.
+
+    A sweep whose classes are not monotonic in the step (a smaller step doing
+    worse than a bigger one: an engine whose governor is slow at light load)
+    is flagged by `steps_worse_than_bigger`, not hidden here.
+    """
+    pairs = [(float(s), c) for s, c in zip(steps, classes)]
+    out = {}
+    for cls in ISO8528_CLASSES:
+        reached = [s for s, c in pairs if class_rank(c) >= class_rank(cls.name)]
+        out[cls.name] = max(reached) if reached else None
+    return out
+
+
+def steps_worse_than_bigger(steps, classes) -> list[float]:
+    """The steps of a sweep that get a worse class than some bigger step (physically suspicious)."""
+    pairs = [(float(s), class_rank(c)) for s, c in zip(steps, classes)]
+    return sorted(s for s, r in pairs if any(s2 > s and r2 > r for s2, r2 in pairs))

@@ -20,7 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import RECOVERY_BAND_PCT  # noqa: E402
+from .metrics import (ISO8528_CLASSES, RECOVERY_BAND_PCT, class_rank, largest_step_per_class,  # noqa: E402
+                      steps_worse_than_bigger)
 from .units import PA_PER_BAR, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
 
 BAND_COLOR = "#d9e8f5"
@@ -53,26 +54,32 @@ def _mark_stall(ax, trace):
         ax.text(t_stall, ax.get_ylim()[0], " stalled", color="red", va="bottom")
 
 
+def _speed(case):
+    """The shaft speed of a case: the FMU's engine_speed, or the machine's when it owns the rotor."""
+    return case.trace[getattr(case, "speed_column", "engine_speed")]
+
+
 def speed_panel(ax, case, to_unit=rads_to_rpm, unit="engine speed [rpm]", label="engine speed"):
     """Actual against commanded, the +-1 % band, and the recovery time marked."""
     tr, s = case.trace, case.summary
     t = tr.time
+    speed = _speed(case)
     cmd = to_unit(tr["speed_setpoint"])
     band = cmd * RECOVERY_BAND_PCT / 100.0
     ax.fill_between(t, cmd - band, cmd + band, color=BAND_COLOR, label=f"commanded +-{RECOVERY_BAND_PCT:g} %")
     ax.plot(t, cmd, color="0.3", lw=1, ls="--", label="commanded")
-    ax.plot(t, to_unit(tr["engine_speed"]), color="C0", lw=1.6, label=label)
+    ax.plot(t, to_unit(speed), color="C0", lw=1.6, label=label)
     _mark_event(ax, case)
     rec = s.get("recovery_time_s")
     if rec is not None:
         t_rec = case.event_time + rec
         ax.axvline(t_rec, color="C2", lw=1)
         ax.annotate(f"recovered {rec:.2f} s after the {case.kind == 'ramp' and 'ramp start' or 'step'}",
-                    xy=(t_rec, float(np.interp(t_rec, t, to_unit(tr["engine_speed"])))), xytext=(10, -30),
+                    xy=(t_rec, float(np.interp(t_rec, t, to_unit(speed)))), xytext=(10, -30),
                     textcoords="offset points", color="C2", fontsize=8,
                     arrowprops=dict(arrowstyle="->", color="C2"))
-    i_min = int(np.argmin(tr["engine_speed"]))
-    ax.plot(t[i_min], to_unit(tr["engine_speed"][i_min]), "v", color="C3")
+    i_min = int(np.argmin(speed))
+    ax.plot(t[i_min], to_unit(speed[i_min]), "v", color="C3")
     ax.set_ylabel(unit)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
@@ -114,7 +121,11 @@ def torque_figure(case, path):
     """Load torque applied and brake torque produced, in lb-ft."""
     tr = case.trace
     fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(tr.time, nm_to_lbft(tr["load_torque"]), color="0.3", lw=1.2, ls="--", label="load torque")
+    if "electrical_torque" in tr:  # a machine model owns the rotor: its air-gap torque is the load
+        ax.plot(tr.time, nm_to_lbft(tr["electrical_torque"]), color="0.3", lw=1.2, ls="--",
+                label="machine electrical torque")
+    else:
+        ax.plot(tr.time, nm_to_lbft(tr["load_torque"]), color="0.3", lw=1.2, ls="--", label="load torque")
     ax.plot(tr.time, nm_to_lbft(tr["brake_torque"]), color="C1", lw=1.6, label="brake torque")
     _mark_event(ax, case)
     ax.set_ylabel("torque [lb-ft]")
@@ -199,8 +210,10 @@ def case_figures(case, out_dir: Path) -> list[Path]:
     """Every PNG of one case: speed (or frequency), torque, engine states."""
     out_dir = Path(out_dir)
     paths = [speed_figure(case, out_dir / "speed.png"), torque_figure(case, out_dir / "torque.png")]
-    if case.kind == "genset":
+    if case.kind in ("genset", "microgrid"):
         paths.append(frequency_figure(case, out_dir / "frequency.png"))
+    if case.kind == "microgrid":
+        paths.append(grid_figure(case, out_dir / "grid.png"))
     extra = engine_figure(case, out_dir / "engine.png")
     if extra:
         paths.append(extra)
@@ -234,8 +247,13 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
     """One grid dimension: metric against it; two: a map of the metric with stalls marked.
 
     More dimensions: one map per value of the third and further ones would
-    be unreadable; cases are plotted against their index instead.
+    be unreadable; cases are plotted against their index instead. A sweep of
+    load steps (rows with an ``iso8528_class``) over one dimension draws the
+    class chart instead (`class_figure`).
     """
+    if len(keys) == 1 and any("iso8528_class" in r for r in rows):
+        label = rows[0].get("engine") or "sweep"
+        return class_figure({label: rows}, path, x_field=keys[0], title=f"sweep over {keys[0]}")
     def num(x):
         try:
             return float(x)
@@ -335,4 +353,108 @@ def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in seen.values()]
     ax.legend(handles, list(seen), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"{title} (cell text: max speed deviation)", fontsize=10)
+    return _finish(fig, path)
+
+
+#: Colours of the ISO 8528-5 classes (None: no class).
+CLASS_COLORS = {"G3": "#2e8b57", "G2": "#9acd32", "G1": "#e0a030", None: "#c0392b"}
+
+
+def grid_figure(case, path: Path):
+    """The island as the power-system model saw it: frequency with the ISO 8528-5 limits, voltages, powers."""
+    tr, s = case.trace, case.summary
+    t = tr.time
+    f_rated = s["rated_frequency_hz"]
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    ax1.plot(t, tr["frequency_hz"], color="C0", lw=1.6, label="machine frequency (ANDES)")
+    for cls in ISO8528_CLASSES:
+        color = CLASS_COLORS[cls.name]
+        ax1.axhline(f_rated * (1 - cls.dip_pct / 100), color=color, ls="--", lw=1,
+                    label=f"{cls.name}: dip {cls.dip_pct:g} %, back in +-{cls.band_pct:g} % within {cls.recovery_s:g} s")
+        ax1.fill_between([case.event_time, case.event_time + cls.recovery_s], f_rated * (1 - cls.band_pct / 100),
+                         f_rated * (1 + cls.band_pct / 100), color=color, alpha=0.12)
+    _mark_event(ax1, case)
+    ax1.set_ylabel("frequency [Hz]")
+    ax1.set_title(_title(case, f"nadir {s['frequency_nadir_hz']:.2f} Hz, "
+                              f"{s['iso8528_class'] or 'no ISO 8528-5 class'} "
+                              f"({s['machine_mva']:.2f} MVA, H {s['inertia_h_s']:.2f} s)"))
+    ax1.legend(fontsize=7, loc="lower right")
+    ax1.grid(alpha=0.3)
+    ax2.plot(t, tr["terminal_voltage_pu"], color="C1", lw=1.4, label="alternator terminal")
+    ax2.plot(t, tr["load_voltage_pu"], color="C4", lw=1.2, ls="--", label="load switchboard")
+    _mark_event(ax2, case)
+    ax2.set_ylabel("voltage [pu]")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    ax3.plot(t, tr["load_power_w"] / 1000, color="0.3", lw=1.2, ls="--", label="load (constant power)")
+    ax3.plot(t, tr["electrical_power_w"] / 1000, color="C0", lw=1.2, label="alternator electrical power")
+    if "mechanical_power" in tr:
+        ax3.plot(t, tr["mechanical_power"] / 1000, color="C1", lw=1.4, label="engine mechanical power")
+    _mark_event(ax3, case)
+    ax3.set_ylabel("power [kW]")
+    ax3.set_xlabel("time [s]")
+    ax3.legend(fontsize=8)
+    ax3.grid(alpha=0.3)
+    return _finish(fig, path)
+
+
+def _num(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", title: str = ""):
+    """Load step against the ISO 8528-5 class reached, one line per engine (`series`: label -> sweep rows).
+
+    Top: the frequency dip of each step against the classes' dip limits;
+    bottom: the class reached, with the largest step that reaches each class
+    (and every smaller step too) in the legend. Stalls are crosses; failed
+    cases are left out.
+    """
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9.5, 7.5), sharex=True,
+                                   gridspec_kw={"height_ratios": [3, 2]})
+    xlabel = {"step_pct_of_rated": "load step [% of the engine's rated power]", "to-kw": "load after the step [kW]",
+              "to_kw": "load after the step [kW]", "step_kw": "load step [kW]"}.get(x_field, x_field)
+    for i, (label, rows) in enumerate(series.items()):
+        ok = [r for r in rows if not r.get("error")]
+        ok.sort(key=lambda r: _num(r.get(x_field)))
+        if not ok:
+            continue
+        x = np.array([_num(r.get(x_field)) for r in ok])
+        dip = np.array([_num(r.get("frequency_dip_pct")) for r in ok])
+        classes = [r.get("iso8528_class") or None for r in ok]
+        stalled = np.array([bool(r.get("stalled")) for r in ok])
+        largest = largest_step_per_class(x, classes)
+        text = ", ".join(f"{c} <= {v:.3g}" if v is not None else f"{c}: none" for c, v in largest.items())
+        worse = steps_worse_than_bigger(x, classes)
+        if worse:
+            text += f" (but worse at {', '.join(f'{w:.3g}' for w in worse)})"
+        color = f"C{i}"
+        ax1.plot(x, dip, "-", color=color, lw=1.4, label=label)
+        ax1.scatter(x, dip, c=[CLASS_COLORS[c] for c in classes], edgecolors=color, s=45, zorder=3)
+        if stalled.any():
+            ax1.plot(x[stalled], dip[stalled], "x", color="red", ms=11, mew=2)
+        ax2.plot(x, [class_rank(c) + 0.05 * (i - 1) for c in classes], "-o", color=color, lw=1.4,
+                 label=f"{label}: {text}")
+    for cls in ISO8528_CLASSES:
+        ax1.axhline(cls.dip_pct, color=CLASS_COLORS[cls.name], ls="--", lw=1, label=f"{cls.name} dip limit")
+    # a stall drops the frequency towards zero: keep the scale on the classes' limits
+    top = 2.0 * ISO8528_CLASSES[-1].dip_pct
+    if ax1.get_ylim()[1] > top:
+        ax1.set_ylim(0, top)
+        ax1.text(0.99, 0.98, f"dips beyond {top:g} % off scale", transform=ax1.transAxes, ha="right", va="top",
+                 fontsize=8, color="0.3")
+    ax1.set_ylabel("frequency dip [%]")
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8, loc="upper left")
+    ax1.set_title(f"ISO 8528-5 class against load step{': ' + title if title else ''} (red x: stalled)",
+                  fontsize=10)
+    ax2.set_yticks([0, 1, 2, 3], ["none", "G1", "G2", "G3"])
+    ax2.set_ylim(-0.4, 3.4)
+    ax2.set_ylabel("class reached")
+    ax2.set_xlabel(xlabel)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=7, loc="lower left", title="largest step per class", title_fontsize=7)
     return _finish(fig, path)

@@ -15,20 +15,171 @@
 //! the engine controller does, so the continuous right-hand side stays smooth.
 //! The derivative acts on the measured speed through a first-order filter
 //! (state x_d, d x_d / dt = N_f (omega - x_d)), so there is no setpoint kick.
+//!
+//! The PID with variable saturation limits and clamping anti-windup (Figure
+//! 9-5) is [`Pid`], written once: the diesel [`Governor`] drives it with fuel
+//! limits, the gas engine's [`ThrottleGovernor`] (section 3.1.1, Figure 3-2;
+//! Appendix II section 9.6) with the throttle position limits [0, 1].
 
 use super::json;
 use super::table::{MapError, Table1D};
 use serde::{Deserialize, Serialize};
 
-/// Gains held between governor samples.
+/// PID gains on the speed error (rad/s). Units are the output's per rad/s:
+/// for the diesel governor (held between governor samples) kg/s per rad/s,
+/// per rad/s per s and per rad/s^2; for the throttle governor 1 (throttle
+/// position) per rad/s, per rad/s per s and per rad/s^2.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GovernorGains {
-    /// Proportional gain, (kg/s) per (rad/s).
+    /// Proportional gain, (output) per (rad/s).
     pub kp: f64,
-    /// Integral gain, (kg/s) per (rad/s) per s.
+    /// Integral gain, (output) per (rad/s) per s.
     pub ki: f64,
-    /// Derivative gain, (kg/s) per (rad/s^2).
+    /// Derivative gain, (output) per (rad/s^2).
     pub kd: f64,
+}
+
+/// PID on the speed error with a filtered derivative on the measured speed,
+/// variable saturation limits and clamping anti-windup (Appendix II Figure
+/// 9-5). Output units are the caller's (fuel mass flow, throttle position).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pid {
+    /// Derivative filter coefficient N_f, 1/s.
+    pub derivative_filter: f64,
+}
+
+/// A PID's output at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PidOutput {
+    /// Unsaturated output kp e + x_i - kd d(omega)/dt.
+    pub demand: f64,
+    /// Output clamped to [lower, upper].
+    pub output: f64,
+    /// The upper limit binds.
+    pub saturated_high: bool,
+    /// The lower limit binds.
+    pub saturated_low: bool,
+}
+
+impl Pid {
+    /// Derivative of the measured speed from the filter state, rad/s^2.
+    #[inline]
+    pub fn speed_derivative(&self, speed: f64, filter_state: f64) -> f64 {
+        self.derivative_filter * (speed - filter_state)
+    }
+
+    /// Output with the limits applied (the upper limit wins if they cross).
+    /// `error` = setpoint - speed (rad/s).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn output(
+        &self,
+        gains: &GovernorGains,
+        error: f64,
+        integrator: f64,
+        speed: f64,
+        filter_state: f64,
+        lower: f64,
+        upper: f64,
+    ) -> PidOutput {
+        let demand =
+            gains.kp * error + integrator - gains.kd * self.speed_derivative(speed, filter_state);
+        let saturated_high = demand >= upper;
+        let saturated_low = !saturated_high && demand <= lower;
+        PidOutput {
+            demand,
+            output: demand.clamp(lower, upper),
+            saturated_high,
+            saturated_low,
+        }
+    }
+
+    /// Integrator rate with clamping anti-windup: zero while the output is
+    /// saturated and the error drives it further into saturation.
+    #[inline]
+    pub fn integrator_rate(&self, gains: &GovernorGains, error: f64, out: &PidOutput) -> f64 {
+        let rate = gains.ki * error;
+        if (out.saturated_high && rate > 0.0) || (out.saturated_low && rate < 0.0) {
+            0.0
+        } else {
+            rate
+        }
+    }
+
+    /// Derivative-filter state rate, rad/s^2.
+    #[inline]
+    pub fn filter_rate(&self, speed: f64, filter_state: f64) -> f64 {
+        self.speed_derivative(speed, filter_state)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.derivative_filter.is_finite() && self.derivative_filter > 0.0) {
+            return Err(format!(
+                "derivative_filter = {} must be finite and > 0",
+                self.derivative_filter
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The gas engine's speed governor (section 3.1.1, Figure 3-2; Appendix II
+/// section 9.6): the [`Pid`] on the speed error whose output is the throttle
+/// position, saturated to [0, 1] (closed .. wide open) with clamping
+/// anti-windup. Its gains are fixed parameters (continuous in the state, no
+/// sampling), so the right-hand side needs no governor period.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ThrottleGovernor {
+    pub pid: Pid,
+    /// Gains, 1 per rad/s (per rad/s per s, per rad/s^2).
+    pub gains: GovernorGains,
+}
+
+impl ThrottleGovernor {
+    /// Throttle position command in [0, 1]; `error` = setpoint - speed.
+    #[inline]
+    pub fn output(&self, error: f64, integrator: f64, speed: f64, filter_state: f64) -> PidOutput {
+        self.pid.output(
+            &self.gains,
+            error,
+            integrator,
+            speed,
+            filter_state,
+            0.0,
+            1.0,
+        )
+    }
+
+    /// Integrator rate, 1/s (clamping anti-windup).
+    #[inline]
+    pub fn integrator_rate(&self, error: f64, out: &PidOutput) -> f64 {
+        self.pid.integrator_rate(&self.gains, error, out)
+    }
+
+    /// Derivative-filter state rate, rad/s^2.
+    #[inline]
+    pub fn filter_rate(&self, speed: f64, filter_state: f64) -> f64 {
+        self.pid.filter_rate(speed, filter_state)
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        self.pid.validate()?;
+        let g = self.gains;
+        for (n, v) in [("kp", g.kp), ("kd", g.kd)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "throttle governor {n} = {v} must be finite and >= 0"
+                ));
+            }
+        }
+        if !(g.ki.is_finite() && g.ki > 0.0) {
+            return Err(format!(
+                "throttle governor ki = {} must be finite and > 0 (a steady state needs integral action)",
+                g.ki
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Gains against load (piecewise linear, clamped at the ends).
@@ -111,6 +262,12 @@ pub struct GovernorOutput {
 }
 
 impl Governor {
+    fn pid(&self) -> Pid {
+        Pid {
+            derivative_filter: self.derivative_filter,
+        }
+    }
+
     /// Upper and lower fuel limits (section 2.2.7).
     #[inline]
     pub fn limits(&self, air_flow: f64, max_fueling: f64) -> FuelLimits {
@@ -127,7 +284,7 @@ impl Governor {
     /// Derivative of the measured speed from the filter state, rad/s^2.
     #[inline]
     pub fn speed_derivative(&self, speed: f64, filter_state: f64) -> f64 {
-        self.derivative_filter * (speed - filter_state)
+        self.pid().speed_derivative(speed, filter_state)
     }
 
     /// PID output with the limits applied. `error` = setpoint - speed (rad/s).
@@ -141,17 +298,21 @@ impl Governor {
         filter_state: f64,
         limits: &FuelLimits,
     ) -> GovernorOutput {
-        let demand =
-            gains.kp * error + integrator - gains.kd * self.speed_derivative(speed, filter_state);
-        let saturated_high = demand >= limits.upper;
-        let saturated_low = !saturated_high && demand <= limits.lower;
-        let fuel = demand.clamp(limits.lower, limits.upper);
+        let o = self.pid().output(
+            gains,
+            error,
+            integrator,
+            speed,
+            filter_state,
+            limits.lower,
+            limits.upper,
+        );
         GovernorOutput {
-            demand,
-            fuel,
-            saturated_high,
-            saturated_low,
-            smoke_limited: saturated_high
+            demand: o.demand,
+            fuel: o.output,
+            saturated_high: o.saturated_high,
+            saturated_low: o.saturated_low,
+            smoke_limited: o.saturated_high
                 && limits.smoke <= limits.max_fueling
                 && limits.smoke > limits.lower,
         }
@@ -160,18 +321,19 @@ impl Governor {
     /// Integrator rate with clamping anti-windup, kg/s per s.
     #[inline]
     pub fn integrator_rate(&self, gains: &GovernorGains, error: f64, out: &GovernorOutput) -> f64 {
-        let rate = gains.ki * error;
-        if (out.saturated_high && rate > 0.0) || (out.saturated_low && rate < 0.0) {
-            0.0
-        } else {
-            rate
-        }
+        let o = PidOutput {
+            demand: out.demand,
+            output: out.fuel,
+            saturated_high: out.saturated_high,
+            saturated_low: out.saturated_low,
+        };
+        self.pid().integrator_rate(gains, error, &o)
     }
 
     /// Derivative-filter state rate, rad/s^2.
     #[inline]
     pub fn filter_rate(&self, speed: f64, filter_state: f64) -> f64 {
-        self.speed_derivative(speed, filter_state)
+        self.pid().filter_rate(speed, filter_state)
     }
 
     pub fn validate(&self) -> Result<(), String> {
@@ -187,12 +349,6 @@ impl Governor {
                 self.fuel_min
             ));
         }
-        if !(self.derivative_filter.is_finite() && self.derivative_filter > 0.0) {
-            return Err(format!(
-                "derivative_filter = {} must be finite and > 0",
-                self.derivative_filter
-            ));
-        }
-        Ok(())
+        self.pid().validate()
     }
 }

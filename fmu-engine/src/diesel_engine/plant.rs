@@ -519,8 +519,28 @@ const P_CEIL: f64 = 1e9;
 const T_CEIL: f64 = 1e5;
 const X_CEIL: f64 = 1e3;
 
-/// Fixed-point passes of the load loop inside the right-hand side.
-const LOAD_PASSES: usize = 8;
+/// Evaluations of the load loop inside the right-hand side (secant steps on
+/// the fixed point; the maps are piecewise bilinear, so it converges in a few).
+const LOAD_PASSES: usize = 4;
+
+/// The fixed point `l = g(l)` by secant steps on `g(l) - l` from `l0`, with a
+/// fixed number of evaluations of `g` so that the right-hand side stays a
+/// smooth, deterministic function of the state.
+fn secant_fixed_point(g: impl Fn(f64) -> f64, l0: f64, evaluations: usize) -> f64 {
+    let (mut a, mut fa) = (l0, g(l0) - l0);
+    let mut b = a + fa;
+    for _ in 1..evaluations {
+        let fb = g(b) - b;
+        let slope = (fb - fa) / (b - a);
+        let next = if slope.is_finite() && slope.abs() > 1e-12 {
+            b - fb / slope
+        } else {
+            b + fb
+        };
+        (a, fa, b) = (b, fb, next);
+    }
+    b
+}
 
 /// The two-stage (or one-stage) turbocharged diesel plant.
 #[derive(Debug, Clone)]
@@ -775,20 +795,20 @@ impl DieselPlant {
         let mf_curve = self.maps.max_fueling.eval(wa);
         let rho2 = self.intake.density(p2);
         let error = inputs.speed_setpoint - w;
-        let mut load = 0.5;
-        let mut air = 0.0;
-        let mut limits = Default::default();
-        let mut gov = Default::default();
-        let mut tau_i = 0.0;
-        for _ in 0..LOAD_PASSES {
-            air = self.intake_port.air_mass_flow(rho2, w, load);
-            limits = self.governor.limits(air, mf_curve);
-            gov = self
+        // One pass of the loop: the load the maps are read at -> the load
+        // that results.
+        let pass = |load: f64| {
+            let air = self.intake_port.air_mass_flow(rho2, w, load);
+            let limits = self.governor.limits(air, mf_curve);
+            let gov = self
                 .governor
                 .output(&inputs.gains, error, x_i, w, x_d, &limits);
-            tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
-            load = load_fraction(tau_i - tau_f, tau_max);
-        }
+            let tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
+            (load_fraction(tau_i - tau_f, tau_max), air, limits, gov, tau_i)
+        };
+        let mut load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
+        let (next, air, limits, gov, tau_i) = pass(load);
+        load = next;
         let fuel = gov.fuel;
         let tau_b = tau_i - tau_f;
         let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);

@@ -1,0 +1,2 @@
+pub mod plant;
+pub use plant::*;

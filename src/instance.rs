@@ -56,6 +56,8 @@ pub struct Instance<M: Model> {
     time: f64,
     stop: Option<f64>,
     last_status: Status,
+    /// Inputs were set since the outputs were last computed.
+    outputs_stale: bool,
 }
 
 impl<M: Model> Instance<M> {
@@ -99,6 +101,7 @@ impl<M: Model> Instance<M> {
             time: 0.0,
             stop: None,
             last_status: Status::Ok,
+            outputs_stale: false,
         })
     }
 
@@ -247,6 +250,12 @@ impl<M: Model> Fmi2Api for Instance<M> {
         if let Err(s) = self.check(Call::Get, function) {
             return s;
         }
+        if self.outputs_stale {
+            self.outputs_stale = false;
+            if let Err(e) = self.model.refresh_outputs(&mut self.values) {
+                return self.fail(&format!("{function}: {e}"));
+            }
+        }
         for (vr, o) in vrs.iter().zip(out.iter_mut()) {
             *o = match (ty, self.table.get(ty, *vr)) {
                 (_, None) => {
@@ -319,6 +328,7 @@ impl<M: Model> Fmi2Api for Instance<M> {
                 return Status::Error;
             }
         }
+        self.outputs_stale |= phase == SetPhase::Running && !vrs.is_empty();
         for (vr, x) in vrs.iter().zip(values) {
             let i = *vr as usize;
             match ty {
@@ -447,6 +457,7 @@ impl<M: Model> Fmi2Api for Instance<M> {
             Ok(()) => {
                 self.time = end;
                 self.last_status = Status::Ok;
+                self.outputs_stale = false;
                 Status::Ok
             }
             Err(e) => {

@@ -61,6 +61,14 @@ pub trait Model: Send + 'static {
         log: &Logger,
     ) -> Result<(), String>;
 
+    /// Recomputes the outputs at the current state after the host set
+    /// inputs between steps (outputs that depend directly on an input, as
+    /// declared in `ModelStructure`, must show the new input at once). The kit
+    /// calls it lazily, before the first get after a set.
+    fn refresh_outputs(&mut self, _values: &mut Values) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Appends everything needed to continue bit for bit.
     fn save(&self, out: &mut Vec<f64>);
 

@@ -73,6 +73,19 @@ def test_mode1_steady_start_holds_the_trimmed_torque(engine):
     assert last["brake_torque"] == pytest.approx(LOAD_A_NM, rel=1e-4)
 
 
+def test_mode1_outputs_follow_shaft_speed_at_once(engine):
+    """engine_speed, brake_torque and mechanical_power declare a direct dependency on shaft_speed in
+    ModelStructure: after fmi2SetReal(shaft_speed), fmi2GetReal shows the new speed without a step."""
+    with Instance(engine, "feedthrough") as inst:
+        inst.initialize(parameters={"shaft_mode": 1},
+                        inputs={"speed_setpoint": SPEED, "shaft_speed": SPEED, "load_torque": LOAD_A_NM})
+        inst.do_step(0.0, 0.01)
+        inst.set({"shaft_speed": 0.95 * SPEED})
+        out = inst.get(["engine_speed", "brake_torque", "mechanical_power"])
+    assert out["engine_speed"] == pytest.approx(0.95 * SPEED, rel=1e-12)
+    assert out["mechanical_power"] == pytest.approx(out["brake_torque"] * 0.95 * SPEED, rel=1e-12)
+
+
 @pytest.mark.parametrize("bad", [0.0, -10.0, math.nan], ids=["zero", "negative", "nan"])
 def test_mode1_refuses_a_bad_shaft_speed(engine, bad):
     with Instance(engine, "bad-speed") as inst:

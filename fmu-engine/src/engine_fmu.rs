@@ -298,6 +298,15 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
         self.write_outputs(values)
     }
 
+    fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
+        let p = P::port();
+        if let Some(int) = &self.integrator {
+            let mut h = lock(&int.system().held);
+            *h = Held::new(&p, values, h.stalled);
+        }
+        self.write_outputs(values)
+    }
+
     fn save(&self, out: &mut Vec<f64>) {
         match &self.integrator {
             Some(int) => {

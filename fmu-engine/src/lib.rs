@@ -16,6 +16,7 @@ use spool_fmi::model::{Model, ModelInfo};
 spool_fmi::export_fmi2!(
     crate::simplified_diesel::SimplifiedDiesel,
     crate::diesel_engine::DieselEngine,
+    crate::gas_engine::GasEngine,
 );
 
 /// The models this library carries, for packaging.
@@ -23,5 +24,6 @@ pub fn models() -> Vec<&'static ModelInfo> {
     vec![
         simplified_diesel::SimplifiedDiesel::info(),
         diesel_engine::DieselEngine::info(),
+        gas_engine::GasEngine::info(),
     ]
 }

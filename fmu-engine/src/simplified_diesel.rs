@@ -360,6 +360,17 @@ impl Model for SimplifiedDiesel {
         Ok(())
     }
 
+    fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
+        {
+            let mut s = lock(&self.shared);
+            let stalled = s.held.stalled;
+            s.held = Held::from_values(values, stalled);
+        }
+        let t = self.integrator.as_ref().map_or(0.0, |i| i.time());
+        self.write_outputs(t, values);
+        Ok(())
+    }
+
     fn save(&self, out: &mut Vec<f64>) {
         let s = lock(&self.shared);
         out.push(f64::from(u8::from(s.held.stalled)));

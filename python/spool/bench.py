@@ -34,6 +34,8 @@ RAMPS = {
     "SimplifiedDiesel": {"load_torque": (700 * LBFFT, 5200 * LBFFT)},
     "DieselEngine": {"load_torque": (700 * LBFFT, 5200 * LBFFT)},
     "GasEngine": {"load_torque": (700 * LBFFT, 3000 * LBFFT)},
+    # Engine speed 1700 -> 1900 rpm into the pump at its default gear and pressures.
+    "FracDriveline": {"engine_speed": (1700 * 0.10471975511965977, 1900 * 0.10471975511965977)},
 }
 TARGET_RTF = {"FracDriveline": 500.0}
 DEFAULT_TARGET_RTF = 5000.0

@@ -804,7 +804,13 @@ impl DieselPlant {
                 .governor
                 .output(&inputs.gains, error, x_i, w, x_d, &limits);
             let tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
-            (load_fraction(tau_i - tau_f, tau_max), air, limits, gov, tau_i)
+            (
+                load_fraction(tau_i - tau_f, tau_max),
+                air,
+                limits,
+                gov,
+                tau_i,
+            )
         };
         let mut load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
         let (next, air, limits, gov, tau_i) = pass(load);

@@ -34,13 +34,29 @@ def test_steady_start(any_fmu):
     result = simulate_fmu(str(any_fmu.path), start_values=operating_point(any_fmu), stop_time=10.0,
                           step_size=STEP, output_interval=STEP, output=real_outputs(any_fmu), validate=False)
     moved = []
-    for name in real_outputs(any_fmu):
-        y = result[name]
-        assert np.all(np.isfinite(y)), name
-        scale = max(abs(y[0]), 1e-9)
-        drift = float(np.max(np.abs(y - y[0])))
-        if drift > 1e-6 * scale:
-            moved.append(f"{name}: {y[0]!r} -> max drift {drift:.3g} ({drift / scale:.2e} relative)")
+    if "pump_speed" in result.dtype.names:
+        # A pump whose pulsation is resolved is steady on its periodic orbit: compare the means
+        # over the first and the last four crank revolutions. Sampling a five-pulse-per-revolution
+        # signal every 10 ms leaves about 1e-3 of error in such a mean; a start off its orbit
+        # drifts by far more.
+        t = result["time"]
+        period = 4 * 2 * np.pi / float(np.mean(result["pump_speed"]))
+        first, last = t < t[0] + period, t > t[-1] - period
+        for name in real_outputs(any_fmu):
+            y = result[name]
+            assert np.all(np.isfinite(y)), name
+            a, b = float(np.mean(y[first])), float(np.mean(y[last]))
+            scale = max(float(np.max(np.abs(y))), 1e-9)
+            if abs(b - a) > 2e-3 * scale:
+                moved.append(f"{name}: revolution mean {a!r} -> {b!r} ({abs(b - a) / scale:.2e} of its magnitude)")
+    else:
+        for name in real_outputs(any_fmu):
+            y = result[name]
+            assert np.all(np.isfinite(y)), name
+            scale = max(abs(y[0]), 1e-9)
+            drift = float(np.max(np.abs(y - y[0])))
+            if drift > 1e-6 * scale:
+                moved.append(f"{name}: {y[0]!r} -> max drift {drift:.3g} ({drift / scale:.2e} relative)")
     assert not moved, "outputs moved with held inputs:\n" + "\n".join(moved)
     speed = speed_output(any_fmu)
     if is_engine(any_fmu):

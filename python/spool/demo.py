@@ -26,6 +26,10 @@ DEMO_RUNS = (
     ("microgrid-simplified", "microgrid", {"engine": "simplified"}, "SimplifiedDiesel"),
     ("microgrid-diesel", "microgrid", {"engine": "diesel"}, "DieselEngine"),
     ("microgrid-gas", "microgrid", {"engine": "gas"}, "GasEngine"),
+    ("frac-shift-diesel-3000psi", "frac-shift", {"engine": "diesel", "pressure-psi": 3000.0}, "FracDriveline"),
+    ("frac-shift-diesel-12000psi", "frac-shift", {"engine": "diesel", "pressure-psi": 12000.0}, "FracDriveline"),
+    ("frac-shift-gas-3000psi", "frac-shift", {"engine": "gas", "pressure-psi": 3000.0}, "FracDriveline"),
+    ("frac-shift-gas-12000psi", "frac-shift", {"engine": "gas", "pressure-psi": 12000.0}, "FracDriveline"),
 )
 
 #: The ISO 8528-5 class chart: load steps from no load, in % of each engine's

@@ -636,6 +636,13 @@ SCENARIOS: dict[str, Scenario] = {
     )
 }
 
+#: Figures a scenario module adds for its kind of case (beside plots.case_figures).
+CASE_FIGURES: dict[str, Callable] = {}
+
+# Scenarios in their own modules register themselves into SCENARIOS and
+# CASE_FIGURES (they import this module, so they come last).
+from . import frac  # noqa: E402,F401  (frac-shift)
+
 
 def run_scenario(name: str, options: Mapping[str, object] | None = None) -> Result:
     """Run the scenario `name` with `options` (dashes or underscores, missing ones defaulted)."""
@@ -690,6 +697,8 @@ def write_result(result: Result, out_dir: str | os.PathLike, plots: bool = True)
         case.trace.write_csv(out / "trace.csv")
         if plots:
             plotting.case_figures(case, out)
+            if case.kind in CASE_FIGURES:
+                CASE_FIGURES[case.kind](case, out)
     else:
         for case in result.cases:
             sub = out / case.name
@@ -698,6 +707,8 @@ def write_result(result: Result, out_dir: str | os.PathLike, plots: bool = True)
             write_json(sub / "summary.json", {**case.summary, "scenario": result.scenario})
             if plots:
                 plotting.case_figures(case, sub)
+                if case.kind in CASE_FIGURES:
+                    CASE_FIGURES[case.kind](case, sub)
         stacked = np.vstack([np.column_stack([np.full(len(c.trace.data), i), c.trace.data])
                              for i, c in enumerate(result.cases)])
         Trace(["case"] + result.cases[0].trace.names, stacked).write_csv(out / "trace.csv")

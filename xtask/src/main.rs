@@ -38,6 +38,13 @@ const LIBRARIES: &[Library] = &[
         models: fmu_engine::models,
         dist: "dist",
     },
+    Library {
+        package: "fmu-driveline",
+        lib_file: "libfmu_driveline.so",
+        resources: "fmu-driveline/resources",
+        models: fmu_driveline::models,
+        dist: "dist",
+    },
     // Not a product: the benchmarks' measure of host overhead.
     Library {
         package: "fmu-trivial",

@@ -1,0 +1,210 @@
+//! One crank-driven plunger of the frac pump (dissertation sections 4.1.3 and
+//! 4.1.4, Figures 4-8 to 4-10): the slider-crank displacement and torque of
+//! equations 44 to 48, a compressible chamber (the Simscape variable hydraulic
+//! chamber [38]) and an inlet and an outlet [`CheckValve`].
+//!
+//! Ports: the crank angle theta (as cos theta, sin theta; theta = 0 at top
+//! dead centre, so the volume grows for theta in (0, pi)) and speed, rad/s;
+//! the inlet (suction) and outlet (discharge) pressures and the chamber
+//! pressure, Pa gauge (above the atmosphere that acts on the back of the
+//! plunger, which is what the P_gage of equation 47 means). Flows in m^3/s,
+//! torque in N.m.
+//!
+//! Chamber (constant bulk modulus E, no cavitation model):
+//!
+//!   dp/dt = E / V (Q_in - Q_out - dV/dt).
+
+use super::check_valve::{CheckValve, ValveFlow};
+use std::f64::consts::FRAC_PI_2;
+
+/// Geometry and fluid of one cylinder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PumpCylinder {
+    /// Plunger diameter b, m.
+    pub bore: f64,
+    /// Crank arm length L1 (half the stroke), m.
+    pub crank_radius: f64,
+    /// Connecting rod length L2, m (> L1).
+    pub rod_length: f64,
+    /// Clearance volume V_c at top dead centre, m^3.
+    pub clearance_volume: f64,
+    /// Effective bulk modulus E of fluid and chamber, Pa.
+    pub bulk_modulus: f64,
+    /// Suction valve (A = suction manifold, B = chamber).
+    pub inlet: CheckValve,
+    /// Discharge valve (A = chamber, B = discharge manifold).
+    pub outlet: CheckValve,
+}
+
+/// Slider-crank kinematics at one crank angle.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Kinematics {
+    /// Wrist-pin to crank-centre distance L3, m (eq. 44).
+    pub pin_distance: f64,
+    /// Chamber volume V, m^3 (eq. 45).
+    pub volume: f64,
+    /// dV/dtheta, m^3/rad (eq. 46 divided by dtheta/dt).
+    pub dvolume_dangle: f64,
+}
+
+/// Everything one cylinder does at one state.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CylinderFlow {
+    /// Chamber volume, m^3.
+    pub volume: f64,
+    /// dV/dt, m^3/s (eq. 46; negative on the discharge stroke).
+    pub volume_rate: f64,
+    /// Suction valve flow into the chamber, m^3/s.
+    pub inlet: ValveFlow,
+    /// Discharge valve flow out of the chamber, m^3/s.
+    pub outlet: ValveFlow,
+    /// Torque the chamber pressure applies to the crankshaft in the direction
+    /// of theta, N.m (eq. 47; negative while pumping: a load).
+    pub torque: f64,
+    /// dp/dt of the chamber, Pa/s.
+    pub pressure_rate: f64,
+}
+
+impl PumpCylinder {
+    /// Plunger area A = pi b^2 / 4, m^2.
+    #[inline]
+    pub fn area(&self) -> f64 {
+        std::f64::consts::FRAC_PI_4 * self.bore * self.bore
+    }
+
+    /// Swept volume 2 A L1, m^3.
+    pub fn swept_volume(&self) -> f64 {
+        2.0 * self.area() * self.crank_radius
+    }
+
+    /// Equations 44-46 at (cos theta, sin theta).
+    #[inline]
+    pub fn kinematics(&self, cos_t: f64, sin_t: f64) -> Kinematics {
+        let (l1, l2) = (self.crank_radius, self.rod_length);
+        let a = self.area();
+        let ls = l1 * sin_t;
+        // L2 > L1 is validated, so the root is of a positive number
+        let root = (l2 * l2 - ls * ls).max(f64::MIN_POSITIVE).sqrt();
+        let pin_distance = l1 * cos_t + root; // eq. 44
+        let volume = a * (l1 + l2 - pin_distance) + self.clearance_volume; // eq. 45
+        let dvolume_dangle = a * (ls + l1 * l1 * sin_t * cos_t / root); // eq. 46
+        Kinematics {
+            pin_distance,
+            volume,
+            dvolume_dangle,
+        }
+    }
+
+    /// Equations 47-48 as printed: the torque of gauge pressure `p_gage` on the
+    /// crank at angle `theta`, N.m. Uses trigonometry; [`Self::evaluate`] uses
+    /// the identical P_gage dV/dtheta (virtual work), which needs none.
+    pub fn torque_eq47(&self, p_gage: f64, theta: f64) -> f64 {
+        let (l1, l2) = (self.crank_radius, self.rod_length);
+        let beta = (l1 * theta.sin() / l2).asin();
+        let theta2 = FRAC_PI_2 - theta - beta; // eq. 48
+        p_gage * self.area() * l1 / beta.cos() * theta2.cos() // eq. 47
+    }
+
+    /// The cylinder at crank angle (cos, sin), crank speed `omega` (rad/s),
+    /// chamber pressure `p` and manifold pressures, all Pa gauge.
+    #[inline]
+    pub fn evaluate(
+        &self,
+        cos_t: f64,
+        sin_t: f64,
+        omega: f64,
+        p: f64,
+        suction_pressure: f64,
+        discharge_pressure: f64,
+    ) -> CylinderFlow {
+        let k = self.kinematics(cos_t, sin_t);
+        let volume_rate = k.dvolume_dangle * omega; // eq. 46
+        let inlet = self.inlet.flow(suction_pressure, p);
+        let outlet = self.outlet.flow(p, discharge_pressure);
+        let volume = k.volume.max(1e-3 * self.clearance_volume);
+        let pressure_rate = self.bulk_modulus / volume * (inlet.flow - outlet.flow - volume_rate);
+        CylinderFlow {
+            volume: k.volume,
+            volume_rate,
+            inlet,
+            outlet,
+            torque: p * k.dvolume_dangle, // eqs. 47-48
+            pressure_rate,
+        }
+    }
+
+    /// Check every field is in range; names the offending field.
+    pub fn validate(&self) -> Result<(), String> {
+        for (f, v) in [
+            ("plunger_diameter", self.bore),
+            ("stroke / 2 (crank radius)", self.crank_radius),
+            ("rod_length", self.rod_length),
+            ("clearance_volume", self.clearance_volume),
+            ("bulk_modulus", self.bulk_modulus),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{f} is {v}, must be a finite number > 0"));
+            }
+        }
+        if self.rod_length <= 1.05 * self.crank_radius {
+            return Err(format!(
+                "rod_length is {} m, must exceed 1.05 x the crank radius stroke / 2 ({} m)",
+                self.rod_length, self.crank_radius
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cyl() -> PumpCylinder {
+        let v = CheckValve::new("", 5e4, 3e5, 3e-3, 1e-8, 0.7, 1000.0, 1e3).unwrap();
+        PumpCylinder {
+            bore: 0.1016,
+            crank_radius: 0.1016,
+            rod_length: 0.508,
+            clearance_volume: 1e-3,
+            bulk_modulus: 1.5e9,
+            inlet: v,
+            outlet: v,
+        }
+    }
+
+    #[test]
+    fn dead_centres_and_derivative() {
+        let c = cyl();
+        let tdc = c.kinematics(1.0, 0.0);
+        assert!((tdc.pin_distance - (c.crank_radius + c.rod_length)).abs() < 1e-12);
+        assert!((tdc.volume - c.clearance_volume).abs() < 1e-12);
+        let bdc = c.kinematics(-1.0, 0.0);
+        assert!((bdc.pin_distance - (c.rod_length - c.crank_radius)).abs() < 1e-12);
+        assert!((bdc.volume - c.clearance_volume - c.swept_volume()).abs() < 1e-12);
+        // eq. 46 against a central difference of eq. 45
+        for k in 0..36 {
+            let th = k as f64 * 0.1745 + 0.01;
+            let h = 1e-6;
+            let v = |t: f64| c.kinematics(t.cos(), t.sin()).volume;
+            let fd = (v(th + h) - v(th - h)) / (2.0 * h);
+            let an = c.kinematics(th.cos(), th.sin()).dvolume_dangle;
+            assert!((fd - an).abs() < 1e-9, "theta {th}: {fd} vs {an}");
+        }
+    }
+
+    #[test]
+    fn torque_of_eq47_is_the_virtual_work_form() {
+        let c = cyl();
+        for k in 0..72 {
+            let th = k as f64 * 0.0873 + 0.003;
+            let p = 8.27e7;
+            let a = c.torque_eq47(p, th);
+            let b = p * c.kinematics(th.cos(), th.sin()).dvolume_dangle;
+            assert!(
+                (a - b).abs() < 1e-9 * p * c.area() * c.crank_radius,
+                "{a} vs {b}"
+            );
+        }
+    }
+}

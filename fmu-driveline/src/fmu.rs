@@ -1,0 +1,636 @@
+//! The FracDriveline FMU: [`crate::plant::DrivelinePlant`] behind the kit's
+//! [`Model`] trait, with the variables of SPEC section 3.
+//!
+//! * Steady (periodic) start at `fmi2ExitInitializationMode` from the inputs
+//!   (engine speed, gear command, pressures): [`DrivelinePlant::initial_state`].
+//! * Gear commands: a change of `gear_command` seen at the start of a
+//!   communication step starts a shift at that time (clutch open at once, new
+//!   ratio 0.5 s later, clutch closed 1 s after the command). The right-hand
+//!   side jumps at those instants, so every step stops the integrator at
+//!   [`DrivelinePlant::next_event_after`] and restarts it there: the events
+//!   are exact whatever the communication step.
+//! * State: the integrator snapshot plus the [`ShiftState`], bit for bit.
+//! * Steady stepping allocates nothing (see `benches/step_alloc.rs`).
+
+use std::path::Path;
+
+use spool_fmi::integrator::{Integrator, IntegratorSnapshot};
+use spool_fmi::logger::Logger;
+use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::units::{
+    DIMENSIONLESS, KILOGRAM_METRE2, METRE, METRE3, METRE3_PER_S, NEWTON_METRE,
+    NEWTON_METRE_PER_RAD, NEWTON_METRE_SECOND_PER_RAD, PASCAL, RAD_PER_S, RPM_PER_RAD_S, SECOND,
+    WATT,
+};
+use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+
+use crate::components::shift_logic::{GEARS, ShiftState};
+use crate::plant::{
+    CYLINDERS, DIM, DrivelineInputs, DrivelineOde, DrivelineOutputs, DrivelineParams,
+    DrivelinePlant, INCH, PSI,
+};
+
+const RPM: f64 = 1.0 / RPM_PER_RAD_S;
+
+// Value references, Real.
+pub const ENGINE_SPEED: RealVar = RealVar(0);
+pub const DISCHARGE_PRESSURE: RealVar = RealVar(1);
+pub const SUCTION_PRESSURE: RealVar = RealVar(2);
+pub const IMPELLER_TORQUE: RealVar = RealVar(3);
+pub const TURBINE_SPEED: RealVar = RealVar(4);
+pub const PUMP_SPEED: RealVar = RealVar(5);
+pub const PUMP_FLOW_RATE: RealVar = RealVar(6);
+pub const SPEED_RATIO: RealVar = RealVar(7);
+pub const TORQUE_RATIO: RealVar = RealVar(8);
+pub const PUMP_TORQUE: RealVar = RealVar(9);
+pub const CHAMBER_PRESSURE_1: RealVar = RealVar(10);
+pub const OUTPUT_SHAFT_SPEED: RealVar = RealVar(11);
+pub const HYDRAULIC_POWER: RealVar = RealVar(12);
+pub const IMPELLER_POWER: RealVar = RealVar(13);
+/// `gear_ratio[1]`; gear g is `RealVar(GEAR_RATIO_1.0 + g - 1)`.
+pub const GEAR_RATIO_1: RealVar = RealVar(14);
+const P0: u32 = 14 + GEARS as u32;
+pub const REDUCTION_RATIO: RealVar = RealVar(P0);
+pub const PLUNGER_DIAMETER: RealVar = RealVar(P0 + 1);
+pub const STROKE: RealVar = RealVar(P0 + 2);
+pub const ROD_LENGTH: RealVar = RealVar(P0 + 3);
+pub const CLEARANCE_VOLUME: RealVar = RealVar(P0 + 4);
+pub const BULK_MODULUS: RealVar = RealVar(P0 + 5);
+pub const INLET_CRACKING_PRESSURE: RealVar = RealVar(P0 + 6);
+pub const OUTLET_CRACKING_PRESSURE: RealVar = RealVar(P0 + 7);
+pub const TURBINE_INERTIA: RealVar = RealVar(P0 + 8);
+pub const OUTPUT_SHAFT_INERTIA: RealVar = RealVar(P0 + 9);
+pub const PUMP_INERTIA: RealVar = RealVar(P0 + 10);
+pub const TRANSMISSION_STIFFNESS: RealVar = RealVar(P0 + 11);
+pub const TRANSMISSION_DAMPING: RealVar = RealVar(P0 + 12);
+pub const RATIO_TIME_CONSTANT: RealVar = RealVar(P0 + 13);
+pub const CLUTCH_TIME_CONSTANT: RealVar = RealVar(P0 + 14);
+pub const ENGAGE_DELAY: RealVar = RealVar(P0 + 15);
+pub const RELOCK_DELAY: RealVar = RealVar(P0 + 16);
+// Integer.
+pub const GEAR_COMMAND: IntVar = IntVar(0);
+pub const GEAR: IntVar = IntVar(1);
+// Boolean.
+pub const LOCKUP_ENGAGED: BoolVar = BoolVar(0);
+pub const START_LOCKED: BoolVar = BoolVar(1);
+
+const fn gear_ratio(g: u32, name: &'static str, start: f64, description: &'static str) -> Var {
+    Var::real(RealVar(GEAR_RATIO_1.0 + g - 1), name, description)
+        .fixed()
+        .unit(DIMENSIONLESS)
+        .start(start)
+        .range(0.05, 50.0)
+}
+
+const GEAR_NOTE: &str = "transmission ratio (input / output speed); the dissertation's eight ratios are not published: Allison 9000-series frac ratios 3.75/2.69/2.20/1.77/1.58/1.27/1.00 with 1st-2nd split at the geometric mean 3.17";
+
+static VARIABLES: &[Var] = &[
+    Var::real(ENGINE_SPEED, "engine_speed", "impeller (engine crankshaft) speed imposed by the engine")
+        .input().unit(RAD_PER_S).display("rpm").start(1800.0 * RPM).range(0.0, 1000.0),
+    Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi")
+        .input().unit(PASCAL).display("psi").start(3000.0 * PSI).range(0.0, 3e8),
+    Var::real(SUCTION_PRESSURE, "suction_pressure", "pump inlet pressure, gauge (boost from the blender); default 60 psi [E: frac suction manifolds run 50-100 psi]")
+        .input().unit(PASCAL).display("psi").start(60.0 * PSI).range(-1e5, 1e8),
+    Var::real(IMPELLER_TORQUE, "impeller_torque", "torque the driveline takes from the engine (positive opposes rotation): feed it to the engine's load_torque")
+        .unit(NEWTON_METRE).display("lbf.ft").depends_on(&["engine_speed"]),
+    Var::real(TURBINE_SPEED, "turbine_speed", "torque converter turbine (transmission input) speed")
+        .unit(RAD_PER_S).display("rpm"),
+    Var::real(PUMP_SPEED, "pump_speed", "pump crankshaft speed")
+        .unit(RAD_PER_S).display("rpm"),
+    Var::real(PUMP_FLOW_RATE, "pump_flow_rate", "net discharge of the five cylinders (sum of the discharge valve flows)")
+        .unit(METRE3_PER_S).display("gal/min").depends_on(&["discharge_pressure"]),
+    Var::real(SPEED_RATIO, "speed_ratio", "torque converter speed ratio turbine / impeller")
+        .unit(DIMENSIONLESS).depends_on(&["engine_speed"]),
+    Var::real(TORQUE_RATIO, "torque_ratio", "torque converter torque ratio R_t (lagged, eq. 34; 1 when locked)")
+        .unit(DIMENSIONLESS),
+    Var::real(PUMP_TORQUE, "pump_torque", "torque the cylinders take from the pump crankshaft (eq. 47 summed; the ripple of Figure 4-12)")
+        .unit(NEWTON_METRE).display("lbf.ft"),
+    Var::real(CHAMBER_PRESSURE_1, "chamber_pressure_1", "pressure in the chamber of cylinder 1, gauge (the pulsation of Figure 4-10)")
+        .unit(PASCAL).display("psi"),
+    Var::real(OUTPUT_SHAFT_SPEED, "output_shaft_speed", "transmission output shaft speed (reduction gear box input)")
+        .unit(RAD_PER_S).display("rpm"),
+    Var::real(HYDRAULIC_POWER, "hydraulic_power", "(discharge - suction pressure) x net discharge")
+        .unit(WATT).display("hp").depends_on(&["discharge_pressure", "suction_pressure"]),
+    Var::real(IMPELLER_POWER, "impeller_power", "impeller torque x engine speed: the power the driveline takes from the engine")
+        .unit(WATT).display("hp").depends_on(&["engine_speed"]),
+    gear_ratio(1, "gear_ratio[1]", 3.75, GEAR_NOTE),
+    gear_ratio(2, "gear_ratio[2]", 3.17, GEAR_NOTE),
+    gear_ratio(3, "gear_ratio[3]", 2.69, GEAR_NOTE),
+    gear_ratio(4, "gear_ratio[4]", 2.20, GEAR_NOTE),
+    gear_ratio(5, "gear_ratio[5]", 1.77, GEAR_NOTE),
+    gear_ratio(6, "gear_ratio[6]", 1.58, GEAR_NOTE),
+    gear_ratio(7, "gear_ratio[7]", 1.27, GEAR_NOTE),
+    gear_ratio(8, "gear_ratio[8]", 1.00, GEAR_NOTE),
+    Var::real(REDUCTION_RATIO, "reduction_ratio", "pump reduction gear box ratio (input / crank speed); 6.353 [D: 2500 hp quintuplex power end]")
+        .fixed().unit(DIMENSIONLESS).start(6.353).range(1.0, 50.0),
+    Var::real(PLUNGER_DIAMETER, "plunger_diameter", "plunger diameter; 4 in [D: 2500 hp quintuplex, 4-4.5 in plungers, 4 in rated for 12000 psi]")
+        .fixed().unit(METRE).start(4.0 * INCH).range(0.02, 0.3),
+    Var::real(STROKE, "stroke", "plunger stroke (twice the crank radius); 8 in [D]")
+        .fixed().unit(METRE).start(8.0 * INCH).range(0.02, 1.0),
+    Var::real(ROD_LENGTH, "rod_length", "connecting rod length; 20 in [E: rod ratio 5, usual for crosshead pumps]; must exceed the crank radius")
+        .fixed().unit(METRE).start(20.0 * INCH).range(0.02, 5.0),
+    Var::real(CLEARANCE_VOLUME, "clearance_volume", "chamber volume at top dead centre per cylinder (fluid-end bore, valve pockets); 1 L [E: volumetric efficiency about 91 % at 12000 psi]")
+        .fixed().unit(METRE3).start(1.0e-3).range(1e-6, 0.1),
+    Var::real(BULK_MODULUS, "bulk_modulus", "effective bulk modulus of fluid and fluid end; 1.5 GPa [E: water 2.2 GPa, 1-2 GPa with slurry and compliance]")
+        .fixed().unit(PASCAL).display("bar").start(1.5e9).range(1e7, 1e10),
+    Var::real(INLET_CRACKING_PRESSURE, "inlet_cracking_pressure", "suction valve cracking pressure; 5 psi [E: frac valve springs 5-15 psi]")
+        .fixed().unit(PASCAL).display("psi").start(5.0 * PSI).range(0.0, 1e6),
+    Var::real(OUTLET_CRACKING_PRESSURE, "outlet_cracking_pressure", "discharge valve cracking pressure; 10 psi [E: frac valve springs 5-15 psi]")
+        .fixed().unit(PASCAL).display("psi").start(10.0 * PSI).range(0.0, 1e6),
+    Var::real(TURBINE_INERTIA, "turbine_inertia", "turbine and transmission input inertia; 1 kg.m2 [E: 23 in frac converter, Twin Disc 8-FLW-2302 class]")
+        .fixed().unit(KILOGRAM_METRE2).start(1.0).range(1e-3, 1e3),
+    Var::real(OUTPUT_SHAFT_INERTIA, "output_shaft_inertia", "transmission output shaft, driveshaft and reduction pinion inertia; 1 kg.m2 [E]")
+        .fixed().unit(KILOGRAM_METRE2).start(1.0).range(1e-3, 1e3),
+    Var::real(PUMP_INERTIA, "pump_inertia", "pump inertia at the crankshaft (crankshaft, bull gears, rods, crossheads); 100 kg.m2 [E: two 400 kg bull gears of 0.45 m radius]")
+        .fixed().unit(KILOGRAM_METRE2).start(100.0).range(0.1, 1e5),
+    Var::real(TRANSMISSION_STIFFNESS, "transmission_stiffness", "transmission torsional spring k (eq. 41); 1000 N.m/rad (Table 4-2)")
+        .fixed().unit(NEWTON_METRE_PER_RAD).start(1000.0).range(1.0, 1e9),
+    Var::real(TRANSMISSION_DAMPING, "transmission_damping", "transmission damping c (eq. 42); 50 N.m.s/rad (Table 4-2)")
+        .fixed().unit(NEWTON_METRE_SECOND_PER_RAD).start(50.0).range(0.0, 1e7),
+    Var::real(RATIO_TIME_CONSTANT, "converter_ratio_time_constant", "torque-ratio lag k1 (eq. 34); 0.05 s [E: a fluid coupling's torque builds within hundredths of a second]")
+        .fixed().unit(SECOND).start(0.05).range(1e-4, 10.0),
+    Var::real(CLUTCH_TIME_CONSTANT, "converter_clutch_time_constant", "lock-up clutch slip time constant k2 (eq. 40); 0.2 s [E: a wet clutch engages in a few tenths of a second]")
+        .fixed().unit(SECOND).start(0.2).range(1e-4, 10.0),
+    Var::real(ENGAGE_DELAY, "engage_delay", "time from a gear command to the new ratio; 0.5 s (section 4.3)")
+        .fixed().unit(SECOND).start(0.5).range(0.0, 100.0),
+    Var::real(RELOCK_DELAY, "relock_delay", "time from a gear command to the relocked clutch; 1 s (section 4.3); not shorter than engage_delay")
+        .fixed().unit(SECOND).start(1.0).range(0.0, 100.0),
+    Var::integer(GEAR_COMMAND, "gear_command", "commanded gear 1..8: a change unlocks the converter, engages the new ratio after engage_delay and relocks after relock_delay; the value at initialization is the start gear")
+        .input().start(3.0).range(1.0, 8.0),
+    Var::integer(GEAR, "gear", "engaged gear").range(1.0, 8.0).start(3.0),
+    Var::boolean(LOCKUP_ENGAGED, "lockup_engaged", "torque converter lock-up clutch engaged"),
+    Var::boolean(START_LOCKED, "start_locked", "lock-up clutch engaged at the start, before any gear command (pumping, section 4.3); false starts slipping through the converter")
+        .fixed().start(1.0),
+];
+
+static INFO: ModelInfo = ModelInfo {
+    identifier: "FracDriveline",
+    description: "Hydraulic-fracturing driveline: locking torque converter, 8-speed transmission, quintuplex plunger pump with check valves and compressible chambers (dissertation chapter 4)",
+    documentation: "<h2>Model</h2>\n<p>Dissertation chapter 4 (section 4.1, Figures 4-1 and 4-13 to 4-15). The engine imposes the impeller speed \
+(<code>engine_speed</code>) on a locking torque converter (eqs. 34-40: lagged torque ratio, torque ratio and capacity factor against speed ratio \
+from Table 4-1, impeller torque (omega/K)<sup>2</sup>, turbine inertia; locked: torque ratio 1 and the first-order slip of eq. 40), an \
+eight-speed transmission with a torsional spring and damper (eqs. 41-43, Table 4-2), the output shaft, a rigid reduction gear box and a \
+crank-driven quintuplex plunger pump (five cylinders 72 degrees apart, eqs. 44-48) whose chambers are compressible (bulk_modulus) and open \
+through smoothed inlet and outlet check valves to the constant suction and discharge pressures (the inputs). The pump pulsation and the \
+torque ripple of Figure 4-12 are resolved, not averaged. Stiff: BDF integrator with error control.</p>\n\
+<h2>Shift logic</h2>\n<p>The value of <code>gear_command</code> at initialization is the start gear. A change of <code>gear_command</code> \
+(seen at the start of a communication step) opens the lock-up clutch at once, engages the new ratio engage_delay (0.5 s) later and closes \
+the clutch relock_delay (1 s) after the command (section 4.3 timings). The FMU stops its integrator at these instants and restarts it \
+there, so they are exact on any communication step. A pump that stalls while the converter slips is the equations' result.</p>\n\
+<h2>Steady start</h2>\n<p>At fmi2ExitInitializationMode the plant is integrated from a first guess at the inputs until it is on its \
+periodic orbit (speeds, twist and torque ratio repeat from one cylinder period to the next); the outputs at the start are those of the \
+periodic state, so with held inputs the means stay put (the pulsation continues). An unlocked start whose pump load exceeds the \
+converter's stall torque is refused with a message.</p>\n\
+<h2>Sizing</h2>\n<p>2500 hp quintuplex: 4 in plungers, 8 in stroke, 6.353:1 reduction, 8.24 L per crank revolution. Load on the \
+engine when locked: (discharge - suction) x 8.24 L / (2 pi x 6.353 x gear ratio), e.g. 5720 lbf.ft in 4th at 12000 psi, 3150 lbf.ft in \
+8th at 3000 psi. [D] datasheet, [T] dissertation table, [E] estimate, as in each parameter's description.</p>",
+    variables: VARIABLES,
+    resources: &[],
+    default_start: 0.0,
+    default_stop: 10.0,
+    default_step: 0.01,
+};
+
+/// The plant parameters now in `values`.
+fn params_from(values: &Values) -> DrivelineParams {
+    let mut p = DrivelineParams::default();
+    for (g, r) in p.gear_ratio.iter_mut().enumerate() {
+        *r = values.real(RealVar(GEAR_RATIO_1.0 + g as u32));
+    }
+    p.reduction_ratio = values.real(REDUCTION_RATIO);
+    p.plunger_diameter = values.real(PLUNGER_DIAMETER);
+    p.stroke = values.real(STROKE);
+    p.rod_length = values.real(ROD_LENGTH);
+    p.clearance_volume = values.real(CLEARANCE_VOLUME);
+    p.bulk_modulus = values.real(BULK_MODULUS);
+    p.inlet_cracking_pressure = values.real(INLET_CRACKING_PRESSURE);
+    p.outlet_cracking_pressure = values.real(OUTLET_CRACKING_PRESSURE);
+    p.turbine_inertia = values.real(TURBINE_INERTIA);
+    p.output_shaft_inertia = values.real(OUTPUT_SHAFT_INERTIA);
+    p.pump_inertia = values.real(PUMP_INERTIA);
+    p.transmission_stiffness = values.real(TRANSMISSION_STIFFNESS);
+    p.transmission_damping = values.real(TRANSMISSION_DAMPING);
+    p.converter_ratio_time_constant = values.real(RATIO_TIME_CONSTANT);
+    p.converter_clutch_time_constant = values.real(CLUTCH_TIME_CONSTANT);
+    p.engage_delay = values.real(ENGAGE_DELAY);
+    p.relock_delay = values.real(RELOCK_DELAY);
+    p.start_locked = values.boolean(START_LOCKED);
+    p
+}
+
+fn build_plant(values: &Values) -> Result<DrivelinePlant, String> {
+    DrivelinePlant::new(params_from(values)).map_err(|e| e.to_string())
+}
+
+/// The inputs in `values` with the shift state `shift`.
+fn inputs_from(values: &Values, shift: ShiftState) -> DrivelineInputs {
+    DrivelineInputs {
+        engine_speed: values.real(ENGINE_SPEED),
+        suction_pressure: values.real(SUCTION_PRESSURE),
+        discharge_pressure: values.real(DISCHARGE_PRESSURE),
+        shift,
+    }
+}
+
+fn finite(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
+fn write_outputs(out: &DrivelineOutputs, values: &mut Values) {
+    values.set_real(IMPELLER_TORQUE, finite(out.impeller_torque));
+    values.set_real(TURBINE_SPEED, finite(out.turbine_speed));
+    values.set_real(PUMP_SPEED, finite(out.pump_speed));
+    values.set_real(PUMP_FLOW_RATE, finite(out.pump_flow_rate));
+    values.set_real(SPEED_RATIO, finite(out.speed_ratio));
+    values.set_real(TORQUE_RATIO, finite(out.torque_ratio));
+    values.set_real(PUMP_TORQUE, finite(out.pump_torque));
+    values.set_real(CHAMBER_PRESSURE_1, finite(out.chamber_pressure[0]));
+    values.set_real(OUTPUT_SHAFT_SPEED, finite(out.output_shaft_speed));
+    values.set_real(HYDRAULIC_POWER, finite(out.hydraulic_power));
+    values.set_real(
+        IMPELLER_POWER,
+        finite(out.impeller_torque * out.impeller_speed),
+    );
+    values.set_integer(GEAR, i32::from(out.gear));
+    values.set_boolean(LOCKUP_ENGAGED, out.lockup_engaged);
+}
+
+/// The FracDriveline model.
+pub struct FracDriveline {
+    integrator: Option<Integrator<DrivelineOde>>,
+    shift: ShiftState,
+}
+
+impl FracDriveline {
+    fn integrator_for(
+        plant: DrivelinePlant,
+        inputs: DrivelineInputs,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Integrator<DrivelineOde>, String> {
+        let opts = fmu_integrator_options(&plant);
+        Integrator::new(DrivelineOde::new(plant, inputs), t, y, opts).map_err(|e| e.to_string())
+    }
+
+    fn write_current_outputs(&self, values: &mut Values) {
+        if let Some(int) = &self.integrator {
+            let sys = int.system();
+            let out = sys.plant().outputs(int.time(), int.state(), &sys.inputs());
+            write_outputs(&out, values);
+        }
+    }
+}
+
+/// Relative tolerance of the FMU's integrator. The plant's own options
+/// (rtol 1e-4) resolve the pulsation for the component tests; a co-simulation
+/// host compares runs over different step sequences and across state
+/// snapshots (the BDF history restarts there), where the crank phase error
+/// shows in every pulsating output: rtol 1e-6, with every absolute tolerance
+/// 100 x tighter, as the engine FMUs run.
+pub const FMU_RTOL: f64 = 1e-6;
+
+/// The integrator options of the FMU (see [`FMU_RTOL`]).
+pub fn fmu_integrator_options(plant: &DrivelinePlant) -> spool_fmi::integrator::IntegratorOptions {
+    let mut o = plant.integrator_options();
+    let scale = FMU_RTOL / o.rtol;
+    o.rtol = FMU_RTOL;
+    for a in &mut o.atol {
+        *a *= scale;
+    }
+    o
+}
+
+/// Restart the integrator at its own time and state (after a discontinuity).
+fn restart(int: &mut Integrator<DrivelineOde>) -> Result<(), String> {
+    let mut y = [0.0; DIM];
+    y.copy_from_slice(int.state());
+    let t = int.time();
+    int.reset(t, &y).map_err(|e| e.to_string())
+}
+
+/// Encoding of the shift state in the saved data.
+const SHIFT_LEN: usize = 5;
+
+fn save_shift(s: &ShiftState, out: &mut Vec<f64>) {
+    let (has, tc) = match s.command_time {
+        Some(t) => (1.0, t),
+        None => (0.0, 0.0),
+    };
+    out.extend_from_slice(&[
+        has,
+        tc,
+        f64::from(s.from_gear),
+        f64::from(s.to_gear),
+        f64::from(u8::from(s.start_locked)),
+    ]);
+}
+
+fn restore_shift(d: &[f64]) -> Result<ShiftState, String> {
+    let bad = |what: &str| format!("the saved FracDriveline state is corrupt: {what}");
+    if d.len() < SHIFT_LEN {
+        return Err(bad("shift state incomplete"));
+    }
+    let gear = |v: f64| -> Result<u8, String> {
+        if v.fract() == 0.0 && (1.0..=GEARS as f64).contains(&v) {
+            Ok(v as u8)
+        } else {
+            Err(bad(&format!("gear {v} is not in 1..8")))
+        }
+    };
+    let flag = |v: f64| -> Result<bool, String> {
+        if v == 0.0 || v == 1.0 {
+            Ok(v == 1.0)
+        } else {
+            Err(bad(&format!("flag {v} is not 0 or 1")))
+        }
+    };
+    let command_time = if flag(d[0])? {
+        if !d[1].is_finite() {
+            return Err(bad("command time not finite"));
+        }
+        Some(d[1])
+    } else {
+        None
+    };
+    Ok(ShiftState {
+        command_time,
+        from_gear: gear(d[2])?,
+        to_gear: gear(d[3])?,
+        start_locked: flag(d[4])?,
+    })
+}
+
+impl Model for FracDriveline {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+
+    fn instantiate(_resources: &Path, start: &Values) -> Result<Self, String> {
+        // the defaults must build (a bug otherwise); checked here once
+        build_plant(start)?;
+        Ok(FracDriveline {
+            integrator: None,
+            shift: ShiftState::new(
+                i64::from(start.integer(GEAR_COMMAND)),
+                start.boolean(START_LOCKED),
+            ),
+        })
+    }
+
+    fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
+        let plant = build_plant(values)?;
+        let shift = ShiftState::new(
+            i64::from(values.integer(GEAR_COMMAND)),
+            values.boolean(START_LOCKED),
+        );
+        let inputs = inputs_from(values, shift);
+        let locked = shift.locked_at(plant.shift_logic(), time);
+        let y0 = plant.initial_state(&inputs).map_err(|e| e.to_string())?;
+        self.integrator = Some(Self::integrator_for(plant, inputs, time, &y0)?);
+        self.shift = shift;
+        self.write_current_outputs(values);
+        log.event(&format!(
+            "steady start in gear {} ({}) at {:.1} rpm, {:.0} psi discharge: impeller torque {:.1} N.m",
+            shift.to_gear,
+            if locked { "locked" } else {
+                "converter slipping"
+            },
+            values.real(ENGINE_SPEED) * RPM_PER_RAD_S,
+            values.real(DISCHARGE_PRESSURE) / PSI,
+            values.real(IMPELLER_TORQUE)
+        ));
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        time: f64,
+        end: f64,
+        values: &mut Values,
+        log: &Logger,
+    ) -> Result<(), String> {
+        let Some(int) = self.integrator.as_mut() else {
+            return Err("the model was not initialized".into());
+        };
+        let logic = *int.system().plant().shift_logic();
+        let command = i64::from(values.integer(GEAR_COMMAND));
+        let shifted = self.shift.command(&logic, time, command);
+        int.system().set_inputs(inputs_from(values, self.shift));
+        if shifted {
+            log.event(&format!(
+                "gear command {} -> {} at t = {time} s: clutch open, new ratio at {} s, relock at {} s",
+                self.shift.from_gear,
+                self.shift.to_gear,
+                time + logic.engage_delay,
+                time + logic.relock_delay
+            ));
+            // the clutch opens now: the right-hand side jumps
+            restart(int)?;
+        }
+        loop {
+            let t = int.time();
+            if t >= end {
+                break;
+            }
+            let ev = logic_event(int, t);
+            let stop = match ev {
+                Some(e) if e < end => e,
+                _ => end,
+            };
+            int.advance_to(stop, |_, _| {})
+                .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
+            if Some(stop) == ev {
+                restart(int)?;
+            }
+        }
+        self.write_current_outputs(values);
+        Ok(())
+    }
+
+    fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
+        // new inputs show at once in the outputs that depend on them; a new
+        // gear command takes effect at the start of the next step
+        if let Some(int) = &self.integrator {
+            int.system().set_inputs(inputs_from(values, self.shift));
+        }
+        self.write_current_outputs(values);
+        Ok(())
+    }
+
+    fn save(&self, out: &mut Vec<f64>) {
+        save_shift(&self.shift, out);
+        match &self.integrator {
+            Some(int) => {
+                out.push(1.0);
+                int.snapshot().to_f64s(out);
+            }
+            None => out.push(0.0),
+        }
+    }
+
+    fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
+        let shift = restore_shift(data)?;
+        let rest = &data[SHIFT_LEN..];
+        let has = *rest
+            .first()
+            .ok_or("the saved FracDriveline state is incomplete")?;
+        if has == 0.0 {
+            self.integrator = None;
+            self.shift = shift;
+            return Ok(());
+        }
+        let snap = IntegratorSnapshot::from_f64s(&rest[1..]).map_err(|e| e.to_string())?;
+        if snap.state().len() != DIM {
+            return Err(format!(
+                "the saved FracDriveline state has {} states, the model {DIM}",
+                snap.state().len()
+            ));
+        }
+        let inputs = inputs_from(values, shift);
+        match self.integrator.as_mut() {
+            Some(int) => {
+                int.system().set_inputs(inputs);
+                int.restore(&snap).map_err(|e| e.to_string())?;
+            }
+            None => {
+                let plant = build_plant(values)?;
+                let mut int = Self::integrator_for(plant, inputs, snap.time(), snap.state())?;
+                int.restore(&snap).map_err(|e| e.to_string())?;
+                self.integrator = Some(int);
+            }
+        }
+        self.shift = shift;
+        Ok(())
+    }
+}
+
+fn logic_event(int: &Integrator<DrivelineOde>, t: f64) -> Option<f64> {
+    let sys = int.system();
+    sys.plant().next_event_after(&sys.inputs(), t)
+}
+
+const _: () = assert!(CYLINDERS == 5);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use spool_fmi::instance::{Fmi2Api, Instance};
+    use spool_fmi::logger::Status;
+    use spool_fmi::variables::VarType;
+
+    #[test]
+    fn variable_table_is_valid() {
+        INFO.table().unwrap();
+        assert_eq!(
+            VARIABLES
+                .iter()
+                .filter(|v| v.name.starts_with("gear_ratio["))
+                .count(),
+            GEARS
+        );
+    }
+
+    fn running(gear: i32, psi: f64) -> Instance<FracDriveline> {
+        let guid = INFO.guid().unwrap();
+        let mut i = Instance::<FracDriveline>::new(
+            "FracDriveline",
+            &guid,
+            std::env::temp_dir(),
+            Logger::silent(),
+        )
+        .map_err(|(_, e)| e)
+        .unwrap();
+        assert_eq!(
+            i.set(VarType::Integer, &[GEAR_COMMAND.0], &[f64::from(gear)]),
+            Status::Ok
+        );
+        assert_eq!(
+            i.set(VarType::Real, &[DISCHARGE_PRESSURE.0], &[psi * PSI]),
+            Status::Ok
+        );
+        i.setup_experiment(0.0, None);
+        i.enter_initialization_mode();
+        assert_eq!(i.exit_initialization_mode(), Status::Ok);
+        i
+    }
+
+    fn get(i: &mut Instance<FracDriveline>, ty: VarType, vr: u32) -> f64 {
+        let mut out = [0.0];
+        assert_eq!(i.get(ty, &[vr], &mut out), Status::Ok);
+        out[0]
+    }
+
+    /// Gear and lock around a shift commanded at 0.3 s, with communication
+    /// steps of 0.7 s (events fall inside steps) and 0.05 s: the same
+    /// trajectory at the common points.
+    #[test]
+    fn shift_timing_is_exact_on_any_step() {
+        let run = |h: f64| {
+            let mut i = running(7, 3000.0);
+            let mut t = 0.0;
+            let mut samples = vec![];
+            let n = (2.1 / h).round() as usize;
+            for k in 0..n {
+                let cmd = if t >= 0.3 - 1e-9 { 8.0 } else { 7.0 };
+                i.set(VarType::Integer, &[GEAR_COMMAND.0], &[cmd]);
+                assert_eq!(i.do_step(t, h), Status::Ok);
+                t = (k + 1) as f64 * h;
+                samples.push((
+                    t,
+                    get(&mut i, VarType::Integer, GEAR.0),
+                    get(&mut i, VarType::Boolean, LOCKUP_ENGAGED.0),
+                    get(&mut i, VarType::Real, PUMP_SPEED.0),
+                ));
+            }
+            samples
+        };
+        let fine = run(0.1);
+        // command at 0.3: gear 8 from 0.8, locked again from 1.3
+        for &(t, g, l, _) in &fine {
+            assert_eq!(g, if t >= 0.8 - 1e-9 { 8.0 } else { 7.0 }, "t {t}");
+            let locked = !(0.3 + 1e-9..1.3 - 1e-9).contains(&t);
+            assert_eq!(l, if locked { 1.0 } else { 0.0 }, "t {t}");
+        }
+        let coarse = run(0.3);
+        let (_, _, _, w_fine) = fine.iter().find(|s| (s.0 - 2.1).abs() < 1e-9).unwrap();
+        let (_, _, _, w_coarse) = coarse.last().unwrap();
+        assert!(
+            (w_fine - w_coarse).abs() < 2e-3 * w_fine.abs(),
+            "{w_fine} vs {w_coarse}"
+        );
+    }
+
+    #[test]
+    fn state_round_trip_through_a_shift_is_bit_for_bit() {
+        let mut i = running(3, 12000.0);
+        i.do_step(0.0, 0.2);
+        i.set(VarType::Integer, &[GEAR_COMMAND.0], &[4.0]);
+        i.do_step(0.2, 0.1);
+        let s = i.get_fmu_state().unwrap();
+        let bytes = i.serialize_fmu_state(&s).unwrap();
+        let run = |i: &mut Instance<FracDriveline>| {
+            (0..8)
+                .map(|k| {
+                    assert_eq!(i.do_step(0.3 + 0.2 * k as f64, 0.2), Status::Ok);
+                    get(i, VarType::Real, IMPELLER_TORQUE.0).to_bits()
+                })
+                .collect::<Vec<_>>()
+        };
+        let a = run(&mut i);
+        let s2 = i.deserialize_fmu_state(&bytes).unwrap();
+        assert_eq!(i.set_fmu_state(&s2), Status::Ok);
+        let b = run(&mut i);
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn corrupt_shift_state_is_refused() {
+        assert!(restore_shift(&[1.0, f64::NAN, 3.0, 4.0, 1.0]).is_err());
+        assert!(restore_shift(&[0.0, 0.0, 9.0, 4.0, 1.0]).is_err());
+        assert!(restore_shift(&[0.0, 0.0, 3.0]).is_err());
+        let s = ShiftState::new(5, false);
+        let mut v = vec![];
+        save_shift(&s, &mut v);
+        assert_eq!(restore_shift(&v).unwrap(), s);
+    }
+}

@@ -1,0 +1,114 @@
+"""The frac upshift of dissertation section 4.3 (SPEC section 5 item 5): DieselEngine or GasEngine
+(engine_size 1, 2500 hp) coupled with FracDriveline, through `spool run frac-shift`'s master."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from exercise import DIST
+from spool.frac import GEAR_COMMAND_S, choose_gears, coupled_start, run_frac
+from spool.cosim import Fmu
+from spool.scenarios import run_scenario
+from spool.units import PA_PER_PSI, rads_to_rpm, rpm_to_rads
+
+NEEDED = ("FracDriveline", "DieselEngine", "GasEngine")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _fmus():
+    missing = [n for n in NEEDED if not (DIST / f"{n}.fmu").is_file()]
+    if missing:
+        pytest.skip(f"not built yet: {', '.join(missing)}")
+
+
+_cache: dict = {}
+
+
+def outcome(engine: str, psi: float) -> dict:
+    key = (engine, psi)
+    if key not in _cache:
+        _cache[key] = run_scenario("frac-shift", {"engine": engine, "pressure-psi": psi, "fmu": str(DIST)}).summary
+    return _cache[key]
+
+
+def test_gear_choice_is_realistic():
+    drv = Fmu.open(DIST / "FracDriveline.fmu")
+    dp = lambda psi: (psi - 60.0) * PA_PER_PSI  # noqa: E731
+    assert choose_gears(drv, dp(3000.0)) == 7   # top gears at 3000 psi
+    assert choose_gears(drv, dp(12000.0)) == 3  # only low gears carry 12000 psi
+
+
+def test_coupled_start_is_consistent():
+    eng, drv = Fmu.open(DIST / "DieselEngine.fmu"), Fmu.open(DIST / "FracDriveline.fmu")
+    w = rpm_to_rads(1600.0)
+    e, d, rounds = coupled_start(eng, drv, {}, {}, w, {"gear_command": 3, "discharge_pressure": 12000 * PA_PER_PSI,
+                                                        "suction_pressure": 60 * PA_PER_PSI})
+    try:
+        ye, yd = e.get(["engine_speed", "brake_torque"]), d.get(["impeller_torque", "gear", "lockup_engaged"])
+    finally:
+        e.free()
+        d.free()
+    assert rounds <= 3
+    assert ye["engine_speed"] == pytest.approx(w, rel=1e-6)
+    assert ye["brake_torque"] == pytest.approx(yd["impeller_torque"], rel=1e-6)
+    assert yd["gear"] == 3 and yd["lockup_engaged"]
+
+
+@pytest.mark.parametrize("engine", ["diesel", "gas"])
+def test_3000_psi_both_engines_complete_the_upshift(engine):
+    s = outcome(engine, 3000.0)
+    assert (s["from_gear"], s["to_gear"]) == (7, 8)
+    assert not s["stalled"], s["line"]
+    assert s["pump_speed_held"], s["line"]
+    assert s["recovery_time_s"] is not None, s["line"]
+    assert "fmu_warnings" not in s, s["fmu_warnings"]
+
+
+def test_12000_psi_diesel_follows_the_commanded_speed():
+    s = outcome("diesel", 12000.0)
+    assert (s["from_gear"], s["to_gear"]) == (3, 4)
+    assert not s["stalled"]
+    assert s["pump_speed_held"], s["line"]
+    # follows: never more than 3 % under the commanded speed after the cut, and back within 1 %
+    assert s["min_engine_speed_after_shift_rpm"] > 0.97 * s["commanded_rpm_after_shift"], s["line"]
+    assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 5.0, s["line"]
+
+
+def test_12000_psi_gas_engine_stalls_with_its_throttle_wide_open():
+    s = outcome("gas", 12000.0)
+    assert s["stalled"], s["line"]
+    assert s["max_throttle_after_shift"] >= 0.999
+    assert s["wide_open_throttle_s"] > 0.5
+    assert not s["pump_speed_held"]
+
+
+def test_halving_the_communication_step_moves_the_minimum_engine_speed_by_less_than_half_a_percent():
+    """The chosen 5 ms coupling step against 2.5 ms, on the case with the deepest speed dip that
+    recovers (the gas engine at 3000 psi) and on the diesel at 12000 psi."""
+    for engine, psi in (("gas", 3000.0), ("diesel", 12000.0)):
+        mins = []
+        for dt in (0.005, 0.0025):
+            trace, *_ = run_frac(engine, psi, dt=dt, fmu_option=str(DIST))
+            mins.append(float(rads_to_rpm(np.min(trace["engine_speed"][trace.time >= GEAR_COMMAND_S]))))
+        assert abs(mins[1] - mins[0]) < 0.005 * mins[1], (engine, psi, mins)
+
+
+def test_driveline_periodic_start_holds_its_cycle_means():
+    """The driveline's steady start is periodic (the pump pulsation is resolved): with held inputs the
+    means over whole pump revolutions stay put, although the instantaneous outputs pulsate (which is why
+    the generic test_steady_start, 1e-6 on every instantaneous output, cannot hold for it)."""
+    from spool.cosim import simulate
+
+    drv = Fmu.open(DIST / "FracDriveline.fmu")
+    w = rpm_to_rads(1800.0)
+    inputs = {"engine_speed": w, "gear_command": 3, "discharge_pressure": 12000 * PA_PER_PSI,
+              "suction_pressure": 60 * PA_PER_PSI}
+    tr = simulate(drv, 10.0, 0.001, inputs=lambda t, y: inputs)
+    rev = 2 * np.pi / np.mean(tr["pump_speed"])  # one crank revolution, s
+    n = round(3 * rev / 0.001)
+    for name in ("pump_speed", "impeller_torque", "pump_flow_rate", "pump_torque"):
+        y = tr[name]
+        first, last = np.mean(y[:n]), np.mean(y[-n:])
+        assert last == pytest.approx(first, rel=2e-3), name
+    assert not tr.warnings

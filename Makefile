@@ -47,6 +47,7 @@ demo: fmus setup
 
 bench: fmus setup
 	$(CARGO) bench -q -p fmu-engine --bench step_alloc
+	$(CARGO) bench -q -p fmu-driveline --bench step_alloc
 	$(PY) -m spool.bench
 
 memcheck: deps

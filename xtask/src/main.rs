@@ -98,8 +98,11 @@ fn package(lib: &Library, info: &ModelInfo, dist: &Path) -> Result<PathBuf, Stri
     }
     entries.sort_by(|a, b| a.0.cmp(&b.0));
     let out = dist.join(format!("{}.fmu", info.identifier));
-    let file =
-        fs::File::create(&out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    // Written beside and renamed into place, so that a simulation reading the
+    // FMU while it is rebuilt never sees half an archive.
+    let partial = dist.join(format!(".{}.fmu.partial", info.identifier));
+    let file = fs::File::create(&partial)
+        .map_err(|e| format!("cannot write {}: {e}", partial.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let opts = SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated)
@@ -110,6 +113,7 @@ fn package(lib: &Library, info: &ModelInfo, dist: &Path) -> Result<PathBuf, Stri
         zip.write_all(&data).map_err(|e| e.to_string())?;
     }
     zip.finish().map_err(|e| e.to_string())?;
+    fs::rename(&partial, &out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     Ok(out)
 }
 

@@ -395,6 +395,30 @@ impl TurboTrain {
     }
 }
 
+// ------------------------------------------------------------ load loop
+
+/// The fixed point `l = g(l)` by secant steps on `g(l) - l` from `l0`, with a
+/// fixed number of evaluations of `g` so that the right-hand side stays a
+/// smooth, deterministic function of the state. Both plants solve their load
+/// loop with it (the load L = tau_B / tau_max indexes the volumetric- and
+/// thermal-efficiency maps that determine tau_B, eqs. 21-26; the maps are
+/// piecewise bilinear, so a few secant steps converge).
+pub fn secant_fixed_point(g: impl Fn(f64) -> f64, l0: f64, evaluations: usize) -> f64 {
+    let (mut a, mut fa) = (l0, g(l0) - l0);
+    let mut b = a + fa;
+    for _ in 1..evaluations {
+        let fb = g(b) - b;
+        let slope = (fb - fa) / (b - a);
+        let next = if slope.is_finite() && slope.abs() > 1e-12 {
+            b - fb / slope
+        } else {
+            b + fb
+        };
+        (a, fa, b) = (b, fb, next);
+    }
+    b
+}
+
 // ------------------------------------------------------------ steady state
 
 /// Solve rhs(y) = 0 from `y0`: pseudo-transient continuation (implicit Euler
@@ -495,8 +519,26 @@ pub fn settle_steady(
     scale: &[f64],
     tol: f64,
     t_max: f64,
-    mut rhs: impl FnMut(&[f64], &mut [f64]),
+    rhs: impl FnMut(&[f64], &mut [f64]),
 ) -> Result<Vec<f64>, f64> {
+    let (y, r) = settle_transient(y0, scale, tol, t_max, rhs);
+    if r.is_finite() && r < tol {
+        Ok(y)
+    } else {
+        Err(r)
+    }
+}
+
+/// [`settle_steady`]'s transient: the state reached and its scaled residual,
+/// converged or not (a caller can then tell why the transient did not come
+/// to rest, e.g. a saturated controller holding the speed off its setpoint).
+pub fn settle_transient(
+    y0: Vec<f64>,
+    scale: &[f64],
+    tol: f64,
+    t_max: f64,
+    mut rhs: impl FnMut(&[f64], &mut [f64]),
+) -> (Vec<f64>, f64) {
     let n = y0.len();
     let norm = |f: &[f64]| -> f64 {
         f.iter()
@@ -565,11 +607,7 @@ pub fn settle_steady(
             }
         }
     }
-    if r.is_finite() && r < tol {
-        Ok(y)
-    } else {
-        Err(r)
-    }
+    (y, r)
 }
 
 // ------------------------------------------------------- chapter 5 matching

@@ -452,3 +452,45 @@ fn table_2_6_ramps() {
         assert!((rec - r).abs() <= 2.0, "recovery {rec} vs {r}");
     }
 }
+
+/// Every load from 0 to the maximum at 600-2000 rpm, one and two stages,
+/// has a steady state (section 4 of the SPEC: steady start at any feasible
+/// input).
+#[test]
+fn steady_state_exists_over_the_whole_load_and_speed_range() {
+    let mut failures = vec![];
+    let mut count = 0;
+    for stages in [2, 1] {
+        let params = DieselParams {
+            turbo_stages: stages,
+            ..Default::default()
+        };
+        let p = DieselPlant::new(params, DieselMaps::shipped().unwrap()).unwrap();
+        let mut loads: Vec<(f64, f64)> = vec![(1800.0, 531.0)];
+        for rpm in (600..=2000).step_by(100) {
+            let tmax = p.max_torque(rpm as f64 * RPM);
+            for k in 0..=20 {
+                loads.push((rpm as f64, 0.999 * tmax * k as f64 / 20.0));
+            }
+        }
+        for (rpm, load) in loads {
+            count += 1;
+            let inp = p.inputs(rpm * RPM, load);
+            match p.steady_state(&inp) {
+                Ok(y) => {
+                    let o = p.outputs(&y, &inp);
+                    assert!((o.brake_torque - load).abs() < 1e-3 * load.max(100.0));
+                }
+                Err(SteadyStateError::InfeasibleLoad { reason, .. })
+                    if reason.contains("smoke") || reason.contains("maximum-fueling") =>
+                {
+                    // the smoke limit binds near the maximum at low speed
+                    // with one stage: explained, not a solver failure
+                }
+                Err(e) => failures.push(format!("{stages} stages: {e}")),
+            }
+        }
+    }
+    println!("{count} operating points, {} failures", failures.len());
+    assert!(failures.is_empty(), "{failures:#?}");
+}

@@ -67,6 +67,7 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
     };
     let mut last_out: Option<f64> = None;
     let at = |l: f64| p.inputs(w_set, l);
+    let trace = std::env::var("TRACE").is_ok();
     for k in 0..steps {
         let t = k as f64 * h;
         let (i1, i2, i4) = (at(load_at(t)), at(load_at(t + 0.5 * h)), at(load_at(t + h)));
@@ -93,6 +94,20 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
         );
         let o = p.outputs(&y, &i4);
         let w = o.engine_speed;
+        if trace && k % (0.25 / h).round() as usize == 0 {
+            println!(
+                "t {:5.2} rpm {:6.0} load {:4.2} x {:.3} wg {:.3} p1 {:.3} p2 {:.3} p3 {:.3} turbo {:6.0} rpm",
+                tn - t0,
+                w / RPM,
+                load_at(tn) / p.max_torque(w_set),
+                o.throttle_position,
+                o.wastegate_position,
+                o.compressor_outlet_pressure / 1e5,
+                o.intake_manifold_pressure / 1e5,
+                o.exhaust_manifold_pressure / 1e5,
+                o.turbo_speed / RPM
+            );
+        }
         if w / RPM < r.min_rpm {
             r.min_rpm = w / RPM;
             r.t_min_s = tn - t0;
@@ -201,7 +216,7 @@ fn rates_vanish_and_balances_close_at_steady_state() {
             ..Default::default()
         };
         let p = GasPlant::new(params, GasMaps::shipped().unwrap()).unwrap();
-        assert_eq!(p.dim(), if stages == 1 { 9 } else { 14 });
+        assert_eq!(p.dim(), if stages == 1 { 10 } else { 15 });
         for (rpm, frac) in [(1800.0, 0.15), (1800.0, 0.5), (1800.0, 0.8), (1500.0, 0.5)] {
             let (y, inp, o) = steady(&p, rpm, frac * p.max_torque(rpm * RPM));
             let mut dy = vec![0.0; p.dim()];
@@ -209,7 +224,13 @@ fn rates_vanish_and_balances_close_at_steady_state() {
             let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-9);
             assert!(rel(o.hp_compressor.mass_flow, o.air_mass_flow) < 1e-6);
             assert!(rel(o.throttle_mass_flow, o.air_mass_flow) < 1e-6);
-            assert!(rel(o.hp_turbine.mass_flow, o.exhaust_mass_flow) < 1e-6);
+            assert!(
+                rel(
+                    o.hp_turbine.mass_flow + o.wastegate_mass_flow,
+                    o.exhaust_mass_flow
+                ) < 1e-6
+            );
+            assert!((0.0..=1.0).contains(&o.wastegate_position));
             assert!(rel(o.hp_turbine.power, o.hp_compressor.power) < 1e-6);
             if stages == 2 {
                 assert!(rel(o.lp_compressor.mass_flow, o.air_mass_flow) < 1e-6);
@@ -380,20 +401,33 @@ fn ramp_a_recovers_with_a_minimum_near_1711_rpm() {
     );
 }
 
-/// SPEC 5 item 4: ramp B (40 -> 65 %) should stall after the throttle
-/// saturates wide open. NOT MET by this plant: it recovers (see the issue
-/// note): at 40 % load the throttled compressor sits at its surge line with
-/// the intercooler near 2 bar against 1.3 bar in the manifold, enough for
-/// about 65 % load as soon as the throttle opens, and the wide-open torque
-/// stays above 65 % of rated down to about 900 rpm.
+/// SPEC 5 item 4: ramp B (40 -> 65 %) stalls after the throttle saturates
+/// wide open, the intake manifold pressure approaching the compressor outlet
+/// pressure and the rotor decelerating (section 3.2). At 40 % load the
+/// wastegate holds the compressor outlet only 4 % above the manifold
+/// (`boost_pressure_ratio_setpoint`), so there is no boost reserve; wide
+/// open, the boost controller's error is at most that margin, so the
+/// wastegate closes slowly while the falling engine speed starves the
+/// turbine.
 #[test]
-#[ignore]
 fn ramp_b_stalls_after_the_throttle_saturates() {
     let p = qsk60g();
     let r = ramp(&p, 1800.0, pct(&p, 0.40), pct(&p, 0.65), RATE, 20.0, 1e-4);
     println!("ramp B 40 -> 65 %: {r:#?}");
     assert!(r.wot_s.is_some(), "throttle saturates");
     assert!(r.stalled, "stalls");
+    assert!(r.wot_s.unwrap() < r.stall_s.unwrap());
+    assert!(
+        r.min_dp_wot < 0.02e5,
+        "p2 approaches p1: {:.0} Pa",
+        r.min_dp_wot
+    );
+    assert!(
+        r.end_turbo < 0.95 * r.peak_turbo,
+        "the rotor decelerates: peak {:.0}, at the stall {:.0} rad/s",
+        r.peak_turbo,
+        r.end_turbo
+    );
 }
 
 #[test]
@@ -444,6 +478,13 @@ fn explore() {
     par.governor_kp = get("KP", par.governor_kp);
     par.governor_ki = get("KI", par.governor_ki);
     par.throttle_diameter = get("DTH", par.throttle_diameter);
+    par.wastegate_diameter = get("WGD", par.wastegate_diameter);
+    par.boost_pressure_ratio_setpoint = get("WGR", par.boost_pressure_ratio_setpoint);
+    par.boost_kp = get("WGKP", par.boost_kp);
+    par.boost_ki = get("WGKI", par.boost_ki);
+    par.turbo_stages = get("STAGES", 1.0) as u32;
+    par.hp.inertia = get("ITCHP", par.hp.inertia);
+    par.lp.inertia = get("ITCLP", par.lp.inertia);
     let p = GasPlant::new(par, maps).unwrap();
     let w = 1800.0 * RPM;
     if get("MATCH", 0.0) > 0.0 {
@@ -458,10 +499,12 @@ fn explore() {
             Ok(y) => {
                 let o = p.outputs(&y, &inp);
                 println!(
-                    "{frac}: air {:.3} fuel {:.4} x {:.3} p1 {:.3} p2 {:.3} p3 {:.3} t3 {:.0} turbo {:.0} rpm pidx {:.2} eff_c {:.2} eff_t {:.2}",
+                    "{frac}: air {:.3} fuel {:.4} x {:.3} wg {:.3} ({:.3} kg/s) p1 {:.3} p2 {:.3} p3 {:.3} t3 {:.0} turbo {:.0} rpm pidx {:.2} eff_c {:.2} eff_t {:.2}",
                     o.air_mass_flow,
                     o.fuel_mass_flow,
                     o.throttle_position,
+                    o.wastegate_position,
+                    o.wastegate_mass_flow,
                     o.compressor_outlet_pressure / 1e5,
                     o.intake_manifold_pressure / 1e5,
                     o.exhaust_manifold_pressure / 1e5,
@@ -583,5 +626,31 @@ fn settle() {
     match p.steady_state(&i) {
         Ok(_) => println!("steady ok"),
         Err(e) => println!("{e}"),
+    }
+}
+
+/// Cost of one right-hand-side evaluation (run with `--release --ignored`).
+#[test]
+#[ignore]
+fn rhs_timing() {
+    for stages in [1, 2] {
+        let params = GasParams {
+            turbo_stages: stages,
+            ..Default::default()
+        };
+        let p = GasPlant::new(params, GasMaps::shipped().unwrap()).unwrap();
+        let (y, inp, _) = steady(&p, 1800.0, pct(&p, 0.5));
+        let mut dy = vec![0.0; p.dim()];
+        let n = 1_000_000;
+        let t = std::time::Instant::now();
+        let mut acc = 0.0;
+        for k in 0..n {
+            let mut yk = y.clone();
+            yk[0] += 1e-9 * (k % 7) as f64;
+            p.rhs(std::hint::black_box(&yk), &inp, &mut dy);
+            acc += dy[0];
+        }
+        let ns = t.elapsed().as_nanos() as f64 / n as f64;
+        println!("GasPlant::rhs, {stages} stage(s): {ns:.0} ns per call ({acc:e})");
     }
 }

@@ -26,5 +26,6 @@ pub mod throttle;
 pub mod turbine;
 pub mod turbo_normalize;
 pub mod turbo_sizing;
+pub mod wastegate;
 
 pub use table::MapError;

@@ -39,7 +39,7 @@ use crate::components::ambient::Ambient;
 use crate::components::combustion::{
     CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction,
 };
-use crate::components::compressor::{Compressor, CompressorFlow, CompressorMap};
+use crate::components::compressor::{CompressorFlow, CompressorMap};
 use crate::components::crankshaft::Crankshaft;
 use crate::components::friction::LinearFriction;
 use crate::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
@@ -47,29 +47,15 @@ use crate::components::governor::{GainSchedule, Governor, GovernorGains};
 use crate::components::intercooler::IsothermalPlenum;
 use crate::components::json;
 use crate::components::plenum::AdiabaticPlenum;
-use crate::components::rotor::Rotor;
 use crate::components::table::MapError;
-use crate::components::turbine::{Turbine, TurbineFlow, TurbineMap};
-use nalgebra::{DMatrix, DVector};
+use crate::components::turbine::{TurbineFlow, TurbineMap};
+use crate::engine_common::{
+    P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL, positive, secant_fixed_point,
+    settle_transient, solve_steady,
+};
+pub use crate::engine_common::{ParamError, SteadyStateError, TurboStageParams};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
-use std::fmt;
-
-const RPM: f64 = PI / 30.0;
-
-/// One turbocharger stage: wheel diameters, units in parallel, rotor inertia.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TurboStageParams {
-    /// Compressor wheel diameter D_C, m.
-    pub compressor_diameter: f64,
-    /// Turbine wheel diameter D_T, m.
-    pub turbine_diameter: f64,
-    /// Identical turbochargers in parallel N_TC.
-    pub parallel: f64,
-    /// Rotor inertia of one turbocharger, kg m^2.
-    pub inertia: f64,
-}
 
 /// Parameters of the diesel plant. Every default says where it comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -194,40 +180,14 @@ impl Default for DieselParams {
     }
 }
 
-/// A parameter that is out of range.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ParamError {
-    pub name: String,
-    pub message: String,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "parameter {}: {}", self.name, self.message)
-    }
-}
-
-impl std::error::Error for ParamError {}
-
-fn positive(name: &str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError {
-            name: name.into(),
-            message: format!("is {v}, must be a finite number > 0"),
-        })
-    }
-}
-
 impl DieselParams {
     /// Check every parameter is in range.
     pub fn validate(&self) -> Result<(), ParamError> {
         if self.turbo_stages != 1 && self.turbo_stages != 2 {
-            return Err(ParamError {
-                name: "turbo_stages".into(),
-                message: format!("is {}, must be 1 or 2", self.turbo_stages),
-            });
+            return Err(ParamError::new(
+                "turbo_stages",
+                format!("is {}, must be 1 or 2", self.turbo_stages),
+            ));
         }
         positive("displacement", self.displacement)?;
         positive("lhv", self.lhv)?;
@@ -244,29 +204,24 @@ impl DieselParams {
         positive("volume_intake", self.volume_intake)?;
         positive("volume_exhaust", self.volume_exhaust)?;
         positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
-        for (n, s) in [("hp", &self.hp), ("lp", &self.lp), ("single", &self.single)] {
-            positive(&format!("{n}.compressor_diameter"), s.compressor_diameter)?;
-            positive(&format!("{n}.turbine_diameter"), s.turbine_diameter)?;
-            positive(&format!("{n}.parallel"), s.parallel)?;
-            positive(&format!("{n}.inertia"), s.inertia)?;
-        }
-        self.friction.validate().map_err(|m| ParamError {
-            name: "friction".into(),
-            message: m,
-        })?;
+        self.hp.validate("hp")?;
+        self.lp.validate("lp")?;
+        self.single.validate("single")?;
+        self.friction
+            .validate()
+            .map_err(|m| ParamError::new("friction", m))?;
         positive("crank_inertia", self.crank_inertia)?;
         positive("speed_floor", self.speed_floor)?;
         positive("stall_speed", self.stall_speed)?;
         if !(self.compressor_restriction.is_finite() && self.compressor_restriction >= 0.0) {
-            return Err(ParamError {
-                name: "compressor_restriction".into(),
-                message: "must be finite and >= 0".into(),
-            });
+            return Err(ParamError::new(
+                "compressor_restriction",
+                "must be finite and >= 0",
+            ));
         }
-        self.governor().validate().map_err(|m| ParamError {
-            name: "governor".into(),
-            message: m,
-        })?;
+        self.governor()
+            .validate()
+            .map_err(|m| ParamError::new("governor", m))?;
         Ok(())
     }
 
@@ -419,70 +374,6 @@ pub struct DieselOutputs {
     pub lp_turbine: TurbineFlow,
 }
 
-/// Why no steady state was found.
-#[derive(Debug, Clone, PartialEq)]
-pub enum SteadyStateError {
-    /// An input is NaN, infinite or out of range.
-    InvalidInput { name: &'static str, value: f64 },
-    /// The load exceeds what the engine can deliver at the commanded speed.
-    InfeasibleLoad {
-        load_torque: f64,
-        max_torque: f64,
-        speed: f64,
-        reason: String,
-    },
-    /// The solver did not converge.
-    NotConverged {
-        load_torque: f64,
-        max_torque: f64,
-        speed: f64,
-        residual: f64,
-    },
-}
-
-impl fmt::Display for SteadyStateError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SteadyStateError::InvalidInput { name, value } => {
-                write!(
-                    f,
-                    "no steady state: input {name} = {value} is not a usable value"
-                )
-            }
-            SteadyStateError::InfeasibleLoad {
-                load_torque,
-                max_torque,
-                speed,
-                reason,
-            } => write!(
-                f,
-                "no steady state: load torque {:.0} N.m ({:.0} lb-ft) at {:.0} rpm {}; the maximum torque at that speed is {:.0} N.m ({:.0} lb-ft)",
-                load_torque,
-                load_torque / 1.355_817_948_331_400_4,
-                speed / RPM,
-                reason,
-                max_torque,
-                max_torque / 1.355_817_948_331_400_4
-            ),
-            SteadyStateError::NotConverged {
-                load_torque,
-                max_torque,
-                speed,
-                residual,
-            } => write!(
-                f,
-                "no steady state found for load torque {:.0} N.m at {:.0} rpm (maximum torque there {:.0} N.m): solver stopped at scaled residual {:.2e}",
-                load_torque,
-                speed / RPM,
-                max_torque,
-                residual
-            ),
-        }
-    }
-}
-
-impl std::error::Error for SteadyStateError {}
-
 /// Indices of the states (None where a stage is absent).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateLayout {
@@ -510,37 +401,12 @@ const NOMINAL_2: [f64; 12] = [
 ];
 const NOMINAL_1: [f64; 7] = [100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0];
 
-/// Bounds applied to the states inside the right-hand side (never reached in
-/// operation): engine speed, rad/s; rotor speed, rad/s; pressure, Pa;
-/// temperature, K; governor integrator, kg/s.
-const W_CEIL: f64 = 1e4;
-const WTC_CEIL: f64 = 1e6;
-const P_CEIL: f64 = 1e9;
-const T_CEIL: f64 = 1e5;
-const X_CEIL: f64 = 1e3;
-
 /// Evaluations of the load loop inside the right-hand side (secant steps on
 /// the fixed point; the maps are piecewise bilinear, so it converges in a few).
 const LOAD_PASSES: usize = 4;
 
-/// The fixed point `l = g(l)` by secant steps on `g(l) - l` from `l0`, with a
-/// fixed number of evaluations of `g` so that the right-hand side stays a
-/// smooth, deterministic function of the state.
-fn secant_fixed_point(g: impl Fn(f64) -> f64, l0: f64, evaluations: usize) -> f64 {
-    let (mut a, mut fa) = (l0, g(l0) - l0);
-    let mut b = a + fa;
-    for _ in 1..evaluations {
-        let fb = g(b) - b;
-        let slope = (fb - fa) / (b - a);
-        let next = if slope.is_finite() && slope.abs() > 1e-12 {
-            b - fb / slope
-        } else {
-            b + fb
-        };
-        (a, fa, b) = (b, fb, next);
-    }
-    b
-}
+/// Scaled-residual tolerance of the steady-state solve.
+const STEADY_TOL: f64 = 1e-9;
 
 /// The two-stage (or one-stage) turbocharged diesel plant.
 #[derive(Debug, Clone)]
@@ -548,16 +414,13 @@ pub struct DieselPlant {
     params: DieselParams,
     maps: DieselMaps,
     layout: StateLayout,
-    hp_compressor: Compressor,
-    hp_turbine: Turbine,
-    hp_rotor: Rotor,
-    lp_compressor: Option<Compressor>,
-    lp_turbine: Option<Turbine>,
-    lp_rotor: Option<Rotor>,
-    compressor_interstage: AdiabaticPlenum,
+    /// The turbocharger train into the intake manifold (shared wiring,
+    /// `engine_common::TurboTrain`).
+    turbo: TurboTrain,
+    /// Where the train's states live in `layout`.
+    turbo_ix: TurboIndices,
     intake: IsothermalPlenum,
     exhaust_manifold: AdiabaticPlenum,
-    turbine_interstage: AdiabaticPlenum,
     intake_port: CombustorIntake,
     exhaust_port: CombustorExhaust,
     crankshaft: Crankshaft,
@@ -572,19 +435,6 @@ impl DieselPlant {
         let exh = GasProperties::EXHAUST;
         let two = params.turbo_stages == 2;
         let hp_p = if two { params.hp } else { params.single };
-        let compressor = |s: &TurboStageParams| Compressor {
-            map: maps.compressor.clone(),
-            diameter: s.compressor_diameter,
-            parallel: s.parallel,
-            gas: air,
-            restriction_coefficient: params.compressor_restriction,
-        };
-        let turbine = |s: &TurboStageParams| Turbine {
-            map: maps.turbine.clone(),
-            diameter: s.turbine_diameter,
-            parallel: s.parallel,
-            gas: exh,
-        };
         let layout = if two {
             StateLayout {
                 omega_e: 0,
@@ -618,22 +468,32 @@ impl DieselPlant {
                 dim: 7,
             }
         };
+        let turbo = TurboTrain::new(
+            params.ambient,
+            &maps.compressor,
+            &maps.turbine,
+            &hp_p,
+            two.then_some((
+                &params.lp,
+                params.volume_compressor_interstage,
+                params.volume_turbine_interstage,
+            )),
+            air,
+            exh,
+            params.compressor_restriction,
+        );
+        let turbo_ix = TurboIndices {
+            omega_hp: layout.omega_hp,
+            omega_lp: layout.omega_lp,
+            p_ci: layout.p1,
+            t_ci: layout.t1,
+            p_ti: layout.p4,
+            t_ti: layout.t4,
+        };
         Ok(DieselPlant {
             layout,
-            hp_compressor: compressor(&hp_p),
-            hp_turbine: turbine(&hp_p),
-            hp_rotor: Rotor {
-                inertia: hp_p.inertia,
-            },
-            lp_compressor: two.then(|| compressor(&params.lp)),
-            lp_turbine: two.then(|| turbine(&params.lp)),
-            lp_rotor: two.then_some(Rotor {
-                inertia: params.lp.inertia,
-            }),
-            compressor_interstage: AdiabaticPlenum {
-                volume: params.volume_compressor_interstage,
-                gas: air,
-            },
+            turbo,
+            turbo_ix,
             intake: IsothermalPlenum {
                 volume: params.volume_intake,
                 temperature: params.intake_manifold_temperature,
@@ -641,10 +501,6 @@ impl DieselPlant {
             },
             exhaust_manifold: AdiabaticPlenum {
                 volume: params.volume_exhaust,
-                gas: exh,
-            },
-            turbine_interstage: AdiabaticPlenum {
-                volume: params.volume_turbine_interstage,
                 gas: exh,
             },
             intake_port: CombustorIntake {
@@ -762,31 +618,20 @@ impl DieselPlant {
 
     fn evaluate(&self, y: &[f64], inputs: &DieselInputs, dy: Option<&mut [f64]>) -> DieselOutputs {
         let l = &self.layout;
-        let amb = self.params.ambient;
         // States are read through bounds far outside any operating point, so
         // that no product below overflows for any finite state.
         let w = y[l.omega_e].clamp(-W_CEIL, W_CEIL);
-        let w_hp = y[l.omega_hp].clamp(-WTC_CEIL, WTC_CEIL);
         let p2 = y[l.p2].clamp(P_FLOOR, P_CEIL);
         let p3 = y[l.p3].clamp(P_FLOOR, P_CEIL);
         let t3 = y[l.t3].clamp(T_FLOOR, T_CEIL);
         let x_i = y[l.x_i].clamp(-X_CEIL, X_CEIL);
         let x_d = y[l.x_d].clamp(-W_CEIL, W_CEIL);
 
-        // --- intake path (compressors, interstage) ---
-        let (p1, t1, w_lp) = match (l.p1, l.t1, l.omega_lp) {
-            (Some(a), Some(b), Some(c)) => (
-                y[a].clamp(P_FLOOR, P_CEIL),
-                y[b].clamp(T_FLOOR, T_CEIL),
-                y[c].clamp(-WTC_CEIL, WTC_CEIL),
-            ),
-            _ => (amb.pressure, amb.temperature, 0.0),
-        };
-        let lpc = match &self.lp_compressor {
-            Some(c) => c.evaluate(amb.pressure, amb.temperature, p1, w_lp),
-            None => CompressorFlow::default(),
-        };
-        let hpc = self.hp_compressor.evaluate(p1, t1, p2, w_hp);
+        // --- turbocharging (compressors into the intake manifold, turbines
+        // from the exhaust manifold, interstage plenums) ---
+        let ts = self.turbo.state(y, &self.turbo_ix);
+        let tf = self.turbo.evaluate(&ts, p2, p3, t3);
+        let hpc = tf.hp_compressor;
 
         // --- combustion, friction, governor (load loop) ---
         let wa = w.abs();
@@ -820,52 +665,15 @@ impl DieselPlant {
         let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);
         let t_exh = self.exhaust_port.exhaust_temperature(w, load);
 
-        // --- exhaust path (turbines, interstage) ---
-        let (p4, t4) = match (l.p4, l.t4) {
-            (Some(a), Some(b)) => (y[a].clamp(P_FLOOR, P_CEIL), y[b].clamp(T_FLOOR, T_CEIL)),
-            _ => (amb.pressure, amb.temperature),
-        };
-        let hp_out = if l.p4.is_some() { p4 } else { amb.pressure };
-        let hpt = self.hp_turbine.evaluate(p3, t3, hp_out, w_hp);
-        let lpt = match &self.lp_turbine {
-            Some(t) => t.evaluate(p4, t4, amb.pressure, w_lp),
-            None => TurbineFlow::default(),
-        };
-
         if let Some(dy) = dy {
             dy[l.omega_e] = self.crankshaft.acceleration(tau_b, inputs.load_torque);
-            dy[l.omega_hp] = self.hp_rotor.acceleration(hpt.torque, hpc.torque);
-            if let (Some(i), Some(r)) = (l.omega_lp, &self.lp_rotor) {
-                dy[i] = r.acceleration(lpt.torque, lpc.torque);
-            }
-            if let (Some(ip), Some(it)) = (l.p1, l.t1) {
-                let (dp, dt) = self.compressor_interstage.derivatives(
-                    p1,
-                    t1,
-                    lpc.mass_flow,
-                    lpc.outlet_temperature,
-                    hpc.mass_flow,
-                );
-                dy[ip] = dp;
-                dy[it] = dt;
-            }
+            self.turbo.write_rates(&tf, &self.turbo_ix, dy);
             dy[l.p2] = self.intake.pressure_rate(hpc.mass_flow, air);
-            let (dp3, dt3) = self
-                .exhaust_manifold
-                .derivatives(p3, t3, m_exh, t_exh, hpt.mass_flow);
+            let (dp3, dt3) =
+                self.exhaust_manifold
+                    .derivatives(p3, t3, m_exh, t_exh, tf.hp_turbine.mass_flow);
             dy[l.p3] = dp3;
             dy[l.t3] = dt3;
-            if let (Some(ip), Some(it)) = (l.p4, l.t4) {
-                let (dp, dt) = self.turbine_interstage.derivatives(
-                    p4,
-                    t4,
-                    hpt.mass_flow,
-                    hpt.outlet_temperature,
-                    lpt.mass_flow,
-                );
-                dy[ip] = dp;
-                dy[it] = dt;
-            }
             dy[l.x_i] = self.governor.integrator_rate(&inputs.gains, error, &gov);
             dy[l.x_d] = self.governor.filter_rate(w, x_d);
         }
@@ -889,13 +697,13 @@ impl DieselPlant {
             intake_manifold_temperature: self.intake.temperature,
             exhaust_manifold_pressure: p3,
             exhaust_manifold_temperature: t3,
-            compressor_interstage_pressure: p1,
-            compressor_interstage_temperature: t1,
-            turbine_interstage_pressure: p4,
-            turbine_interstage_temperature: t4,
+            compressor_interstage_pressure: ts.p_ci,
+            compressor_interstage_temperature: ts.t_ci,
+            turbine_interstage_pressure: ts.p_ti,
+            turbine_interstage_temperature: ts.t_ti,
             cylinder_exhaust_temperature: t_exh,
-            turbo_speed: w_hp,
-            turbo_speed_lp: w_lp,
+            turbo_speed: ts.omega_hp,
+            turbo_speed_lp: ts.omega_lp,
             smoke_limited: gov.smoke_limited,
             fuel_limited: gov.saturated_high,
             mechanical_power: tau_b * w,
@@ -903,10 +711,10 @@ impl DieselPlant {
             fuel_limit: limits.upper,
             fuel_limit_smoke: limits.smoke,
             fuel_limit_max_fueling: limits.max_fueling,
-            hp_compressor: hpc,
-            lp_compressor: lpc,
-            hp_turbine: hpt,
-            lp_turbine: lpt,
+            hp_compressor: tf.hp_compressor,
+            lp_compressor: tf.lp_compressor,
+            hp_turbine: tf.hp_turbine,
+            lp_turbine: tf.lp_turbine,
         }
     }
 
@@ -927,8 +735,6 @@ impl DieselPlant {
             / (4.0 * PI)
             / (GasProperties::AIR.r * self.params.intake_manifold_temperature);
         let p2 = (air / cyl.max(1e-9)).max(1.05 * amb.pressure);
-        let k = GasProperties::AIR.kappa();
-        let ke = GasProperties::EXHAUST.kappa();
         let t_exh = self.maps.exhaust_temperature.eval(w, load);
         let p3 = (0.9 * p2).max(1.1 * amb.pressure);
         let mut y = vec![0.0; l.dim];
@@ -938,26 +744,7 @@ impl DieselPlant {
         y[l.t3] = t_exh;
         y[l.x_i] = fuel;
         y[l.x_d] = w;
-        let surge_for = |pr: f64| 1.0 + (pr - 1.0) / 0.8;
-        if let (Some(ip1), Some(it1), Some(iwl), Some(ip4), Some(it4), Some(lpc)) =
-            (l.p1, l.t1, l.omega_lp, l.p4, l.t4, &self.lp_compressor)
-        {
-            let p1 = (amb.pressure * p2).sqrt();
-            let t1 = amb.temperature * (1.0 + ((p1 / amb.pressure).powf(k) - 1.0) / 0.7);
-            let p4 = (p3 * amb.pressure).sqrt();
-            y[ip1] = p1;
-            y[it1] = t1;
-            y[ip4] = p4;
-            y[it4] = t_exh * (1.0 - 0.7 * (1.0 - (p4 / p3).powf(ke)));
-            y[iwl] = lpc.speed_for_surge_ratio(surge_for(p1 / amb.pressure), amb.temperature);
-            y[l.omega_hp] = self
-                .hp_compressor
-                .speed_for_surge_ratio(surge_for(p2 / p1), t1);
-        } else {
-            y[l.omega_hp] = self
-                .hp_compressor
-                .speed_for_surge_ratio(surge_for(p2 / amb.pressure), amb.temperature);
-        }
+        self.turbo.guess(p2, p3, t_exh, &self.turbo_ix, &mut y);
         y
     }
 
@@ -1019,86 +806,41 @@ impl DieselPlant {
         }
 
         let n = self.layout.dim;
-        let scale: Vec<f64> = self.state_nominal().to_vec();
-        let mut y = self.initial_guess(inputs);
-        let mut f = vec![0.0; n];
-        let mut f_new = vec![0.0; n];
-        let mut jac = DMatrix::<f64>::zeros(n, n);
-        let norm = |f: &[f64]| -> f64 {
-            f.iter()
-                .zip(scale.iter())
-                .map(|(a, s)| (a / s).abs())
-                .fold(0.0, f64::max)
+        let positive: Vec<bool> = (0..n).map(|i| i != self.layout.x_i).collect();
+        let scale = self.state_nominal();
+        let rhs = |y: &[f64], dy: &mut [f64]| self.rhs(y, inputs, dy);
+        let solve = |y0: Vec<f64>| solve_steady(y0, scale, &positive, STEADY_TOL, rhs);
+        // Newton with pseudo-transient continuation from the guess; where it
+        // stalls (on a kink of the tabulated maps, or cycling between the
+        // pieces of the bilinear maps a few ulps from the root: residuals of
+        // 1e-7 have been seen), follow the implicit transient from the guess
+        // (`settle_steady`, which goes wherever the dynamics go) and polish
+        // the result with Newton. The tolerance stays 1e-9 scaled.
+        let y = match solve(self.initial_guess(inputs)) {
+            Ok(y) => y,
+            Err(r) => {
+                let (y, rs) =
+                    settle_transient(self.initial_guess(inputs), scale, STEADY_TOL, 600.0, rhs);
+                if rs < STEADY_TOL {
+                    solve(y.clone()).unwrap_or(y)
+                } else {
+                    // A transient that does not come to rest with the fuel
+                    // held at its limit and the speed below the setpoint is
+                    // creeping along the smoke limit: the load is beyond what
+                    // the limits allow (reported below), not a solver failure.
+                    let out = self.outputs(&y, inputs);
+                    if !(out.fuel_limited && out.engine_speed < w) {
+                        return Err(SteadyStateError::NotConverged {
+                            load_torque: load,
+                            max_torque: tau_max,
+                            speed: w,
+                            residual: rs.min(r),
+                        });
+                    }
+                    y
+                }
+            }
         };
-        let positive_states: Vec<usize> = (0..n).filter(|&i| i != self.layout.x_i).collect();
-        self.rhs(&y, inputs, &mut f);
-        let mut r = norm(&f);
-        let mut dt = 1e-3;
-        let tol = 1e-9;
-        for _iter in 0..400 {
-            if !r.is_finite() {
-                break;
-            }
-            if r < tol {
-                break;
-            }
-            // Jacobian by forward differences
-            let mut yp = y.clone();
-            let mut fp = vec![0.0; n];
-            for j in 0..n {
-                let h = 1e-7 * y[j].abs().max(scale[j]);
-                yp[j] = y[j] + h;
-                self.rhs(&yp, inputs, &mut fp);
-                for i in 0..n {
-                    jac[(i, j)] = (fp[i] - f[i]) / h;
-                }
-                yp[j] = y[j];
-            }
-            // (I/dt - J) delta = f, solved in scaled variables
-            let mut a = DMatrix::<f64>::zeros(n, n);
-            for i in 0..n {
-                for j in 0..n {
-                    a[(i, j)] = -jac[(i, j)] * scale[j] / scale[i];
-                }
-                a[(i, i)] += 1.0 / dt;
-            }
-            let b = DVector::from_iterator(n, (0..n).map(|i| f[i] / scale[i]));
-            let Some(dz) = a.lu().solve(&b) else {
-                dt *= 0.1;
-                continue;
-            };
-            // keep pressures, temperatures and speeds positive
-            let mut lambda: f64 = 1.0;
-            for &i in &positive_states {
-                let d = dz[i] * scale[i];
-                if d < -0.5 * y[i].abs() {
-                    lambda = lambda.min(0.5 * y[i].abs() / -d);
-                }
-            }
-            let y_new: Vec<f64> = (0..n).map(|i| y[i] + lambda * dz[i] * scale[i]).collect();
-            self.rhs(&y_new, inputs, &mut f_new);
-            let r_new = norm(&f_new);
-            if r_new.is_finite() && (r_new < r || dt < 1e3 && r_new < 10.0 * r) {
-                let growth = (r / r_new.max(1e-300)).clamp(0.5, 10.0);
-                y = y_new;
-                std::mem::swap(&mut f, &mut f_new);
-                r = r_new;
-                dt = (dt * growth).min(1e12);
-            } else {
-                dt *= 0.2;
-                if dt < 1e-12 {
-                    break;
-                }
-            }
-        }
-        if r.is_nan() || r >= tol {
-            return Err(SteadyStateError::NotConverged {
-                load_torque: load,
-                max_torque: tau_max,
-                speed: w,
-                residual: r,
-            });
-        }
         let out = self.outputs(&y, inputs);
         if out.fuel_limited && out.fuel_demand > out.fuel_limit * (1.0 + 1e-6) {
             let why = if out.smoke_limited {
@@ -1113,7 +855,7 @@ impl DieselPlant {
                 load_torque: load,
                 max_torque: tau_max,
                 speed: w,
-                residual: r,
+                residual: (out.engine_speed - w).abs() / w,
             });
         }
         Ok(y)

@@ -12,9 +12,26 @@
 //! (section 3.1.2). Fuel therefore cannot run ahead of air: load acceptance
 //! waits on the turbocharger, which is what limits this engine.
 //!
+//! Boost control (not in the dissertation, which does not say how its
+//! engine's boost is limited; a modelling choice): a wastegate
+//! (`components::wastegate`) bypasses exhaust from the exhaust manifold
+//! around the turbine(s) to the stack, opened by a PI on the throttle
+//! pressure ratio p2 / p1 that holds the compressor outlet a little above the
+//! intake manifold (`GasParams::boost_pressure_ratio_setpoint`). A turbine
+//! bypass rather than a compressor recirculation valve because (1) it is what
+//! takes the boost reserve away at part load: the rotor runs slower and has
+//! to spool up on a load step (the mechanism of section 3.2), whereas a
+//! recirculation valve keeps the rotor spinning fast on the full exhaust flow
+//! and answers a load step at once by closing; (2) it needs no model of the
+//! recirculated hot air mixing at the compressor inlet. With two stages the
+//! same valve bypasses both turbines (exhaust manifold to stack).
+//! Without it the throttled compressor ran at its surge line with about
+//! 2 bar in the intercooler at 40 % load, enough for 65 % load the moment
+//! the throttle opened, and ramp B recovered.
+//!
 //! State vector (`GasPlant::state_names` gives the names in order):
 //!
-//! | one stage (`turbo_stages` = 1, permutation 3, 9 states) | two stages (permutation 4, 14 states) |
+//! | one stage (`turbo_stages` = 1, permutation 3, 10 states) | two stages (permutation 4, 15 states) |
 //! |---|---|
 //! | 0 `omega_e` crankshaft speed, rad/s (eq. 28) | 0 `omega_e` |
 //! | 1 `omega_hp` the only rotor, rad/s (eq. 17) | 1 `omega_hp` high-pressure rotor |
@@ -25,6 +42,7 @@
 //! | 6 `t3` exhaust manifold temperature, K | 6 `p2`, 7 `t2` intake manifold |
 //! | 7 `x_i` throttle PID integrator, 1 | 8 `p3`, 9 `t3` exhaust manifold |
 //! | 8 `x_d` PID derivative filter (filtered speed), rad/s | 10 `p4`, 11 `t4` turbine interstage; 12 `x_i`; 13 `x_d` |
+//! | 9 `x_wg` boost controller (wastegate) integrator, 1 | 14 `x_wg` |
 //!
 //! Inputs: speed setpoint (rad/s) and load torque (N.m, positive opposes
 //! rotation). The governor gains are parameters (constant, hence continuous
@@ -32,8 +50,8 @@
 //! needs no governor period.
 //!
 //! Algebraic loop: the load L = tau_B / tau_max indexes the volumetric- and
-//! thermal-efficiency maps that determine tau_B; solved by a fixed number of
-//! fixed-point passes as in the diesel.
+//! thermal-efficiency maps that determine tau_B; solved by the diesel's
+//! fixed-evaluation secant iteration (`engine_common::secant_fixed_point`).
 //!
 //! Stalls: the plant keeps answering at any finite state (speeds near zero or
 //! negative included); latching `stalled` below `stall_speed` is the caller's.
@@ -54,9 +72,10 @@ use crate::components::plenum::AdiabaticPlenum;
 use crate::components::table::MapError;
 use crate::components::throttle::{OrificeRegime, Throttle, ThrottleAreaTable};
 use crate::components::turbine::{TurbineFlow, TurbineMap};
+use crate::components::wastegate::{BoostController, Wastegate};
 use crate::engine_common::{
     MatchResult, MatchTarget, P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL,
-    match_single_stage, positive, settle_steady, solve_steady,
+    match_single_stage, positive, secant_fixed_point, settle_steady, solve_steady,
 };
 pub use crate::engine_common::{ParamError, SteadyStateError, TurboStageParams};
 use serde::{Deserialize, Serialize};
@@ -127,10 +146,11 @@ pub struct GasParams {
     pub hp: TurboStageParams,
     /// Low-pressure stage (two stages) [E].
     pub lp: TurboStageParams,
-    /// Throttle bore diameter D (wide-open area pi D^2 / 4), m. Default 0.13
-    /// [Cal]: at rated flow the throttle is 80 % open with p1 / p2 = 1.08; a
-    /// smaller bore would cap the rated torque, a larger one makes the
-    /// governor's loop gain (air per unit position) larger.
+    /// Throttle bore diameter D (wide-open area pi D^2 / 4), m. Default 0.14
+    /// [Cal]: with the wastegate holding p2 / p1 at 0.96 the throttle is
+    /// 90 % open from 50 % load to rated at 1800 rpm; the former 0.13 m
+    /// (sized for p1 / p2 = 1.08 at rated without boost control) cannot pass
+    /// the 1900 rpm rated flow of `frac_2500hp` with a 4 % drop.
     pub throttle_diameter: f64,
     /// Throttle discharge coefficient C_D, constant (section 3.1.1). Default
     /// 0.7 (butterfly valves 0.6-0.8) [E]; only C_D A matters, so the
@@ -139,12 +159,13 @@ pub struct GasParams {
     /// Laminar limit B_lam of the orifice pressure ratio. Default 0.999 (the
     /// Simscape pneumatic orifice default, the dissertation's [36]).
     pub throttle_laminar_ratio: f64,
-    /// Throttle PID proportional gain, 1 per rad/s. Default 0.007 [Cal]:
-    /// with `governor_ki` on ramp A of section 3.2 (15 -> 40 % at
-    /// 833 lb-ft/s, 1800 rpm: minimum 1702 rpm against the dissertation's
-    /// 1711 rpm). The dissertation's gains are "a guess" and not printed.
+    /// Throttle PID proportional gain, 1 per rad/s. Default 0.1 [Cal]: with
+    /// `governor_ki` and the boost controller on ramp A of section 3.2
+    /// (15 -> 40 % at 833 lb-ft/s, 1800 rpm: minimum 1731 rpm against the
+    /// dissertation's 1711 rpm; recovered within 1 % after 5.5 s). The
+    /// dissertation's gains are "a guess" and not printed.
     pub governor_kp: f64,
-    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.006 [Cal],
+    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.04 [Cal],
     /// with `governor_kp`.
     pub governor_ki: f64,
     /// Throttle PID derivative gain, 1 per rad/s^2. Default 0 (the
@@ -175,6 +196,38 @@ pub struct GasParams {
     /// Multiplier on the `gas_max_torque.json` curve (an engine scaled in
     /// displacement at the same BMEP, see `GasParams::frac_2500hp`). Default 1.
     pub max_torque_scale: f64,
+    /// Wastegate (turbine bypass, `components::wastegate`) equivalent bore
+    /// diameter, all parallel turbochargers together, m. Default 0.06 [Cal]: sized so the
+    /// boost controller holds its setpoint from about 20 % load up to rated at
+    /// 1800 rpm (92 % open at 40 %, 5 % open at rated); below about 20 % the
+    /// engine is throttled below ambient and the valve is wide open, which is
+    /// physical (the compressor cannot deliver less than ambient). Rough
+    /// check: 0.44 kg/s bypassed at 40 % load, nearly choked from 1.5 bar and
+    /// 760 K, needs C_D A of about 2e-3 m^2 (eq. 30).
+    pub wastegate_diameter: f64,
+    /// Wastegate discharge coefficient. Default 0.8 (poppet valves 0.7-0.9)
+    /// [E]; only C_D A matters, the calibration is `wastegate_diameter`.
+    pub wastegate_discharge_coefficient: f64,
+    /// Boost controller setpoint r_set of the throttle pressure ratio
+    /// p2 / p1. Default 0.96 [Cal, ramp B of section 3.2]:
+    /// the compressor outlet held 4 % above the intake manifold, the small
+    /// throttle pressure drop of wastegated lean-burn gensets (2-5 %) [E]. The
+    /// ramp-B stall depends on it: at 0.95 (5 % reserve) ramp B still dips
+    /// to about 780 rpm but recovers; at 0.96 it stalls. Above 0.96 the
+    /// throttle and boost loops oscillate at 40 % load (a 3 % drop leaves the
+    /// throttle little authority).
+    pub boost_pressure_ratio_setpoint: f64,
+    /// Boost controller proportional gain, wastegate position per unit
+    /// pressure ratio. Default 5 [Cal, with `boost_ki` on both
+    /// ramps]: a 4 % pressure-ratio error moves the valve 0.2.
+    pub boost_kp: f64,
+    /// Boost controller integral gain, wastegate position per unit pressure
+    /// ratio per s. Default 5 [Cal]. Wide open, the error cannot
+    /// exceed the margin 1 - r_set, so the valve closes at no more than
+    /// k_i (1 - r_set) = 0.2 per s: a boost controller slower than the speed
+    /// governor, as such loops are tuned so they do not fight the throttle.
+    /// With 4x faster gains ramp B recovers (minimum about 1500 rpm).
+    pub boost_ki: f64,
 }
 
 /// Eq. 58's P_loss2 fraction used to match the default turbocharger: the
@@ -218,11 +271,11 @@ impl Default for GasParams {
                 parallel: 2.0,
                 inertia: 1.2e-3,
             },
-            throttle_diameter: 0.13,
+            throttle_diameter: 0.14,
             throttle_discharge_coefficient: 0.7,
             throttle_laminar_ratio: 0.999,
-            governor_kp: 0.007,
-            governor_ki: 0.006,
+            governor_kp: 0.1,
+            governor_ki: 0.04,
             governor_kd: 0.0,
             derivative_filter: 50.0,
             friction: LinearFriction {
@@ -236,6 +289,11 @@ impl Default for GasParams {
             compressor_restriction: 1.0,
             stall_speed: 600.0 * RPM,
             max_torque_scale: 1.0,
+            wastegate_diameter: 0.06,
+            wastegate_discharge_coefficient: 0.8,
+            boost_pressure_ratio_setpoint: 0.96,
+            boost_kp: 5.0,
+            boost_ki: 5.0,
         }
     }
 }
@@ -281,6 +339,7 @@ impl GasParams {
             hp: stage(d.hp),
             lp: stage(d.lp),
             throttle_diameter: d.throttle_diameter * s,
+            wastegate_diameter: d.wastegate_diameter * s,
             friction: LinearFriction {
                 power_idle: d.friction.power_idle * k,
                 power_rated: d.friction.power_rated * k,
@@ -336,6 +395,17 @@ impl GasParams {
         self.governor()
             .validate()
             .map_err(|m| ParamError::new("governor", m))?;
+        positive("wastegate_diameter", self.wastegate_diameter)?;
+        let cd = self.wastegate_discharge_coefficient;
+        if !(cd.is_finite() && cd > 0.0 && cd <= 1.0) {
+            return Err(ParamError::new(
+                "wastegate_discharge_coefficient",
+                format!("is {cd}, must lie in (0, 1]"),
+            ));
+        }
+        self.boost_controller()
+            .validate()
+            .map_err(|m| ParamError::new("boost_controller", m))?;
         Ok(())
     }
 
@@ -343,6 +413,14 @@ impl GasParams {
         FuelValve {
             air_fuel_ratio: self.air_fuel_ratio,
             fuel_max: self.fuel_max,
+        }
+    }
+
+    fn boost_controller(&self) -> BoostController {
+        BoostController {
+            pressure_ratio_setpoint: self.boost_pressure_ratio_setpoint,
+            kp: self.boost_kp,
+            ki: self.boost_ki,
         }
     }
 
@@ -491,6 +569,12 @@ pub struct GasOutputs {
     pub mechanical_power: f64,
     /// Fuel held at the fuel valve's maximum fueling limit.
     pub fuel_limited: bool,
+    /// Wastegate position, 1 (0 shut .. 1 wide open).
+    pub wastegate_position: f64,
+    /// Unsaturated boost controller output, 1.
+    pub wastegate_demand: f64,
+    /// Exhaust mass flow bypassing the turbine(s), kg/s.
+    pub wastegate_mass_flow: f64,
     pub hp_compressor: CompressorFlow,
     pub lp_compressor: CompressorFlow,
     pub hp_turbine: TurbineFlow,
@@ -509,23 +593,26 @@ pub struct GasStateLayout {
     pub t3: usize,
     pub x_i: usize,
     pub x_d: usize,
+    /// Boost controller (wastegate) integrator.
+    pub x_wg: usize,
     pub dim: usize,
 }
 
-const NAMES_1: [&str; 9] = [
-    "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d",
+const NAMES_1: [&str; 10] = [
+    "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg",
 ];
-const NAMES_2: [&str; 14] = [
+const NAMES_2: [&str; 15] = [
     "omega_e", "omega_hp", "omega_lp", "p_ci", "t_ci", "p1", "p2", "t2", "p3", "t3", "p4", "t4",
-    "x_i", "x_d",
+    "x_i", "x_d", "x_wg",
 ];
-const NOMINAL_1: [f64; 9] = [100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0];
-const NOMINAL_2: [f64; 14] = [
-    100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0,
+const NOMINAL_1: [f64; 10] = [100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1];
+const NOMINAL_2: [f64; 15] = [
+    100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1,
 ];
 
-/// Fixed-point passes of the load loop inside the right-hand side.
-const LOAD_PASSES: usize = 8;
+/// Evaluations of the load loop inside the right-hand side (secant steps on
+/// the fixed point, as the diesel).
+const LOAD_PASSES: usize = 4;
 
 /// The turbocharged lean-burn gas plant.
 #[derive(Debug, Clone)]
@@ -543,6 +630,7 @@ pub struct GasPlant {
     crankshaft: Crankshaft,
     governor: ThrottleGovernor,
     fuel_valve: FuelValve,
+    wastegate: Wastegate,
 }
 
 impl GasPlant {
@@ -570,7 +658,8 @@ impl GasPlant {
                 t3: 9,
                 x_i: 12,
                 x_d: 13,
-                dim: 14,
+                x_wg: 14,
+                dim: 15,
             }
         } else {
             GasStateLayout {
@@ -590,7 +679,8 @@ impl GasPlant {
                 t3: 6,
                 x_i: 7,
                 x_d: 8,
-                dim: 9,
+                x_wg: 9,
+                dim: 10,
             }
         };
         let hp = if two { &params.hp } else { &params.single };
@@ -618,6 +708,13 @@ impl GasPlant {
         throttle
             .validate()
             .map_err(|m| ParamError::new("throttle", m))?;
+        let wastegate = Wastegate::new(
+            params.wastegate_diameter,
+            params.wastegate_discharge_coefficient,
+            exh,
+            params.boost_controller(),
+        )
+        .map_err(|m| ParamError::new("wastegate", m))?;
         Ok(GasPlant {
             layout,
             turbo,
@@ -651,6 +748,7 @@ impl GasPlant {
             },
             governor: params.governor(),
             fuel_valve: params.fuel_valve(),
+            wastegate,
             params,
             maps,
         })
@@ -681,7 +779,7 @@ impl GasPlant {
 
     /// State names, in state-vector order.
     pub fn state_names(&self) -> &'static [&'static str] {
-        if self.layout.dim == 14 {
+        if self.layout.dim == 15 {
             &NAMES_2
         } else {
             &NAMES_1
@@ -690,7 +788,7 @@ impl GasPlant {
 
     /// A typical magnitude of each state (for error-control tolerances).
     pub fn state_nominal(&self) -> &'static [f64] {
-        if self.layout.dim == 14 {
+        if self.layout.dim == 15 {
             &NOMINAL_2
         } else {
             &NOMINAL_1
@@ -748,6 +846,7 @@ impl GasPlant {
         let t3 = y[l.t3].clamp(T_FLOOR, T_CEIL);
         let x_i = y[l.x_i].clamp(-X_CEIL, X_CEIL);
         let x_d = y[l.x_d].clamp(-W_CEIL, W_CEIL);
+        let x_wg = y[l.x_wg].clamp(-X_CEIL, X_CEIL);
         let setpoint = if inputs.speed_setpoint.is_finite() {
             inputs.speed_setpoint.clamp(-W_CEIL, W_CEIL)
         } else {
@@ -773,22 +872,27 @@ impl GasPlant {
         let tau_max = self.params.max_torque_scale * self.maps.max_torque.eval(wa);
         let tau_f = self.params.friction.torque(w);
         let rho2 = p2 / (GasProperties::AIR.r * t2);
-        let mut load = 0.5;
-        let mut air = 0.0;
-        let mut valve = Default::default();
-        let mut tau_i = 0.0;
-        for _ in 0..LOAD_PASSES {
-            air = self.intake_port.air_mass_flow(rho2, w, load);
-            valve = self.fuel_valve.fuel(air);
-            tau_i = self.exhaust_port.indicated_torque(valve.fuel, w, load);
-            load = load_fraction(tau_i - tau_f, tau_max);
-        }
+        // One pass of the loop: the load the maps are read at -> the load
+        // that results.
+        let pass = |load: f64| {
+            let air = self.intake_port.air_mass_flow(rho2, w, load);
+            let valve = self.fuel_valve.fuel(air);
+            let tau_i = self.exhaust_port.indicated_torque(valve.fuel, w, load);
+            (load_fraction(tau_i - tau_f, tau_max), air, valve, tau_i)
+        };
+        let load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
+        let (load, air, valve, tau_i) = pass(load);
         let fuel = valve.fuel;
         let tau_b = tau_i - tau_f;
         let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);
         let t_exh = self.exhaust_port.exhaust_temperature(w, load);
 
         let tf = self.turbo.evaluate(&ts, p1, p3, t3);
+        // --- wastegate: exhaust manifold to the stack, around the turbine(s) ---
+        let amb = self.params.ambient;
+        let wg = self
+            .wastegate
+            .evaluate(p1, p2, x_wg, p3, t3, amb.pressure, amb.temperature);
 
         if let Some(dy) = dy {
             dy[l.omega_e] = self.crankshaft.acceleration(tau_b, load_torque);
@@ -807,13 +911,26 @@ impl GasPlant {
             let (dp2, dt2) = self.intake_manifold.derivatives(p2, t2, m_in, t1, m_out);
             dy[l.p2] = dp2;
             dy[l.t2] = dt2;
-            let (dp3, dt3) =
-                self.exhaust_manifold
-                    .derivatives(p3, t3, m_exh, t_exh, tf.hp_turbine.mass_flow);
+            // exhaust manifold: cylinders in, turbine and wastegate out (a
+            // backward wastegate flow enters at the stack temperature)
+            let m_wg = wg.flow.mass_flow;
+            let (m_in, t_in, m_out) = if m_wg >= 0.0 {
+                (m_exh, t_exh, tf.hp_turbine.mass_flow + m_wg)
+            } else {
+                let m_in = m_exh - m_wg;
+                let t_in = if m_in > 0.0 {
+                    (m_exh * t_exh - m_wg * amb.temperature) / m_in
+                } else {
+                    t_exh
+                };
+                (m_in, t_in, tf.hp_turbine.mass_flow)
+            };
+            let (dp3, dt3) = self.exhaust_manifold.derivatives(p3, t3, m_in, t_in, m_out);
             dy[l.p3] = dp3;
             dy[l.t3] = dt3;
             dy[l.x_i] = self.governor.integrator_rate(error, &gov);
             dy[l.x_d] = self.governor.filter_rate(w, x_d);
+            dy[l.x_wg] = self.wastegate.integrator_rate(&wg);
         }
 
         GasOutputs {
@@ -852,6 +969,9 @@ impl GasPlant {
             turbo_speed_lp: ts.omega_lp,
             mechanical_power: tau_b * w,
             fuel_limited: valve.limited,
+            wastegate_position: wg.command.output,
+            wastegate_demand: wg.command.demand,
+            wastegate_mass_flow: wg.flow.mass_flow,
             hp_compressor: tf.hp_compressor,
             lp_compressor: tf.lp_compressor,
             hp_turbine: tf.hp_turbine,
@@ -886,6 +1006,7 @@ impl GasPlant {
         y[l.t3] = t_exh;
         y[l.x_i] = 0.5;
         y[l.x_d] = w;
+        y[l.x_wg] = 0.3;
         self.turbo.guess(p1, p3, t_exh, &l.turbo, &mut y);
         y
     }
@@ -935,7 +1056,7 @@ impl GasPlant {
         let l = self.layout;
         let n = l.dim;
         let scale = self.state_nominal();
-        let positive: Vec<bool> = (0..n).map(|i| i != l.x_i).collect();
+        let positive: Vec<bool> = (0..n).map(|i| i != l.x_i && i != l.x_wg).collect();
         let solve = |y0: Vec<f64>, inp: &GasInputs| {
             solve_steady(y0, scale, &positive, 1e-9, |y, dy| self.rhs(y, inp, dy))
         };
@@ -973,7 +1094,8 @@ impl GasPlant {
             })
         };
         match solved {
-            Ok(y) => {
+            Ok(mut y) => {
+                self.settle_wastegate_integrator(&mut y);
                 let out = self.outputs(&y, inputs);
                 if out.throttle_demand > 1.0 + 1e-6 || (out.engine_speed - w).abs() > 1e-6 * w {
                     return Err(beyond_wot(wot().map(|(_, o)| o.brake_torque)));
@@ -997,6 +1119,26 @@ impl GasPlant {
         }
     }
 
+    /// At a steady state where the wastegate is saturated (wide open at light
+    /// load, where the engine is throttled below ambient and the compressor
+    /// cannot deliver less; shut near the wide-open torque), the clamped
+    /// integrator has no rate at any value beyond the limit: put it on the
+    /// limit (the value at which the clamping engaged), so a transient from
+    /// this point leaves the saturation as soon as the error reverses.
+    fn settle_wastegate_integrator(&self, y: &mut [f64]) {
+        let l = &self.layout;
+        let c = &self.wastegate.controller;
+        let p1 = y[l.p1].clamp(P_FLOOR, P_CEIL);
+        let p2 = y[l.p2].clamp(P_FLOOR, P_CEIL);
+        let e = c.error(p1, p2);
+        let demand = c.kp * e + y[l.x_wg];
+        if demand > 1.0 {
+            y[l.x_wg] = 1.0 - c.kp * e;
+        } else if demand < 0.0 {
+            y[l.x_wg] = -c.kp * e;
+        }
+    }
+
     /// Brake torque at steady state with the throttle wide open and the
     /// crankshaft held at `omega` (the turbocharger in equilibrium), N.m;
     /// `None` if that operating point cannot be found.
@@ -1009,7 +1151,7 @@ impl GasPlant {
     pub fn wide_open_point(&self, omega: f64) -> Option<(Vec<f64>, GasOutputs)> {
         let l = self.layout;
         let n = l.dim;
-        let fixed = [l.omega_e, l.x_i, l.x_d];
+        let fixed = [l.omega_e, l.x_i, l.x_d, l.x_wg];
         let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
         let inputs = GasInputs {
             speed_setpoint: omega,
@@ -1026,6 +1168,9 @@ impl GasPlant {
         full[l.omega_e] = omega;
         full[l.x_i] = 1.0;
         full[l.x_d] = omega;
+        // shut whatever the error (e = r_set - p2 / p1 < 1): the point of
+        // maximum boost
+        full[l.x_wg] = -self.params.boost_kp;
         let mut dfull = vec![0.0; n];
         let expand = |z: &[f64], full: &mut Vec<f64>| {
             for (k, &i) in free.iter().enumerate() {

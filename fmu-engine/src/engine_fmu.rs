@@ -48,6 +48,10 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     fn omega_index(&self) -> usize;
     /// Absolute tolerance of each state.
     fn atol(&self) -> Vec<f64>;
+    /// Relative tolerance of the integrator.
+    fn rtol(&self) -> f64 {
+        1e-6
+    }
     /// Every state at the steady point of `speed` and `load_torque`.
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String>;
     /// The right-hand side; the crankshaft's derivative is the port's (it
@@ -168,7 +172,7 @@ pub struct EngineFmu<P: EnginePlant> {
 
 fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
     IntegratorOptions {
-        rtol: 1e-6,
+        rtol: plant.rtol(),
         atol: plant.atol(),
         max_internal_step: None,
         max_steps_per_advance: 1_000_000,

@@ -628,13 +628,17 @@ impl<S: OdeSystem> Integrator<S> {
             self.rebuild()?;
             self.restart_pending.store(false, Ordering::Relaxed);
         }
-        let hmax = self.max_internal_step;
-        let max_steps = self.max_steps_per_advance;
-        let result = self.cell.with_dependent_mut(|problem, solver| {
-            problem.eqn.take_nonfinite();
-            advance_solver(solver, t_end, hmax, max_steps, &mut on_step)
-                .map_err(|e| (e, problem.eqn.take_nonfinite()))
-        });
+        let mut result = self.attempt(t_end, &mut on_step);
+        for h in RETRY_STEPS {
+            // A failed step (Newton or error test) where the state is near a kink of the
+            // right-hand side (a saturation, a map edge): restart from the last accepted point
+            // with a tiny first step and a fresh Jacobian before giving up.
+            if !matches!(&result, Err((Failure::Solver(_), None))) {
+                break;
+            }
+            self.rebuild_with_step(h)?;
+            result = self.attempt(t_end, &mut on_step);
+        }
         match result {
             Ok(()) => Ok(()),
             Err((failure, nonfinite)) => {
@@ -723,6 +727,29 @@ impl<S: OdeSystem> Integrator<S> {
         });
         self.restart_pending.store(true, Ordering::Relaxed);
         Ok(())
+    }
+
+    /// One try at reaching `t_end` from where the solver is.
+    fn attempt(
+        &mut self,
+        t_end: f64,
+        on_step: &mut impl FnMut(f64, &[f64]),
+    ) -> Result<(), (Failure, Option<(f64, usize)>)> {
+        let hmax = self.max_internal_step;
+        let max_steps = self.max_steps_per_advance;
+        self.cell.with_dependent_mut(|problem, solver| {
+            problem.eqn.take_nonfinite();
+            advance_solver(solver, t_end, hmax, max_steps, on_step)
+                .map_err(|e| (e, problem.eqn.take_nonfinite()))
+        })
+    }
+
+    /// A fresh solver at the last accepted point, with first step `h`.
+    fn rebuild_with_step(&mut self, h: f64) -> Result<(), IntegratorError> {
+        self.cell.with_dependent_mut(|_, solver| {
+            *solver.state_mut().h = h;
+        });
+        self.rebuild()
     }
 
     /// Replaces the solver by a fresh one at its own `(t, h, y, dy)`, so that nothing of its
@@ -968,6 +995,9 @@ fn check_point(n: usize, t: f64, y: &[f64]) -> Result<(), IntegratorError> {
     }
     Ok(())
 }
+
+/// First steps of the retries after a failed step, s.
+const RETRY_STEPS: [f64; 2] = [1e-6, 1e-9];
 
 fn clamp_step(h: f64, hmax: Option<f64>) -> f64 {
     match hmax {

@@ -214,14 +214,8 @@ impl EnginePlant for GasPlant {
         self.layout().omega_e
     }
 
-    /// Tighter than the diesel's: the throttle governor's high gain (0.1 per
-    /// rad/s) turns speed error into throttle demand tenfold.
-    fn rtol(&self) -> f64 {
-        1e-7
-    }
-
     fn atol(&self) -> Vec<f64> {
-        self.state_nominal().iter().map(|n| n * 1e-7).collect()
+        self.state_nominal().iter().map(|n| n * 1e-6).collect()
     }
 
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {

@@ -7,7 +7,10 @@
 //! driven by `shaft_speed` and returns `brake_torque` (the inertia is then the
 //! machine model's to carry).
 
-use spool_fmi::units::{KILOGRAM_METRE2, NEWTON_METRE, RAD_PER_S, RPM_PER_RAD_S, WATT};
+use spool_fmi::units::{
+    DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, KILOGRAM_PER_S, NEWTON_METRE, PASCAL, RAD_PER_S,
+    RPM_PER_RAD_S, WATT,
+};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 /// 1800 rpm, the commanded speed of the dissertation's tests.
@@ -152,4 +155,114 @@ pub fn crankshaft_acceleration(
 ) -> f64 {
     let dw = (brake_torque - load_torque) / inertia;
     if speed <= 0.0 && dw < 0.0 { 0.0 } else { dw }
+}
+
+// Outputs and parameters the state-based engines share (same name, unit and
+// meaning in DieselEngine and GasEngine).
+
+pub const fn pressure_output(v: RealVar, name: &'static str, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .output()
+        .unit(PASCAL)
+        .display("bar")
+}
+
+pub const fn mass_flow_output(v: RealVar, name: &'static str, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .output()
+        .unit(KILOGRAM_PER_S)
+}
+
+pub const fn air_mass_flow(v: RealVar) -> Var {
+    mass_flow_output(
+        v,
+        "air_mass_flow",
+        "air mass flow into the cylinders (speed-density, eq. 23)",
+    )
+}
+
+pub const fn air_fuel_ratio(v: RealVar, description: &'static str) -> Var {
+    Var::real(v, "air_fuel_ratio", description)
+        .output()
+        .unit(DIMENSIONLESS)
+}
+
+pub const fn load_fraction(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "load_fraction",
+        "brake torque over the maximum torque at the current speed",
+    )
+    .output()
+    .unit(DIMENSIONLESS)
+}
+
+pub const fn turbo_speed(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_speed",
+        "high-pressure (or only) turbocharger rotor speed",
+    )
+    .output()
+    .unit(RAD_PER_S)
+    .display("rpm")
+}
+
+pub const fn turbo_speed_lp(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_speed_lp",
+        "low-pressure turbocharger rotor speed; 0 with one stage",
+    )
+    .output()
+    .unit(RAD_PER_S)
+    .display("rpm")
+}
+
+pub const fn exhaust_manifold_temperature(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "exhaust_manifold_temperature",
+        "exhaust manifold gas temperature T3",
+    )
+    .output()
+    .unit(KELVIN)
+    .display("degC")
+}
+
+pub const fn max_torque_at_speed(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "max_torque_at_speed",
+        "maximum brake torque at the current speed",
+    )
+    .output()
+    .unit(NEWTON_METRE)
+    .display("lbf.ft")
+}
+
+pub const fn ambient_pressure(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "ambient_pressure",
+        "compressor inlet and turbine outlet pressure (ISO 3046: 100 kPa)",
+    )
+    .fixed()
+    .unit(PASCAL)
+    .display("bar")
+    .start(100e3)
+    .range(50e3, 120e3)
+}
+
+pub const fn ambient_temperature(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "ambient_temperature",
+        "compressor inlet temperature (ISO 3046: 298 K)",
+    )
+    .fixed()
+    .unit(KELVIN)
+    .display("degC")
+    .start(298.0)
+    .range(230.0, 330.0)
 }

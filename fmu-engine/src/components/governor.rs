@@ -59,6 +59,9 @@ pub struct PidOutput {
     pub saturated_high: bool,
     /// The lower limit binds.
     pub saturated_low: bool,
+    /// The limits the output was clamped to.
+    pub lower: f64,
+    pub upper: f64,
 }
 
 impl Pid {
@@ -91,19 +94,30 @@ impl Pid {
             output: demand.clamp(lower, upper),
             saturated_high,
             saturated_low,
+            lower,
+            upper,
         }
     }
 
     /// Integrator rate with clamping anti-windup: zero while the output is
-    /// saturated and the error drives it further into saturation.
+    /// saturated and the error drives it further into saturation. The rate
+    /// fades out smoothly over the last 0.1 % of the output range before the
+    /// limit, so that an integrator held at a limit does not make the
+    /// right-hand side switch on and off (a sliding mode the solver would
+    /// chase with vanishing steps).
     #[inline]
     pub fn integrator_rate(&self, gains: &GovernorGains, error: f64, out: &PidOutput) -> f64 {
         let rate = gains.ki * error;
-        if (out.saturated_high && rate > 0.0) || (out.saturated_low && rate < 0.0) {
-            0.0
+        let band = 1e-3 * (out.upper - out.lower).abs().max(1e-12);
+        let into = if rate > 0.0 {
+            (out.demand - (out.upper - band)) / band
+        } else if rate < 0.0 {
+            ((out.lower + band) - out.demand) / band
         } else {
-            rate
-        }
+            0.0
+        };
+        let x = into.clamp(0.0, 1.0);
+        rate * (1.0 - x * x * (3.0 - 2.0 * x))
     }
 
     /// Derivative-filter state rate, rad/s^2.
@@ -259,6 +273,9 @@ pub struct GovernorOutput {
     pub saturated_low: bool,
     /// The smoke limit is the binding upper limit.
     pub smoke_limited: bool,
+    /// The fuel limits the output was clamped to, kg/s.
+    pub lower: f64,
+    pub upper: f64,
 }
 
 impl Governor {
@@ -315,6 +332,8 @@ impl Governor {
             smoke_limited: o.saturated_high
                 && limits.smoke <= limits.max_fueling
                 && limits.smoke > limits.lower,
+            lower: o.lower,
+            upper: o.upper,
         }
     }
 
@@ -326,6 +345,8 @@ impl Governor {
             output: out.fuel,
             saturated_high: out.saturated_high,
             saturated_low: out.saturated_low,
+            lower: out.lower,
+            upper: out.upper,
         };
         self.pid().integrator_rate(gains, error, &o)
     }

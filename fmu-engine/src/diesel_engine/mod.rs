@@ -17,10 +17,7 @@ pub use plant::*;
 use std::path::Path;
 
 use spool_fmi::model::ModelInfo;
-use spool_fmi::units::{
-    DIMENSIONLESS, KELVIN, KILOGRAM_PER_S, METRE, METRE3, NEWTON_METRE, PASCAL, RAD_PER_S,
-    RPM_PER_RAD_S, SECOND,
-};
+use spool_fmi::units::{DIMENSIONLESS, KELVIN, METRE, METRE3, RPM_PER_RAD_S, SECOND};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 use crate::engine_fmu::{EngineFmu, EnginePlant, PortVars};
@@ -65,19 +62,6 @@ pub const SHAFT_MODE: IntVar = IntVar(1);
 pub const SMOKE_LIMITED: BoolVar = BoolVar(0);
 pub const STALLED: BoolVar = BoolVar(1);
 
-const fn pressure(v: RealVar, name: &'static str, description: &'static str) -> Var {
-    Var::real(v, name, description)
-        .output()
-        .unit(PASCAL)
-        .display("bar")
-}
-
-const fn fuel(v: RealVar, name: &'static str, description: &'static str) -> Var {
-    Var::real(v, name, description)
-        .output()
-        .unit(KILOGRAM_PER_S)
-}
-
 const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
     Var::real(v, name, description)
         .fixed()
@@ -96,47 +80,29 @@ static VARIABLES: &[Var] = &[
         "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
     ),
     port::mechanical_power(MECHANICAL_POWER),
-    fuel(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
-    Var::real(AIR_MASS_FLOW, "air_mass_flow", "air mass flow into the cylinders (speed-density, eq. 23)")
-        .output()
-        .unit(KILOGRAM_PER_S),
-    Var::real(AIR_FUEL_RATIO, "air_fuel_ratio", "air-fuel ratio in the cylinders (1000 with the fuel cut)")
-        .output()
-        .unit(DIMENSIONLESS),
-    Var::real(LOAD_FRACTION, "load_fraction", "brake torque over the maximum torque at the current speed")
-        .output()
-        .unit(DIMENSIONLESS),
-    pressure(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold (boost) pressure p2"),
-    pressure(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
-    Var::real(TURBO_SPEED, "turbo_speed", "high-pressure (or only) turbocharger rotor speed")
-        .output()
-        .unit(RAD_PER_S)
-        .display("rpm"),
-    Var::real(TURBO_SPEED_LP, "turbo_speed_lp", "low-pressure turbocharger rotor speed; 0 with one stage")
-        .output()
-        .unit(RAD_PER_S)
-        .display("rpm"),
-    pressure(
+    port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
+    port::air_mass_flow(AIR_MASS_FLOW),
+    port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders (1000 with the fuel cut)"),
+    port::load_fraction(LOAD_FRACTION),
+    port::pressure_output(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold (boost) pressure p2"),
+    port::pressure_output(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
+    port::turbo_speed(TURBO_SPEED),
+    port::turbo_speed_lp(TURBO_SPEED_LP),
+    port::pressure_output(
         COMPRESSOR_INTERSTAGE_PRESSURE,
         "compressor_interstage_pressure",
         "pressure between the low- and high-pressure compressors p1 (ambient with one stage)",
     ),
-    pressure(
+    port::pressure_output(
         TURBINE_INTERSTAGE_PRESSURE,
         "turbine_interstage_pressure",
         "pressure between the high- and low-pressure turbines p4 (ambient with one stage)",
     ),
-    Var::real(EXHAUST_MANIFOLD_TEMPERATURE, "exhaust_manifold_temperature", "exhaust manifold gas temperature T3")
-        .output()
-        .unit(KELVIN)
-        .display("degC"),
-    fuel(FUEL_DEMAND, "fuel_demand", "governor PID output before its limits"),
-    fuel(FUEL_LIMIT_SMOKE, "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"),
-    fuel(FUEL_LIMIT_MAX_FUELING, "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"),
-    Var::real(MAX_TORQUE_AT_SPEED, "max_torque_at_speed", "maximum brake torque at the current speed (Table 8-9)")
-        .output()
-        .unit(NEWTON_METRE)
-        .display("lbf.ft"),
+    port::exhaust_manifold_temperature(EXHAUST_MANIFOLD_TEMPERATURE),
+    port::mass_flow_output(FUEL_DEMAND, "fuel_demand", "governor PID output before its limits"),
+    port::mass_flow_output(FUEL_LIMIT_SMOKE, "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"),
+    port::mass_flow_output(FUEL_LIMIT_MAX_FUELING, "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"),
+    port::max_torque_at_speed(MAX_TORQUE_AT_SPEED),
     port::shaft_inertia(
         SHAFT_INERTIA,
         40.0,
@@ -158,18 +124,8 @@ static VARIABLES: &[Var] = &[
         .unit(METRE3)
         .start(0.0503)
         .range(0.001, 1.0),
-    Var::real(AMBIENT_PRESSURE, "ambient_pressure", "compressor inlet and turbine outlet pressure (ISO 3046: 100 kPa)")
-        .fixed()
-        .unit(PASCAL)
-        .display("bar")
-        .start(100e3)
-        .range(50e3, 120e3),
-    Var::real(AMBIENT_TEMPERATURE, "ambient_temperature", "compressor inlet temperature (ISO 3046: 298 K)")
-        .fixed()
-        .unit(KELVIN)
-        .display("degC")
-        .start(298.0)
-        .range(230.0, 330.0),
+    port::ambient_pressure(AMBIENT_PRESSURE),
+    port::ambient_temperature(AMBIENT_TEMPERATURE),
     Var::real(INTAKE_MANIFOLD_TEMPERATURE, "intake_manifold_temperature", "intake manifold temperature held by the aftercooler (325 K, an estimate for low-temperature aftercooled Tier 2 engines)")
         .fixed()
         .unit(KELVIN)

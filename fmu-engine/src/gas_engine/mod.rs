@@ -9,9 +9,7 @@ pub use plant::*;
 use std::path::Path;
 
 use spool_fmi::model::ModelInfo;
-use spool_fmi::units::{
-    DIMENSIONLESS, KELVIN, KILOGRAM_PER_S, NEWTON_METRE, PASCAL, RAD_PER_S, RPM_PER_RAD_S,
-};
+use spool_fmi::units::{DIMENSIONLESS, RPM_PER_RAD_S};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 use crate::engine_fmu::{EngineFmu, EnginePlant, PortVars};
@@ -48,13 +46,6 @@ pub const ENGINE_SIZE: IntVar = IntVar(2);
 pub const THROTTLE_WIDE_OPEN: BoolVar = BoolVar(0);
 pub const STALLED: BoolVar = BoolVar(1);
 
-const fn pressure(v: RealVar, name: &'static str, description: &'static str) -> Var {
-    Var::real(v, name, description)
-        .output()
-        .unit(PASCAL)
-        .display("bar")
-}
-
 static VARIABLES: &[Var] = &[
     port::speed_setpoint(SPEED_SETPOINT),
     port::load_torque(LOAD_TORQUE),
@@ -65,43 +56,23 @@ static VARIABLES: &[Var] = &[
         "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
     ),
     port::mechanical_power(MECHANICAL_POWER),
-    Var::real(FUEL_MASS_FLOW, "fuel_mass_flow", "natural gas mass flow: air mass flow / commanded_air_fuel_ratio, limited to the valve's maximum")
-        .output()
-        .unit(KILOGRAM_PER_S),
-    Var::real(AIR_MASS_FLOW, "air_mass_flow", "air mass flow into the cylinders (speed-density, eq. 23)")
-        .output()
-        .unit(KILOGRAM_PER_S),
-    Var::real(AIR_FUEL_RATIO, "air_fuel_ratio", "air-fuel ratio in the cylinders")
-        .output()
-        .unit(DIMENSIONLESS),
-    Var::real(LOAD_FRACTION, "load_fraction", "brake torque over the maximum torque at the current speed")
-        .output()
-        .unit(DIMENSIONLESS),
-    pressure(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold pressure p2, downstream of the throttle"),
-    pressure(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
-    Var::real(TURBO_SPEED, "turbo_speed", "high-pressure (or only) turbocharger rotor speed")
-        .output()
-        .unit(RAD_PER_S)
-        .display("rpm"),
-    Var::real(TURBO_SPEED_LP, "turbo_speed_lp", "low-pressure turbocharger rotor speed; 0 with one stage")
-        .output()
-        .unit(RAD_PER_S)
-        .display("rpm"),
+    port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "natural gas mass flow: air mass flow / commanded_air_fuel_ratio, limited to the valve's maximum"),
+    port::air_mass_flow(AIR_MASS_FLOW),
+    port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders"),
+    port::load_fraction(LOAD_FRACTION),
+    port::pressure_output(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold pressure p2, downstream of the throttle"),
+    port::pressure_output(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
+    port::turbo_speed(TURBO_SPEED),
+    port::turbo_speed_lp(TURBO_SPEED_LP),
     Var::real(THROTTLE_POSITION, "throttle_position", "throttle position: 0 closed .. 1 wide open (the speed governor's output, saturated)")
         .output()
         .unit(DIMENSIONLESS),
     Var::real(THROTTLE_DEMAND, "throttle_demand", "speed governor PID output before saturation to [0, 1]")
         .output()
         .unit(DIMENSIONLESS),
-    pressure(COMPRESSOR_OUTLET_PRESSURE, "compressor_outlet_pressure", "compressor outlet (intercooler) pressure p1, upstream of the throttle"),
-    Var::real(EXHAUST_MANIFOLD_TEMPERATURE, "exhaust_manifold_temperature", "exhaust manifold gas temperature T3")
-        .output()
-        .unit(KELVIN)
-        .display("degC"),
-    Var::real(MAX_TORQUE_AT_SPEED, "max_torque_at_speed", "maximum brake torque at the current speed")
-        .output()
-        .unit(NEWTON_METRE)
-        .display("lbf.ft"),
+    port::pressure_output(COMPRESSOR_OUTLET_PRESSURE, "compressor_outlet_pressure", "compressor outlet (intercooler) pressure p1, upstream of the throttle"),
+    port::exhaust_manifold_temperature(EXHAUST_MANIFOLD_TEMPERATURE),
+    port::max_torque_at_speed(MAX_TORQUE_AT_SPEED),
     port::shaft_inertia(
         SHAFT_INERTIA,
         40.0,
@@ -113,18 +84,8 @@ static VARIABLES: &[Var] = &[
         .unit(DIMENSIONLESS)
         .start(27.5)
         .range(15.0, 50.0),
-    Var::real(AMBIENT_PRESSURE, "ambient_pressure", "compressor inlet and turbine outlet pressure (ISO 3046: 100 kPa)")
-        .fixed()
-        .unit(PASCAL)
-        .display("bar")
-        .start(100e3)
-        .range(50e3, 120e3),
-    Var::real(AMBIENT_TEMPERATURE, "ambient_temperature", "compressor inlet temperature (ISO 3046: 298 K)")
-        .fixed()
-        .unit(KELVIN)
-        .display("degC")
-        .start(298.0)
-        .range(230.0, 330.0),
+    port::ambient_pressure(AMBIENT_PRESSURE),
+    port::ambient_temperature(AMBIENT_TEMPERATURE),
     Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
         .start(1.0)

@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use fmu_engine::diesel_engine::DieselEngine;
+use fmu_engine::gas_engine::GasEngine;
 use fmu_engine::simplified_diesel::{LOAD_TORQUE, SimplifiedDiesel};
 use spool_fmi::instance::{Fmi2Api, Instance};
 use spool_fmi::logger::{Logger, Status};
@@ -89,4 +90,7 @@ fn main() {
     let load = fmu_engine::diesel_engine::LOAD_TORQUE.0;
     let (a, us) = measure::<DieselEngine>(load, (700.0 * lbft, 5200.0 * lbft));
     println!("{:<18}{:>20.3}{:>19.2} us", "DieselEngine", a, us);
+    let load = fmu_engine::gas_engine::LOAD_TORQUE.0;
+    let (a, us) = measure::<GasEngine>(load, (700.0 * lbft, 3000.0 * lbft));
+    println!("{:<18}{:>20.3}{:>19.2} us", "GasEngine", a, us);
 }

@@ -1,6 +1,6 @@
 //! Validation of the gas engine plant (SPEC section 5 item 4; issue 4).
 mod common;
-use common::{LBFT, RPM};
+use common::{LBFT, RPM, Rk4};
 use fmu_engine::gas_engine::*;
 
 fn qsk60g() -> GasPlant {
@@ -35,13 +35,7 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
     let inp = p.inputs(w_set, from);
     let mut y = p.steady_state(&inp).unwrap_or_else(|e| panic!("{e}"));
     let n = p.dim();
-    let (mut k1, mut k2, mut k3, mut k4, mut yt) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
+    let mut rk4 = Rk4::new(n);
     let t0 = 1.0;
     let load_at = |t: f64| {
         if t < t0 {
@@ -71,22 +65,7 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
     for k in 0..steps {
         let t = k as f64 * h;
         let (i1, i2, i4) = (at(load_at(t)), at(load_at(t + 0.5 * h)), at(load_at(t + h)));
-        p.rhs(&y, &i1, &mut k1);
-        for i in 0..n {
-            yt[i] = y[i] + 0.5 * h * k1[i];
-        }
-        p.rhs(&yt, &i2, &mut k2);
-        for i in 0..n {
-            yt[i] = y[i] + 0.5 * h * k2[i];
-        }
-        p.rhs(&yt, &i2, &mut k3);
-        for i in 0..n {
-            yt[i] = y[i] + h * k3[i];
-        }
-        p.rhs(&yt, &i4, &mut k4);
-        for i in 0..n {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk4.step(|y, i, dy| p.rhs(y, i, dy), (&i1, &i2, &i4), &mut y, h);
         let tn = t + h;
         assert!(
             y.iter().all(|v| v.is_finite()),
@@ -579,33 +558,12 @@ fn settle() {
     let h = 1e-4;
     let n = p.dim();
     let mut dy = vec![0.0; n];
-    let (mut k1, mut k2, mut k3, mut k4, mut yt) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
+    let mut rk4 = Rk4::new(n);
     for k in 0..(get("T", 40.0) / h) as usize {
         let t = k as f64 * h;
         let l = inp0.load_torque + (target - inp0.load_torque) * (t / 5.0).min(1.0);
         let i = p.inputs(w, l);
-        p.rhs(&y, &i, &mut k1);
-        for j in 0..n {
-            yt[j] = y[j] + 0.5 * h * k1[j];
-        }
-        p.rhs(&yt, &i, &mut k2);
-        for j in 0..n {
-            yt[j] = y[j] + 0.5 * h * k2[j];
-        }
-        p.rhs(&yt, &i, &mut k3);
-        for j in 0..n {
-            yt[j] = y[j] + h * k3[j];
-        }
-        p.rhs(&yt, &i, &mut k4);
-        for j in 0..n {
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-        }
+        rk4.step(|y, i, dy| p.rhs(y, i, dy), (&i, &i, &i), &mut y, h);
         if k % 20000 == 0 {
             let o = p.outputs(&y, &i);
             println!(

@@ -28,13 +28,7 @@ pub fn ramp(
     let mut inp = p.inputs(w_set, from);
     let mut y = p.steady_state(&inp).expect("steady state");
     let n = p.dim();
-    let (mut k1, mut k2, mut k3, mut k4, mut yt) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
+    let mut rk4 = Rk4::new(n);
     let t0 = 1.0;
     let load_at = |t: f64| {
         if t < t0 {
@@ -64,22 +58,7 @@ pub fn ramp(
         i2.load_torque = load_at(t + 0.5 * h);
         let mut i4 = inp;
         i4.load_torque = load_at(t + h);
-        p.rhs(&y, &i1, &mut k1);
-        for i in 0..n {
-            yt[i] = y[i] + 0.5 * h * k1[i];
-        }
-        p.rhs(&yt, &i2, &mut k2);
-        for i in 0..n {
-            yt[i] = y[i] + 0.5 * h * k2[i];
-        }
-        p.rhs(&yt, &i2, &mut k3);
-        for i in 0..n {
-            yt[i] = y[i] + h * k3[i];
-        }
-        p.rhs(&yt, &i4, &mut k4);
-        for i in 0..n {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk4.step(|y, i, dy| p.rhs(y, i, dy), (&i1, &i2, &i4), &mut y, h);
         let tn = t + h;
         let w = y[0];
         assert!(
@@ -123,3 +102,48 @@ pub fn ramp(
     }
 }
 pub mod corners;
+
+/// Scratch vectors of one classical RK4 step on an `n`-state system.
+pub struct Rk4 {
+    k: [Vec<f64>; 4],
+    yt: Vec<f64>,
+}
+
+impl Rk4 {
+    pub fn new(n: usize) -> Rk4 {
+        Rk4 {
+            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            yt: vec![0.0; n],
+        }
+    }
+
+    /// Advances `y` by `h` with `rhs(y, inputs, dy)`, the inputs taken at the
+    /// start, middle and end of the step.
+    pub fn step<I>(
+        &mut self,
+        rhs: impl Fn(&[f64], &I, &mut [f64]),
+        (start, middle, end): (&I, &I, &I),
+        y: &mut [f64],
+        h: f64,
+    ) {
+        let n = y.len();
+        let [k1, k2, k3, k4] = &mut self.k;
+        let yt = &mut self.yt;
+        rhs(y, start, k1);
+        for i in 0..n {
+            yt[i] = y[i] + 0.5 * h * k1[i];
+        }
+        rhs(yt, middle, k2);
+        for i in 0..n {
+            yt[i] = y[i] + 0.5 * h * k2[i];
+        }
+        rhs(yt, middle, k3);
+        for i in 0..n {
+            yt[i] = y[i] + h * k3[i];
+        }
+        rhs(yt, end, k4);
+        for i in 0..n {
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+}

@@ -5,8 +5,6 @@
 //! engine speed ramped 1800 -> 1890 rpm over 20 s, in 7th gear at 3000 psi and
 //! in 3rd at 12000 psi (locked, pump pulsation resolved). Run by `make bench`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use fmu_driveline::fmu::{DISCHARGE_PRESSURE, ENGINE_SPEED, FracDriveline, GEAR_COMMAND};
@@ -16,29 +14,8 @@ use spool_fmi::logger::{Logger, Status};
 use spool_fmi::model::Model;
 use spool_fmi::variables::VarType;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static A: Counting = Counting;
+static A: alloc_count::Counting = alloc_count::Counting;
 
 const RPM: f64 = std::f64::consts::PI / 30.0;
 
@@ -81,13 +58,14 @@ fn measure(gear: i32, psi: f64) -> (f64, f64) {
     for k in 0..warm {
         step(&mut i, k);
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
     let t0 = Instant::now();
-    for k in warm..warm + n {
-        step(&mut i, k);
-    }
+    let count = alloc_count::count_allocations(|| {
+        for k in warm..warm + n {
+            step(&mut i, k);
+        }
+    });
     let us = t0.elapsed().as_secs_f64() / n as f64 * 1e6;
-    let allocs = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / n as f64;
+    let allocs = count as f64 / n as f64;
     (allocs, us)
 }
 

@@ -2,9 +2,7 @@
 //! global allocator wrapper, for every engine model (SPEC section 7: "no heap
 //! allocation inside doStep in steady operation"). Run by `make bench`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use fmu_engine::diesel_engine::DieselEngine;
@@ -15,29 +13,8 @@ use spool_fmi::logger::{Logger, Status};
 use spool_fmi::model::Model;
 use spool_fmi::variables::VarType;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static A: Counting = Counting;
+static A: alloc_count::Counting = alloc_count::Counting;
 
 fn measure<M: Model>(load_vr: u32, loads: (f64, f64)) -> (f64, f64) {
     let info = M::info();
@@ -69,13 +46,14 @@ fn measure<M: Model>(load_vr: u32, loads: (f64, f64)) -> (f64, f64) {
     for k in 0..warm {
         step(&mut i, k);
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
     let t0 = Instant::now();
-    for k in warm..warm + n {
-        step(&mut i, k);
-    }
+    let count = alloc_count::count_allocations(|| {
+        for k in warm..warm + n {
+            step(&mut i, k);
+        }
+    });
     let us = t0.elapsed().as_secs_f64() / n as f64 * 1e6;
-    let allocs = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / n as f64;
+    let allocs = count as f64 / n as f64;
     (allocs, us)
 }
 

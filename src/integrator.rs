@@ -33,9 +33,9 @@ use diffsol::error::OdeSolverError;
 use diffsol::ode_solver::state::StateCommon;
 use diffsol::{
     Bdf, BdfState, ConstantOp, DenseMatrix, DiffsolError, NalgebraContext, NalgebraLU, NalgebraMat,
-    NalgebraVec, NonLinearOp, NonLinearOpJacobian, OdeEquations, OdeEquationsRef, OdeSolverMethod,
-    OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason, Op, UnitCallable,
-    Vector,
+    NalgebraVec, NonLinearOp, NonLinearOpJacobian, OdeEquations, OdeEquationsRef, OdeSolverConfig,
+    OdeSolverMethod, OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason, Op,
+    RkState, Sdirk, StateRef, StateRefMut, Tableau, UnitCallable, Vector,
 };
 use self_cell::self_cell;
 
@@ -45,6 +45,23 @@ use self_cell::self_cell;
 pub trait OdeSystem: Send + Sync + 'static {
     fn dim(&self) -> usize;
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]);
+
+    /// Number of event functions (see [`Self::events`]); none by default.
+    fn event_count(&self) -> usize {
+        0
+    }
+
+    /// Event functions g_k(t, y), k < [`Self::event_count`]: an event is where one of them
+    /// changes sign. [`Integrator::advance_to_event`] stops there, located on the solver's
+    /// interpolant, so that a model can switch a discrete mode and restart.
+    fn events(&self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
+}
+
+/// Where [`Integrator::advance_to_event`] stopped: event function `index` changed sign at `t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    pub t: f64,
+    pub index: usize,
 }
 
 /// Tolerances and limits of an [`Integrator`].
@@ -58,6 +75,22 @@ pub struct IntegratorOptions {
     pub max_internal_step: Option<f64>,
     /// Guard against an endless advance: at most this many accepted steps per `advance_to`.
     pub max_steps_per_advance: usize,
+    /// The integration method.
+    pub method: Method,
+}
+
+/// Which of diffsol's implicit methods an [`Integrator`] runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// Variable-order BDF (orders 1-5): the fewest right-hand sides per unit of time on stiff,
+    /// smooth trajectories. A restart ([`Integrator::reset`]) begins again at order 1 with a
+    /// small first step.
+    #[default]
+    Bdf,
+    /// ESDIRK34, a four-stage, third-order, L-stable singly diagonally implicit Runge-Kutta
+    /// method. It carries no history between steps, so a restart keeps the step size the
+    /// solver had reached: the method for a model that restarts often, at every event.
+    Esdirk34,
 }
 
 impl IntegratorOptions {
@@ -68,6 +101,7 @@ impl IntegratorOptions {
             atol,
             max_internal_step: None,
             max_steps_per_advance: 100_000,
+            method: Method::Bdf,
         }
     }
 }
@@ -168,6 +202,8 @@ struct FdScratch {
 struct Equations {
     system: Arc<dyn OdeSystem>,
     n: usize,
+    /// Number of event functions of the system.
+    nevents: usize,
     ctx: NalgebraContext,
     /// `atol / rtol` per state: the magnitude below which a state counts as small, so that the
     /// difference increment stays meaningful for states near zero.
@@ -241,8 +277,20 @@ struct RhsOp<'a>(&'a Equations);
 /// its own solver states.
 struct InitOp<'a>(&'a Equations);
 
+/// The event functions as diffsol's root operator.
+struct EventOp<'a>(&'a Equations);
+
+impl NonLinearOp for EventOp<'_> {
+    fn call_inplace(&self, x: &V, t: f64, y: &mut V) {
+        self.0
+            .system
+            .events(t, x.batch_as_slice(0), y.batch_as_mut_slice(0));
+    }
+}
+
+/// `Op` for an operator over the equations, with `$nout` (a field of `Equations`) outputs.
 macro_rules! delegate_op {
-    ($ty:ident) => {
+    ($ty:ident, $nout:ident) => {
         impl Op for $ty<'_> {
             type T = f64;
             type V = V;
@@ -255,7 +303,7 @@ macro_rules! delegate_op {
                 self.0.n
             }
             fn nout(&self) -> usize {
-                self.0.n
+                self.0.$nout
             }
             fn nparams(&self) -> usize {
                 0
@@ -263,8 +311,9 @@ macro_rules! delegate_op {
         }
     };
 }
-delegate_op!(RhsOp);
-delegate_op!(InitOp);
+delegate_op!(RhsOp, n);
+delegate_op!(InitOp, n);
+delegate_op!(EventOp, nevents);
 
 impl NonLinearOp for RhsOp<'_> {
     fn call_inplace(&self, x: &V, t: f64, y: &mut V) {
@@ -345,7 +394,7 @@ impl ConstantOp for InitOp<'_> {
 impl<'a> OdeEquationsRef<'a> for Equations {
     type Mass = &'a UnitCallable<M>;
     type Rhs = RhsOp<'a>;
-    type Root = &'a UnitCallable<M>;
+    type Root = EventOp<'a>;
     type Init = InitOp<'a>;
     type Out = &'a UnitCallable<M>;
     type Reset = &'a UnitCallable<M>;
@@ -358,8 +407,8 @@ impl OdeEquations for Equations {
     fn mass(&self) -> Option<&UnitCallable<M>> {
         None
     }
-    fn root(&self) -> Option<&UnitCallable<M>> {
-        None
+    fn root(&self) -> Option<EventOp<'_>> {
+        (self.nevents > 0).then_some(EventOp(self))
     }
     fn out(&self) -> Option<&UnitCallable<M>> {
         None
@@ -376,6 +425,31 @@ impl OdeEquations for Equations {
 
 type Problem = OdeSolverProblem<Equations>;
 type BdfSolver<'a> = Bdf<'a, Equations, NalgebraLU<f64>>;
+type SdirkSolver<'a> = Sdirk<'a, Equations, NalgebraLU<f64>>;
+
+/// The solver of one [`Method`]. One lives per integrator, so the variants' difference in size
+/// (about 700 bytes) is not worth a box and its indirection on every call.
+#[allow(clippy::large_enum_variant)]
+enum Solver<'a> {
+    Bdf(BdfSolver<'a>),
+    Esdirk(SdirkSolver<'a>),
+}
+
+impl Solver<'_> {
+    fn state(&self) -> StateRef<'_, V> {
+        match self {
+            Solver::Bdf(s) => s.state(),
+            Solver::Esdirk(s) => s.state(),
+        }
+    }
+
+    fn state_mut(&mut self) -> StateRefMut<'_, V> {
+        match self {
+            Solver::Bdf(s) => s.state_mut(),
+            Solver::Esdirk(s) => s.state_mut(),
+        }
+    }
+}
 
 self_cell!(
     /// The problem and the solver that borrows it, owned together.
@@ -383,7 +457,7 @@ self_cell!(
         owner: Problem,
 
         #[not_covariant]
-        dependent: BdfSolver,
+        dependent: Solver,
     }
 );
 
@@ -475,10 +549,11 @@ impl IntegratorSnapshot {
     }
 }
 
-/// A BDF integrator for one [`OdeSystem`], advanced one communication step at a time.
+/// An integrator for one [`OdeSystem`], advanced one communication step at a time.
 pub struct Integrator<S: OdeSystem> {
     system: Arc<S>,
     cell: SolverCell,
+    method: Method,
     n: usize,
     rtol: f64,
     atol: Vec<f64>,
@@ -491,6 +566,8 @@ pub struct Integrator<S: OdeSystem> {
     work_f0: Vec<f64>,
     work_y1: Vec<f64>,
     work_f1: Vec<f64>,
+    /// The state at the last event found, interpolated by the solver.
+    event_y: V,
 }
 
 impl<S: OdeSystem> Integrator<S> {
@@ -510,6 +587,7 @@ impl<S: OdeSystem> Integrator<S> {
             atol,
             max_internal_step,
             max_steps_per_advance,
+            method,
         } = opts;
 
         let mut f0 = vec![0.0; n];
@@ -540,6 +618,7 @@ impl<S: OdeSystem> Integrator<S> {
         let eqn = Equations {
             system: system.clone(),
             n,
+            nevents: system.event_count(),
             ctx,
             typical: atol.iter().map(|a| a / rtol).collect(),
             y0: y0.to_vec(),
@@ -575,10 +654,13 @@ impl<S: OdeSystem> Integrator<S> {
             ic_options: Default::default(),
             ode_options,
         };
-        let cell = SolverCell::try_new(problem, |problem| new_solver(problem, t0, h0, y0, &f0))?;
+        let cell = SolverCell::try_new(problem, |problem| {
+            new_solver(problem, method, t0, h0, y0, &f0)
+        })?;
         Ok(Self {
             system,
             cell,
+            method,
             n,
             rtol,
             atol,
@@ -588,6 +670,7 @@ impl<S: OdeSystem> Integrator<S> {
             work_f0: f0,
             work_y1,
             work_f1,
+            event_y: V::zeros(n, ctx),
         })
     }
 
@@ -606,12 +689,40 @@ impl<S: OdeSystem> Integrator<S> {
     }
 
     /// Integrates to exactly t_end with error control. Calls `on_step(t, y)` after every accepted
-    /// internal step (models use it to append delay-line history and to detect stalls).
+    /// internal step (models use it to append delay-line history and to detect stalls). Event
+    /// functions, if the system has any, are not stopped at.
     pub fn advance_to(
         &mut self,
         t_end: f64,
-        mut on_step: impl FnMut(f64, &[f64]),
+        on_step: impl FnMut(f64, &[f64]),
     ) -> Result<(), IntegratorError> {
+        self.advance(t_end, false, on_step).map(|_| ())
+    }
+
+    /// Like [`Self::advance_to`], but stops at the first sign change of an event function
+    /// ([`OdeSystem::events`]) before t_end and returns it. The solver itself has then stepped
+    /// past the event: the state at the event is [`Self::event_state`], and the caller continues
+    /// with [`Self::reset`] at the event's time (after switching whatever the event switches).
+    /// `on_step` sees the event point instead of the step that passed it.
+    pub fn advance_to_event(
+        &mut self,
+        t_end: f64,
+        on_step: impl FnMut(f64, &[f64]),
+    ) -> Result<Option<Event>, IntegratorError> {
+        self.advance(t_end, true, on_step)
+    }
+
+    /// The state at the event the last [`Self::advance_to_event`] returned.
+    pub fn event_state(&self) -> &[f64] {
+        self.event_y.batch_as_slice(0)
+    }
+
+    fn advance(
+        &mut self,
+        t_end: f64,
+        stop_at_events: bool,
+        mut on_step: impl FnMut(f64, &[f64]),
+    ) -> Result<Option<Event>, IntegratorError> {
         if !t_end.is_finite() {
             return Err(IntegratorError::InvalidArgument(format!(
                 "t_end = {t_end} is not finite"
@@ -622,13 +733,13 @@ impl<S: OdeSystem> Integrator<S> {
             return Err(IntegratorError::TimeBackwards { t, t_end });
         }
         if t_end == t {
-            return Ok(());
+            return Ok(None);
         }
         if self.restart_pending.load(Ordering::Relaxed) {
             self.rebuild()?;
             self.restart_pending.store(false, Ordering::Relaxed);
         }
-        let mut result = self.attempt(t_end, &mut on_step);
+        let mut result = self.attempt(t_end, stop_at_events, &mut on_step);
         for h in RETRY_STEPS {
             // A failed step (Newton or error test) where the state is near a kink of the
             // right-hand side (a saturation, a map edge): restart from the last accepted point
@@ -637,10 +748,10 @@ impl<S: OdeSystem> Integrator<S> {
                 break;
             }
             self.rebuild_with_step(h)?;
-            result = self.attempt(t_end, &mut on_step);
+            result = self.attempt(t_end, stop_at_events, &mut on_step);
         }
         match result {
-            Ok(()) => Ok(()),
+            Ok(event) => Ok(event),
             Err((failure, nonfinite)) => {
                 let err = match (failure, nonfinite) {
                     (Failure::Solver(e), Some((t, index))) => IntegratorError::NonFiniteRhs {
@@ -683,6 +794,19 @@ impl<S: OdeSystem> Integrator<S> {
             ),
             self.max_internal_step,
         );
+        let h = match self.method {
+            Method::Bdf => h,
+            // a one-step method restarts at full order: the step it had reached fits better than
+            // the heuristic's cautious guess, and its error test rejects it if not
+            Method::Esdirk34 => {
+                let current = self.cell.with_dependent(|_, s| s.state().h);
+                if current.is_finite() && current > h {
+                    clamp_step(current, self.max_internal_step)
+                } else {
+                    h
+                }
+            }
+        };
         let f0 = &self.work_f0;
         self.cell.with_dependent_mut(|_, solver| {
             let state = solver.state_mut();
@@ -733,14 +857,22 @@ impl<S: OdeSystem> Integrator<S> {
     fn attempt(
         &mut self,
         t_end: f64,
+        stop_at_events: bool,
         on_step: &mut impl FnMut(f64, &[f64]),
-    ) -> Result<(), (Failure, Option<(f64, usize)>)> {
-        let hmax = self.max_internal_step;
-        let max_steps = self.max_steps_per_advance;
+    ) -> Attempt {
+        let limits = Limits {
+            hmax: self.max_internal_step,
+            max_steps: self.max_steps_per_advance,
+            stop_at_events,
+        };
+        let event_y = &mut self.event_y;
         self.cell.with_dependent_mut(|problem, solver| {
             problem.eqn.take_nonfinite();
-            advance_solver(solver, t_end, hmax, max_steps, on_step)
-                .map_err(|e| (e, problem.eqn.take_nonfinite()))
+            match solver {
+                Solver::Bdf(s) => advance_solver(s, t_end, limits, event_y, on_step),
+                Solver::Esdirk(s) => advance_solver(s, t_end, limits, event_y, on_step),
+            }
+            .map_err(|e| (e, problem.eqn.take_nonfinite()))
         })
     }
 
@@ -755,7 +887,7 @@ impl<S: OdeSystem> Integrator<S> {
     /// Replaces the solver by a fresh one at its own `(t, h, y, dy)`, so that nothing of its
     /// hidden history survives. Allocates; runs only after a snapshot, restore or failure.
     fn rebuild(&mut self) -> Result<(), IntegratorError> {
-        let hmax = self.max_internal_step;
+        let (hmax, method) = (self.max_internal_step, self.method);
         let (rtol, atol) = (self.rtol, &self.atol);
         let (y1, f1) = (&mut self.work_y1, &mut self.work_f1);
         let system = &*self.system;
@@ -774,11 +906,23 @@ impl<S: OdeSystem> Integrator<S> {
             } else {
                 initial_step(system, t, y, dy, atol, rtol, y1, f1)
             };
-            let fresh = new_solver(problem, t, clamp_step(h, hmax), y, dy)?;
+            let fresh = new_solver(problem, method, t, clamp_step(h, hmax), y, dy)?;
             *solver = fresh;
             Ok(())
         })
     }
+}
+
+/// What one try at an advance gives: the event it stopped at, if any, or the failure with the
+/// first non-finite right-hand side seen on the way (time, state index).
+type Attempt = Result<Option<Event>, (Failure, Option<(f64, usize)>)>;
+
+/// How far one advance may go.
+#[derive(Clone, Copy)]
+struct Limits {
+    hmax: Option<f64>,
+    max_steps: usize,
+    stop_at_events: bool,
 }
 
 /// What went wrong in an advance: `Clean` leaves the solver usable as it is (a step budget ran
@@ -789,17 +933,22 @@ enum Failure {
 }
 
 /// The stepping loop of `advance_to`. Allocation-free in steady stepping.
-fn advance_solver(
-    solver: &mut BdfSolver<'_>,
+fn advance_solver<'a>(
+    solver: &mut impl OdeSolverMethod<'a, Equations>,
     t_end: f64,
-    hmax: Option<f64>,
-    max_steps: usize,
+    limits: Limits,
+    event_y: &mut V,
     on_step: &mut impl FnMut(f64, &[f64]),
-) -> Result<(), Failure> {
+) -> Result<Option<Event>, Failure> {
+    let Limits {
+        hmax,
+        max_steps,
+        stop_at_events,
+    } = limits;
     {
         // the minimum step diffsol allows is absolute; make it the resolution of t
         let t = solver.state().t;
-        solver.config_mut().minimum_timestep =
+        *solver.config_mut().as_base_mut().minimum_timestep =
             (8.0 * f64::EPSILON * t.abs().max(t_end.abs())).max(f64::EPSILON);
     }
     // the stop time diffsol holds, as far as this loop has set it
@@ -810,8 +959,15 @@ fn advance_solver(
             let s = solver.state();
             (s.t, s.h)
         };
-        if t >= t_end {
-            return Ok(());
+        if t > t_end {
+            // diffsol lands on a stop time exactly; past it, the state is not at t_end
+            return Err(Failure::Solver(IntegratorError::Solver {
+                t,
+                message: format!("the solver stepped past the stop time {t_end}"),
+            }));
+        }
+        if t == t_end {
+            return Ok(None);
         }
         let target = match hmax {
             Some(hm) if h > hm && t + hm < t_end => t + hm,
@@ -823,7 +979,7 @@ fn advance_solver(
                 // diffsol has moved t onto a target within roundoff of it
                 Err(DiffsolError::OdeSolverError(OdeSolverError::StopTimeAtCurrentTime)) => {
                     if target == t_end {
-                        return Ok(());
+                        return Ok(None);
                     }
                     return Err(Failure::Solver(IntegratorError::StepSizeUnderflow { t }));
                 }
@@ -848,8 +1004,28 @@ fn advance_solver(
             }
         };
         steps += 1;
-        if let OdeSolverStopReason::TstopReached = reason {
-            stop = None;
+        match reason {
+            OdeSolverStopReason::TstopReached => stop = None,
+            OdeSolverStopReason::RootFound(t_event, index) if stop_at_events => {
+                // the root finder may place an event at the stop time a rounding error beyond it
+                let t_event = t_event.min(t_end);
+                solver
+                    .interpolate_inplace(t_event, event_y)
+                    .map_err(|e| Failure::Solver(map_error(e, t)))?;
+                let y = event_y.batch_as_slice(0);
+                if let Some(index) = y.iter().position(|v| !v.is_finite()) {
+                    return Err(Failure::Solver(IntegratorError::NonFiniteState {
+                        t: t_event,
+                        index,
+                    }));
+                }
+                on_step(t_event, y);
+                return Ok(Some(Event { t: t_event, index }));
+            }
+            // a root ends diffsol's step before its stop-time bookkeeping (the Runge-Kutta
+            // methods would step past it next): set the stop time again
+            OdeSolverStopReason::RootFound(..) => stop = None,
+            _ => {}
         }
         let s = solver.state();
         let y = s.y.batch_as_slice(0);
@@ -863,17 +1039,19 @@ fn advance_solver(
     }
 }
 
-/// A solver at `(t, h, y, dy)`, first order, with a fresh Jacobian and its work space sized.
+/// A solver of `method` at `(t, h, y, dy)` (BDF at first order), with a fresh Jacobian and its
+/// work space sized.
 fn new_solver<'a>(
     problem: &'a Problem,
+    method: Method,
     t: f64,
     h: f64,
     y: &[f64],
     dy: &[f64],
-) -> Result<BdfSolver<'a>, IntegratorError> {
+) -> Result<Solver<'a>, IntegratorError> {
     let ctx = problem.eqn.ctx;
     let empty = || V::zeros(0, ctx);
-    let state = BdfState::new_from_common(StateCommon {
+    let common = StateCommon {
         y: V::from_vec(y.to_vec(), ctx),
         dy: V::from_vec(dy.to_vec(), ctx),
         g: empty(),
@@ -884,17 +1062,39 @@ fn new_solver<'a>(
         dsg: empty(),
         t,
         h,
-    });
+    };
     let built = catch_unwind(AssertUnwindSafe(|| {
         problem.eqn.warm_up_lu.store(true, Ordering::Relaxed);
-        let solver = Bdf::new(problem, state, NalgebraLU::default());
-        problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
-        solver.map(|mut solver| {
-            // set_state re-evaluates the Jacobian and refactorises, now with the model's
-            let state = solver.state_clone();
-            solver.set_state(state);
-            solver
-        })
+        // set_state re-evaluates the Jacobian and refactorises, now with the model's
+        match method {
+            Method::Bdf => Bdf::new(
+                problem,
+                BdfState::new_from_common(common),
+                NalgebraLU::default(),
+            )
+            .map(|mut s| {
+                problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
+                let state = s.state_clone();
+                s.set_state(state);
+                Solver::Bdf(s)
+            }),
+            Method::Esdirk34 => Sdirk::new(
+                problem,
+                RkState::new_from_common(common),
+                Tableau::esdirk34(),
+                NalgebraLU::default(),
+            )
+            .map(|mut s| {
+                // Sdirk::new leaves the factorisation to the first Jacobian update: make that
+                // one the warm-up's
+                let state = s.state_clone();
+                s.set_state(state);
+                problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
+                let state = s.state_clone();
+                s.set_state(state);
+                Solver::Esdirk(s)
+            }),
+        }
     }));
     problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
     match built {
@@ -1256,24 +1456,27 @@ mod tests {
 
     #[test]
     fn snapshot_restore_with_reset_in_between_is_bit_identical() {
-        let opts = stiff_opts(1e-6);
-        let mut integ = Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, opts).unwrap();
-        integ.advance_to(7.0, |_, _| {}).unwrap();
-        let snap = integ.snapshot();
-        let mut kicked = integ.state().to_vec();
-        kicked[3] += 0.5;
-        let run = |integ: &mut Integrator<StiffSix>| {
-            integ.reset(7.0, &kicked).unwrap();
-            integ.advance_to(9.0, |_, _| {}).unwrap();
-            integ
-                .state()
-                .iter()
-                .map(|v| v.to_bits())
-                .collect::<Vec<_>>()
-        };
-        let first = run(&mut integ);
-        integ.restore(&snap).unwrap();
-        assert_eq!(first, run(&mut integ));
+        for method in [Method::Bdf, Method::Esdirk34] {
+            let mut opts = stiff_opts(1e-6);
+            opts.method = method;
+            let mut integ = Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, opts).unwrap();
+            integ.advance_to(7.0, |_, _| {}).unwrap();
+            let snap = integ.snapshot();
+            let mut kicked = integ.state().to_vec();
+            kicked[3] += 0.5;
+            let run = |integ: &mut Integrator<StiffSix>| {
+                integ.reset(7.0, &kicked).unwrap();
+                integ.advance_to(9.0, |_, _| {}).unwrap();
+                integ
+                    .state()
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            let first = run(&mut integ);
+            integ.restore(&snap).unwrap();
+            assert_eq!(first, run(&mut integ), "{method:?}");
+        }
     }
 
     #[test]
@@ -1447,5 +1650,99 @@ mod tests {
 
     fn ok2() -> IntegratorOptions {
         IntegratorOptions::new(1e-6, vec![1e-9, 1e-9])
+    }
+
+    fn esdirk(mut o: IntegratorOptions) -> IntegratorOptions {
+        o.method = Method::Esdirk34;
+        o
+    }
+
+    #[test]
+    fn esdirk_matches_analytic_and_handles_stiffness() {
+        let w = 2.0 * std::f64::consts::PI;
+        let opts = esdirk(IntegratorOptions::new(1e-9, vec![1e-11, 1e-10]));
+        let mut integ = Integrator::new(Oscillator { w }, 0.0, &[1.0, 0.0], opts).unwrap();
+        for i in 1..=20 {
+            let t = 0.25 * i as f64;
+            integ.advance_to(t, |_, _| {}).unwrap();
+            let x = integ.state()[0];
+            assert!((x - (w * t).cos()).abs() < 1e-5, "t = {t}: x = {x}");
+        }
+        // the stiff system: the same answer as BDF within the tolerances of both
+        let (mut a, mut b) = (
+            Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, stiff_opts(1e-7)).unwrap(),
+            Integrator::new(
+                StiffSix::default(),
+                0.0,
+                &STIFF_Y0,
+                esdirk(stiff_opts(1e-7)),
+            )
+            .unwrap(),
+        );
+        a.advance_to(30.0, |_, _| {}).unwrap();
+        b.advance_to(30.0, |_, _| {}).unwrap();
+        let err = weighted_err(b.state(), a.state(), &stiff_opts(1e-5));
+        assert!(err < 1.0, "ESDIRK vs BDF: {err} tolerances apart");
+    }
+
+    /// A ball dropped from 1 m (g = 10), bouncing with restitution 1/2: the
+    /// event is the floor, x = 0.
+    struct Ball;
+    impl OdeSystem for Ball {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -10.0;
+        }
+        fn event_count(&self) -> usize {
+            1
+        }
+        fn events(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0];
+        }
+    }
+
+    #[test]
+    fn events_are_located_and_restarted_from() {
+        for method in [Method::Bdf, Method::Esdirk34] {
+            let mut opts = IntegratorOptions::new(1e-9, vec![1e-12, 1e-12]);
+            opts.method = method;
+            let mut integ = Integrator::new(Ball, 0.0, &[1.0, 0.0], opts).unwrap();
+            // first impact at sqrt(2 h / g), at speed sqrt(2 g h); each bounce lasts
+            // 2 v / g and halves v
+            let (mut t_hit, mut v) = ((0.2f64).sqrt(), (20.0f64).sqrt());
+            let mut last_on_step = 0.0;
+            for _ in 0..8 {
+                let ev = integ
+                    .advance_to_event(3.0, |t, _| last_on_step = t)
+                    .unwrap()
+                    .unwrap_or_else(|| panic!("{method:?}: no impact before t = 3 after {t_hit}"));
+                assert_eq!(ev.index, 0);
+                assert!(
+                    (ev.t - t_hit).abs() < 1e-7,
+                    "{method:?}: impact at {} vs {t_hit}",
+                    ev.t
+                );
+                assert_eq!(last_on_step, ev.t, "on_step ends at the event");
+                let y = integ.event_state().to_vec();
+                assert!(y[0].abs() < 1e-7 && (y[1] + v).abs() < 1e-6, "{y:?}");
+                v *= 0.5;
+                // just above the floor: an event function that starts at zero has no sign
+                integ.reset(ev.t, &[1e-12, v]).unwrap();
+                t_hit += 2.0 * v / 10.0;
+            }
+            // without stopping, the same system passes through the floor
+            let mut opts = IntegratorOptions::new(1e-9, vec![1e-12, 1e-12]);
+            opts.method = method;
+            let mut free = Integrator::new(Ball, 0.0, &[1.0, 0.0], opts).unwrap();
+            free.advance_to(1.0, |_, _| {}).unwrap();
+            assert!(
+                (free.state()[0] - (1.0 - 5.0)).abs() < 1e-6,
+                "{method:?}: {:?}",
+                free.state()
+            );
+        }
     }
 }

@@ -3,7 +3,7 @@
 //! The counting allocator (crate `alloc-count`) only counts on the thread that switched it on,
 //! so the test harness (output capture, other threads) does not disturb the numbers.
 
-use spool_fmi::integrator::{Integrator, IntegratorOptions, OdeSystem};
+use spool_fmi::integrator::{Integrator, IntegratorOptions, Method, OdeSystem};
 
 use alloc_count::count_allocations;
 
@@ -31,10 +31,15 @@ impl OdeSystem for StiffSix {
 }
 
 fn integrator(max_internal_step: Option<f64>) -> Integrator<StiffSix> {
+    integrator_with(max_internal_step, Method::Bdf)
+}
+
+fn integrator_with(max_internal_step: Option<f64>, method: Method) -> Integrator<StiffSix> {
     let rtol = 1e-6;
     let scale = [1.0, 1.0, 1.0, 1.0, 1.0e6, 1.0e-3];
     let mut opts = IntegratorOptions::new(rtol, scale.iter().map(|s| s * rtol).collect());
     opts.max_internal_step = max_internal_step;
+    opts.method = method;
     let y0 = [1.5, 0.0, 1.5, 1.5, 1.0e6, 1.0e-3];
     Integrator::new(StiffSix, 0.0, &y0, opts).expect("valid problem")
 }
@@ -55,14 +60,18 @@ fn per_call(integ: &mut Integrator<StiffSix>, from_ms: u32, to_ms: u32) -> (f64,
 
 #[test]
 fn advance_to_does_not_allocate_in_steady_stepping() {
-    for hmax in [None, Some(0.4e-3)] {
-        let mut integ = integrator(hmax);
+    for (hmax, method) in [
+        (None, Method::Bdf),
+        (Some(0.4e-3), Method::Bdf),
+        (None, Method::Esdirk34),
+    ] {
+        let mut integ = integrator_with(hmax, method);
         // warm-up: the first steps size the solver's work vectors
         let (warm, _) = per_call(&mut integ, 0, 100);
         // steady stepping through the slow phase, the relaxation jump and beyond
         let (steady, steps) = per_call(&mut integ, 100, 60_000);
         eprintln!(
-            "max_internal_step {hmax:?}: warm-up {warm:.2} allocations per 1 ms advance_to, \
+            "{method:?}, max_internal_step {hmax:?}: warm-up {warm:.2} allocations per 1 ms advance_to, \
              then {steady} per call over 59 900 calls ({steps} internal steps)"
         );
         assert_eq!(steady, 0.0, "advance_to allocated in steady stepping");

@@ -9,7 +9,10 @@
 //!   side jumps at those instants, so every step stops the integrator at
 //!   [`DrivelinePlant::next_event_after`] and restarts it there: the events
 //!   are exact whatever the communication step.
-//! * State: the integrator snapshot plus the [`ShiftState`], bit for bit.
+//! * Valve events: every step also stops and restarts the integrator where a
+//!   pump chamber's valve opens or closes ([`crate::plant::advance`]).
+//! * State: the integrator snapshot plus the [`ShiftState`] and the pump
+//!   chambers, bit for bit.
 //! * Steady stepping allocates nothing (see `benches/step_alloc.rs`).
 
 use std::path::Path;
@@ -24,10 +27,11 @@ use spool_fmi::units::{
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
+use crate::components::pump_cylinder::Chamber;
 use crate::components::shift_logic::{GEARS, ShiftState};
 use crate::plant::{
-    CYLINDERS, DIM, DrivelineInputs, DrivelineOde, DrivelineOutputs, DrivelineParams,
-    DrivelinePlant, INCH, PSI,
+    CYLINDERS, Chambers, DIM, DrivelineInputs, DrivelineOde, DrivelineOutputs, DrivelineParams,
+    DrivelinePlant, INCH, PSI, advance,
 };
 
 const RPM: f64 = 1.0 / RPM_PER_RAD_S;
@@ -171,8 +175,11 @@ static INFO: ModelInfo = ModelInfo {
 from Table 4-1, impeller torque (omega/K)<sup>2</sup>, turbine inertia; locked: torque ratio 1 and the first-order slip of eq. 40), an \
 eight-speed transmission with a torsional spring and damper (eqs. 41-43, Table 4-2), the output shaft, a rigid reduction gear box and a \
 crank-driven quintuplex plunger pump (five cylinders 72 degrees apart, eqs. 44-48) whose chambers are compressible (bulk_modulus) and open \
-through smoothed inlet and outlet check valves to the constant suction and discharge pressures (the inputs). The pump pulsation and the \
-torque ripple of Figure 4-12 are resolved, not averaged. Stiff: BDF integrator with error control.</p>\n\
+through inlet and outlet check valves to the constant suction and discharge pressures (the inputs). A sealed chamber's pressure is the \
+chamber equation dp = -E dV/V solved from where it sealed; an open one follows its valve's pressure drop at the displaced flow (the \
+quasi-static limit: the valve transients last microseconds). The valves open at their cracking pressures and shut where the plunger \
+reverses; the integrator (ESDIRK34, implicit, with error control) stops at each such event, 20 per crank revolution. The pump pulsation \
+and the torque ripple of Figure 4-12 are resolved, not averaged.</p>\n\
 <h2>Shift logic</h2>\n<p>The value of <code>gear_command</code> at initialization is the start gear. A change of <code>gear_command</code> \
 (seen at the start of a communication step) opens the lock-up clutch at once, engages the new ratio engage_delay (0.5 s) later and closes \
 the clutch relock_delay (1 s) after the command (section 4.3 timings). The FMU stops its integrator at these instants and restarts it \
@@ -265,17 +272,19 @@ impl FracDriveline {
     fn integrator_for(
         plant: DrivelinePlant,
         inputs: DrivelineInputs,
+        chambers: Chambers,
         t: f64,
         y: &[f64],
     ) -> Result<Integrator<DrivelineOde>, String> {
         let opts = fmu_integrator_options(&plant);
-        Integrator::new(DrivelineOde::new(plant, inputs), t, y, opts).map_err(|e| e.to_string())
+        Integrator::new(DrivelineOde::new(plant, inputs, chambers), t, y, opts)
+            .map_err(|e| e.to_string())
     }
 
     fn write_current_outputs(&self, values: &mut Values) {
         if let Some(int) = &self.integrator {
             let sys = int.system();
-            let out = sys.plant().outputs(int.time(), int.state(), &sys.inputs());
+            let out = sys.outputs(int.time(), int.state());
             write_outputs(&out, values);
         }
     }
@@ -323,6 +332,29 @@ fn save_shift(s: &ShiftState, out: &mut Vec<f64>) {
         f64::from(s.to_gear),
         f64::from(u8::from(s.start_locked)),
     ]);
+}
+
+/// Encoding of the chambers in the saved data: three numbers each.
+const CHAMBERS_LEN: usize = 3 * CYLINDERS;
+
+fn save_chambers(c: &Chambers, out: &mut Vec<f64>) {
+    for c in c {
+        out.extend_from_slice(&c.to_f64s());
+    }
+}
+
+fn restore_chambers(d: &[f64]) -> Result<Chambers, String> {
+    let bad = |what: &str| format!("the saved FracDriveline state is corrupt: {what}");
+    if d.len() < CHAMBERS_LEN {
+        return Err(bad("pump chambers incomplete"));
+    }
+    let mut chambers = [Chamber::default(); CYLINDERS];
+    for (i, c) in chambers.iter_mut().enumerate() {
+        let v = [d[3 * i], d[3 * i + 1], d[3 * i + 2]];
+        *c = Chamber::from_f64s(v)
+            .ok_or_else(|| bad(&format!("pump chamber {} is {v:?}", i + 1)))?;
+    }
+    Ok(chambers)
 }
 
 fn restore_shift(d: &[f64]) -> Result<ShiftState, String> {
@@ -385,8 +417,8 @@ impl Model for FracDriveline {
         );
         let inputs = inputs_from(values, shift);
         let locked = shift.locked_at(plant.shift_logic(), time);
-        let y0 = plant.initial_state(&inputs).map_err(|e| e.to_string())?;
-        self.integrator = Some(Self::integrator_for(plant, inputs, time, &y0)?);
+        let (y0, chambers) = plant.initial_state(&inputs).map_err(|e| e.to_string())?;
+        self.integrator = Some(Self::integrator_for(plant, inputs, chambers, time, &y0)?);
         self.shift = shift;
         self.write_current_outputs(values);
         log.event(&format!(
@@ -427,22 +459,8 @@ impl Model for FracDriveline {
             // the clutch opens now: the right-hand side jumps
             restart(int)?;
         }
-        loop {
-            let t = int.time();
-            if t >= end {
-                break;
-            }
-            let ev = logic_event(int, t);
-            let stop = match ev {
-                Some(e) if e < end => e,
-                _ => end,
-            };
-            int.advance_to(stop, |_, _| {})
-                .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
-            if Some(stop) == ev {
-                restart(int)?;
-            }
-        }
+        advance(int, end, |_, _, _| {})
+            .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
         self.write_current_outputs(values);
         Ok(())
     }
@@ -462,6 +480,7 @@ impl Model for FracDriveline {
         match &self.integrator {
             Some(int) => {
                 out.push(1.0);
+                save_chambers(&int.system().chambers(), out);
                 int.snapshot().to_f64s(out);
             }
             None => out.push(0.0),
@@ -479,7 +498,9 @@ impl Model for FracDriveline {
             self.shift = shift;
             return Ok(());
         }
-        let snap = IntegratorSnapshot::from_f64s(&rest[1..]).map_err(|e| e.to_string())?;
+        let chambers = restore_chambers(&rest[1..])?;
+        let snap =
+            IntegratorSnapshot::from_f64s(&rest[1 + CHAMBERS_LEN..]).map_err(|e| e.to_string())?;
         if snap.state().len() != DIM {
             return Err(format!(
                 "the saved FracDriveline state has {} states, the model {DIM}",
@@ -490,11 +511,13 @@ impl Model for FracDriveline {
         match self.integrator.as_mut() {
             Some(int) => {
                 int.system().set_inputs(inputs);
+                int.system().set_chambers(chambers);
                 int.restore(&snap).map_err(|e| e.to_string())?;
             }
             None => {
                 let plant = build_plant(values)?;
-                let mut int = Self::integrator_for(plant, inputs, snap.time(), snap.state())?;
+                let mut int =
+                    Self::integrator_for(plant, inputs, chambers, snap.time(), snap.state())?;
                 int.restore(&snap).map_err(|e| e.to_string())?;
                 self.integrator = Some(int);
             }
@@ -502,11 +525,6 @@ impl Model for FracDriveline {
         self.shift = shift;
         Ok(())
     }
-}
-
-fn logic_event(int: &Integrator<DrivelineOde>, t: f64) -> Option<f64> {
-    let sys = int.system();
-    sys.plant().next_event_after(&sys.inputs(), t)
 }
 
 const _: () = assert!(CYLINDERS == 5);

@@ -6,7 +6,7 @@
 //! converter (eqs. 34-40, turbine inertia inside) -> transmission (eqs. 41-43,
 //! gear ratio from the shift logic) -> output shaft inertia -> rigid reduction
 //! gear box (6.353:1) -> pump crankshaft and its inertia -> five cylinders 72
-//! degrees apart (eqs. 44-48, compressible chambers, smoothed check valves)
+//! degrees apart (eqs. 44-48, compressible chambers, check valves)
 //! between a constant suction and a constant discharge pressure (inputs).
 //!
 //! State vector (`DrivelinePlant::state_names`):
@@ -19,7 +19,6 @@
 //! | 3 | `omega_output` transmission output shaft speed | rad/s | Newton, shaft + reflected pump inertia |
 //! | 4 | `crank_cos` cos of the pump crank angle theta | 1 | d/dt = -omega_p sin |
 //! | 5 | `crank_sin` sin of the pump crank angle theta | 1 | d/dt = omega_p cos |
-//! | 6..=10 | `p_chamber_1..5` chamber pressures | Pa gauge | chamber of section 4.1.4 |
 //!
 //! The crank angle is carried as (cos, sin) of a rotation, not as an angle:
 //! the states stay bounded (an angle grows without end and the relative
@@ -29,6 +28,13 @@
 //! (i = 0..4) sits at theta + 2 pi i / 5; cylinder 0 is at top dead centre
 //! when theta = 0.
 //!
+//! The chamber pressures are not states: each chamber is sealed, filling or
+//! discharging ([`Chambers`], see `components::pump_cylinder`), sealed its
+//! pressure is the chamber equation solved in closed form from where it
+//! sealed, open it follows the valve law. The modes switch at the zero
+//! crossings of [`DrivelinePlant::events`], where [`advance`] stops the
+//! integrator and restarts it.
+//!
 //! Pressures are gauge (Pa above the atmosphere on the back of the plungers).
 //! The lock-up clutch and the engaged gear are pure functions of time since
 //! the last gear command ([`ShiftState`]): the right-hand side is smooth in
@@ -36,7 +42,7 @@
 //! its integrator there ([`DrivelinePlant::next_event_after`]) and resets it.
 
 use crate::components::check_valve::CheckValve;
-use crate::components::pump_cylinder::{CylinderFlow, PumpCylinder};
+use crate::components::pump_cylinder::{Chamber, ChamberMode, CylinderFlow, PumpCylinder};
 use crate::components::shift_logic::{GEARS, ShiftLogic, ShiftState};
 use crate::components::torque_converter::{
     ConverterFlow, DEFAULT_CAPACITY_FACTOR, DEFAULT_SPEED_RATIO, DEFAULT_TORQUE_RATIO,
@@ -44,7 +50,7 @@ use crate::components::torque_converter::{
 };
 use crate::components::transmission::{Transmission, TransmissionFlow};
 use serde::{Deserialize, Serialize};
-use spool_fmi::integrator::{Integrator, IntegratorError, IntegratorOptions, OdeSystem};
+use spool_fmi::integrator::{Integrator, IntegratorError, IntegratorOptions, Method, OdeSystem};
 use std::f64::consts::{PI, TAU};
 use std::fmt;
 use std::sync::{Mutex, PoisonError};
@@ -52,7 +58,13 @@ use std::sync::{Mutex, PoisonError};
 /// Number of pump cylinders.
 pub const CYLINDERS: usize = 5;
 /// Number of states.
-pub const DIM: usize = 6 + CYLINDERS;
+pub const DIM: usize = 6;
+/// Number of event functions: two per chamber (see `PumpCylinder::events`).
+pub const EVENTS: usize = 2 * CYLINDERS;
+
+/// The five chambers' discrete states (valve mode, sealing pressure and
+/// volume): the plant's discrete state besides the shift logic.
+pub type Chambers = [Chamber; CYLINDERS];
 /// Pa per psi.
 pub const PSI: f64 = 6_894.757_293_168_361;
 /// m per inch.
@@ -65,7 +77,6 @@ pub const TWIST: usize = 2;
 pub const OMEGA_OUTPUT: usize = 3;
 pub const CRANK_COS: usize = 4;
 pub const CRANK_SIN: usize = 5;
-pub const P_CHAMBER: usize = 6;
 
 const NAMES: [&str; DIM] = [
     "omega_turbine",
@@ -74,11 +85,6 @@ const NAMES: [&str; DIM] = [
     "omega_output",
     "crank_cos",
     "crank_sin",
-    "p_chamber_1",
-    "p_chamber_2",
-    "p_chamber_3",
-    "p_chamber_4",
-    "p_chamber_5",
 ];
 
 /// Rate at which the crank (cos, sin) pair is pulled back onto the unit
@@ -166,18 +172,18 @@ pub struct DrivelineParams {
     pub inlet_cracking_pressure: f64,
     /// Discharge valve cracking pressure, Pa. Default 10 psi [E: same source].
     pub outlet_cracking_pressure: f64,
-    /// Pressure above cracking at which the suction valve is fully open (the
-    /// smoothing band of its opening), Pa. Default 50 psi [E: a quasi-static
-    /// valve opens over its spring travel; the band also sets how sharp, and
-    /// so how costly to integrate, the valve events are].
+    /// Pressure above cracking at which the suction valve is fully open, Pa;
+    /// its area rises linearly over the band. Default 50 psi [E: a
+    /// quasi-static valve opens over its spring travel].
     pub inlet_opening_band: f64,
     /// The same for the discharge valve, Pa. Default 50 psi [E].
     pub outlet_opening_band: f64,
     /// Valve flow area fully open, m^2. Default 3e-3 [E: a 4 in seat lifting
     /// 0.4 in].
     pub valve_area: f64,
-    /// Valve leakage area closed, m^2. Default 1e-8 [numerical: keeps a
-    /// trapped chamber defined; 3 mL/s at 12000 psi].
+    /// Valve leakage area below cracking, m^2: the flow law of a valve barely
+    /// open near a dead centre, where the displaced flow passes through it
+    /// at less than the cracking pressure. Default 1e-8 [numerical].
     pub valve_leakage_area: f64,
     /// Valve discharge coefficient. Default 0.7 (the Simscape orifice
     /// default) [E].
@@ -565,8 +571,10 @@ impl DrivelinePlant {
         inputs.shift.next_event_after(&self.logic, t)
     }
 
-    /// Tolerances for the BDF integrator: relative 1e-4 (of the states' own
-    /// size), absolute per state at about 1e-4 of each state's scale.
+    /// Options of the integrator: ESDIRK34, which restarts at the valve
+    /// events (20 per crank revolution) without losing its order or step
+    /// size; relative tolerance 1e-4 (of the states' own size), absolute per
+    /// state at about 1e-4 of each state's scale.
     pub fn integrator_options(&self) -> IntegratorOptions {
         let mut atol = vec![0.0; DIM];
         atol[OMEGA_TURBINE] = 1e-3;
@@ -575,30 +583,41 @@ impl DrivelinePlant {
         atol[OMEGA_OUTPUT] = 1e-3;
         atol[CRANK_COS] = 1e-5;
         atol[CRANK_SIN] = 1e-5;
-        for a in &mut atol[P_CHAMBER..] {
-            *a = 2e3;
-        }
         let mut o = IntegratorOptions::new(1e-4, atol);
         o.max_steps_per_advance = 1_000_000;
+        o.method = Method::Esdirk34;
         o
     }
 
-    /// Right-hand side dy/dt = f(t, y, inputs). Allocation-free; finite for
-    /// any finite state. `y` and `dy` must have [`DIM`] elements (shorter
-    /// slices leave `dy` untouched).
-    pub fn rhs(&self, t: f64, y: &[f64], inputs: &DrivelineInputs, dy: &mut [f64]) {
+    /// Right-hand side dy/dt = f(t, y, inputs, chamber modes).
+    /// Allocation-free; finite for any finite state. `y` and `dy` must have
+    /// [`DIM`] elements (shorter slices leave `dy` untouched).
+    pub fn rhs(
+        &self,
+        t: f64,
+        y: &[f64],
+        inputs: &DrivelineInputs,
+        chambers: &Chambers,
+        dy: &mut [f64],
+    ) {
         if y.len() < DIM || dy.len() < DIM {
             return;
         }
-        self.evaluate(t, y, inputs, Some(dy));
+        self.evaluate(t, y, inputs, chambers, Some(dy));
     }
 
     /// Outputs at a state.
-    pub fn outputs(&self, t: f64, y: &[f64], inputs: &DrivelineInputs) -> DrivelineOutputs {
+    pub fn outputs(
+        &self,
+        t: f64,
+        y: &[f64],
+        inputs: &DrivelineInputs,
+        chambers: &Chambers,
+    ) -> DrivelineOutputs {
         if y.len() < DIM {
             return DrivelineOutputs::default();
         }
-        let mut out = self.evaluate(t, y, inputs, None);
+        let mut out = self.evaluate(t, y, inputs, chambers, None);
         out.crank_angle = y[CRANK_SIN].atan2(y[CRANK_COS]).rem_euclid(TAU);
         if !out.crank_angle.is_finite() {
             out.crank_angle = 0.0;
@@ -606,32 +625,111 @@ impl DrivelinePlant {
         out
     }
 
+    /// The event functions, [`EVENTS`] of them: two per chamber
+    /// (`PumpCylinder::events`), chamber i at 2 i and 2 i + 1.
+    pub fn events(&self, y: &[f64], inputs: &DrivelineInputs, chambers: &Chambers, g: &mut [f64]) {
+        if y.len() < DIM || g.len() < EVENTS {
+            return;
+        }
+        let (p_s, p_d) = self.manifolds(inputs);
+        let flows = self.cylinders(y, inputs, chambers);
+        for (i, f) in flows.iter().enumerate() {
+            let e = self.cylinder.events(chambers[i].mode, f, p_s, p_d);
+            g[2 * i] = e[0];
+            g[2 * i + 1] = e[1];
+        }
+    }
+
+    /// Event `index` has happened at state `y`: switch its chamber.
+    pub fn switch(
+        &self,
+        index: usize,
+        y: &[f64],
+        inputs: &DrivelineInputs,
+        chambers: &mut Chambers,
+    ) {
+        let i = index / 2;
+        if i >= CYLINDERS || y.len() < DIM {
+            return;
+        }
+        let (p_s, p_d) = self.manifolds(inputs);
+        let f = self.cylinders(y, inputs, chambers)[i];
+        chambers[i] = self.cylinder.switch(&chambers[i], index % 2, &f, p_s, p_d);
+    }
+
+    /// Make the chambers consistent with the state (at a start, or after the
+    /// manifold pressures changed between steps): see
+    /// `PumpCylinder::settle`. Returns whether anything changed.
+    pub fn settle(&self, y: &[f64], inputs: &DrivelineInputs, chambers: &mut Chambers) -> bool {
+        if y.len() < DIM {
+            return false;
+        }
+        let (p_s, p_d) = self.manifolds(inputs);
+        let (cos_t, sin_t, _) = crank(y);
+        let w_p = self.pump_speed(y);
+        let mut changed = false;
+        for (i, c) in chambers.iter_mut().enumerate() {
+            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
+            let next = self.cylinder.settle(ci, si, w_p, c, p_s, p_d);
+            changed |= next != *c;
+            *c = next;
+        }
+        changed
+    }
+
+    fn manifolds(&self, inputs: &DrivelineInputs) -> (f64, f64) {
+        (
+            finite_or_zero(inputs.suction_pressure).clamp(-P_CEIL, P_CEIL),
+            finite_or_zero(inputs.discharge_pressure).clamp(-P_CEIL, P_CEIL),
+        )
+    }
+
+    fn pump_speed(&self, y: &[f64]) -> f64 {
+        y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL) / self.params.reduction_ratio
+    }
+
+    /// (cos, sin) of cylinder i's crank angle theta + 2 pi i / 5.
+    fn cylinder_angle(&self, i: usize, cos_t: f64, sin_t: f64) -> (f64, f64) {
+        let (co, so) = self.offsets[i];
+        (cos_t * co - sin_t * so, sin_t * co + cos_t * so)
+    }
+
+    /// The five cylinders at a state.
+    fn cylinders(
+        &self,
+        y: &[f64],
+        inputs: &DrivelineInputs,
+        chambers: &Chambers,
+    ) -> [CylinderFlow; CYLINDERS] {
+        let (p_s, p_d) = self.manifolds(inputs);
+        let (cos_t, sin_t, _) = crank(y);
+        let w_p = self.pump_speed(y);
+        let mut flows = [CylinderFlow::default(); CYLINDERS];
+        for (i, f) in flows.iter_mut().enumerate() {
+            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
+            *f = self.cylinder.evaluate(ci, si, w_p, &chambers[i], p_s, p_d);
+        }
+        flows
+    }
+
     fn evaluate(
         &self,
         t: f64,
         y: &[f64],
         inputs: &DrivelineInputs,
+        chambers: &Chambers,
         dy: Option<&mut [f64]>,
     ) -> DrivelineOutputs {
         let gear = inputs.shift.gear_at(&self.logic, t);
         let locked = inputs.shift.locked_at(&self.logic, t);
         let ratio = self.gear_ratio(gear);
         let w_i = finite_or_zero(inputs.engine_speed).clamp(-W_CEIL, W_CEIL);
-        let p_s = finite_or_zero(inputs.suction_pressure).clamp(-P_CEIL, P_CEIL);
-        let p_d = finite_or_zero(inputs.discharge_pressure).clamp(-P_CEIL, P_CEIL);
+        let (p_s, p_d) = self.manifolds(inputs);
 
         let w_t = y[OMEGA_TURBINE].clamp(-W_CEIL, W_CEIL);
         let r_t = y[TORQUE_RATIO];
         let phi = y[TWIST].clamp(-TWIST_CEIL, TWIST_CEIL);
         let w_o = y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL);
-        let (c_raw, s_raw) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
-        let r2 = c_raw * c_raw + s_raw * s_raw;
-        let (cos_t, sin_t) = if r2 > 1e-12 {
-            let r = r2.sqrt();
-            (c_raw / r, s_raw / r)
-        } else {
-            (1.0, 0.0)
-        };
 
         // transmission (eqs. 41-43) and converter (eqs. 34-40)
         let tr: TransmissionFlow = self.transmission.evaluate(w_t, w_o, ratio, phi);
@@ -641,7 +739,7 @@ impl DrivelinePlant {
 
         // pump (eqs. 44-48)
         let n_red = self.params.reduction_ratio;
-        let w_p = w_o / n_red;
+        let w_p = self.pump_speed(y);
         let mut out = DrivelineOutputs {
             impeller_torque: conv.impeller_torque,
             impeller_speed: w_i,
@@ -659,16 +757,11 @@ impl DrivelinePlant {
             pump_speed: w_p,
             ..DrivelineOutputs::default()
         };
-        let mut flows = [CylinderFlow::default(); CYLINDERS];
+        let flows = self.cylinders(y, inputs, chambers);
         let mut crank_torque = 0.0;
-        for (i, f) in flows.iter_mut().enumerate() {
-            let (co, so) = self.offsets[i];
-            let ci = cos_t * co - sin_t * so;
-            let si = sin_t * co + cos_t * so;
-            let p = y[P_CHAMBER + i].clamp(-P_CEIL, P_CEIL);
-            *f = self.cylinder.evaluate(ci, si, w_p, p, p_s, p_d);
+        for (i, f) in flows.iter().enumerate() {
             crank_torque -= f.torque;
-            out.chamber_pressure[i] = p;
+            out.chamber_pressure[i] = f.pressure;
             out.chamber_volume[i] = f.volume;
             out.inlet_opening[i] = f.inlet.opening;
             out.outlet_opening[i] = f.outlet.opening;
@@ -687,12 +780,11 @@ impl DrivelinePlant {
             dy[TWIST] = tr.twist_rate;
             dy[OMEGA_OUTPUT] =
                 (tr.output_torque - out.pump_torque_at_input) / self.reflected_inertia;
-            let radial = CRANK_RADIUS_GAIN * (1.0 - r2);
+            // the pair turns at the pump speed and is pulled back onto the unit circle
+            let (c_raw, s_raw) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
+            let radial = CRANK_RADIUS_GAIN * (1.0 - (c_raw * c_raw + s_raw * s_raw));
             dy[CRANK_COS] = -w_p * s_raw + radial * c_raw;
             dy[CRANK_SIN] = w_p * c_raw + radial * s_raw;
-            for (i, f) in flows.iter().enumerate() {
-                dy[P_CHAMBER + i] = f.pressure_rate;
-            }
         }
         out
     }
@@ -702,7 +794,10 @@ impl DrivelinePlant {
     /// (p_d - p_s) V_rev / (2 pi) (none with the engine at rest), the transmission twist that carries it,
     /// crank angle 0, each chamber at the discharge pressure on its discharge
     /// stroke and at the suction pressure on its suction stroke.
-    pub fn initial_guess(&self, inputs: &DrivelineInputs) -> Result<Vec<f64>, SteadyStateError> {
+    pub fn initial_guess(
+        &self,
+        inputs: &DrivelineInputs,
+    ) -> Result<(Vec<f64>, Chambers), SteadyStateError> {
         let shift = inputs.shift.settled();
         let gear = shift.gear_at(&self.logic, 0.0);
         let locked = shift.locked_at(&self.logic, 0.0);
@@ -742,16 +837,17 @@ impl DrivelinePlant {
         y[OMEGA_OUTPUT] = w_t / ratio;
         y[CRANK_COS] = 1.0;
         y[CRANK_SIN] = 0.0;
-        let c = &self.cylinder;
-        for i in 0..CYLINDERS {
+        let mut chambers = [Chamber::default(); CYLINDERS];
+        for (i, c) in chambers.iter_mut().enumerate() {
             let (_, so) = self.offsets[i];
-            y[P_CHAMBER + i] = if so < 0.0 {
-                p_d + c.outlet.cracking_pressure() + 0.5 * c.outlet.opening_band()
+            c.mode = if so < 0.0 {
+                ChamberMode::Discharging
             } else {
-                p_s - c.inlet.cracking_pressure() - 0.5 * c.inlet.opening_band()
+                ChamberMode::Filling
             };
         }
-        Ok(y)
+        self.settle(&y, inputs, &mut chambers);
+        Ok((y, chambers))
     }
 
     /// The steady (periodic) start at the inputs' engine speed, gear (the one
@@ -766,7 +862,10 @@ impl DrivelinePlant {
     /// until speeds, twist and torque ratio repeat from one period to the next
     /// within 1e-5 of their scale (up to 20 periods). The state returned is
     /// the one at the end, with the crank wherever the run left it.
-    pub fn initial_state(&self, inputs: &DrivelineInputs) -> Result<Vec<f64>, SteadyStateError> {
+    pub fn initial_state(
+        &self,
+        inputs: &DrivelineInputs,
+    ) -> Result<(Vec<f64>, Chambers), SteadyStateError> {
         let check = |name: &'static str, v: f64, ok: bool, range: &'static str| {
             if v.is_finite() && ok {
                 Ok(())
@@ -798,19 +897,19 @@ impl DrivelinePlant {
             (p_s..=3e8).contains(&p_d),
             "suction_pressure to 3e8 Pa gauge",
         )?;
-        let y0 = self.initial_guess(inputs)?;
+        let (y0, chambers) = self.initial_guess(inputs)?;
         let settled = DrivelineInputs {
             shift: inputs.shift.settled(),
             ..*inputs
         };
-        let ode = DrivelineOde::new(self.clone(), settled);
+        let ode = DrivelineOde::new(self.clone(), settled, chambers);
         let opts = self.integrator_options();
         let fail = |e: IntegratorError| SteadyStateError::Integration(e.to_string());
         let mut integ = Integrator::new(ode, 0.0, &y0, opts).map_err(fail)?;
         let w_p = (y0[OMEGA_OUTPUT] / self.params.reduction_ratio).abs();
         let rev = if w_p > 1e-3 { TAU / w_p } else { f64::INFINITY };
         let t_settle = (4.0 * rev).clamp(1.5, 30.0);
-        integ.advance_to(t_settle, |_, _| {}).map_err(fail)?;
+        advance(&mut integ, t_settle, |_, _, _| {}).map_err(fail)?;
         let period = (rev / CYLINDERS as f64).min(1.0);
         let scale = [
             w_i.abs().max(1.0),
@@ -823,7 +922,7 @@ impl DrivelinePlant {
         let mut t = t_settle;
         for _ in 0..20 {
             t += period;
-            integ.advance_to(t, |_, _| {}).map_err(fail)?;
+            advance(&mut integ, t, |_, _, _| {}).map_err(fail)?;
             let now: Vec<f64> = watched.iter().map(|&i| integ.state()[i]).collect();
             let change = now
                 .iter()
@@ -843,7 +942,22 @@ impl DrivelinePlant {
             y[CRANK_COS] /= r;
             y[CRANK_SIN] /= r;
         }
-        Ok(y)
+        let mut chambers = integ.system().chambers();
+        self.settle(&y, &settled, &mut chambers);
+        Ok((y, chambers))
+    }
+}
+
+/// (cos, sin) of the crank angle from the state's pair, normalised, and the
+/// pair's squared radius.
+fn crank(y: &[f64]) -> (f64, f64, f64) {
+    let (c, s) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
+    let r2 = c * c + s * s;
+    if r2 > 1e-12 {
+        let r = r2.sqrt();
+        (c / r, s / r, r2)
+    } else {
+        (1.0, 0.0, r2)
     }
 }
 
@@ -851,18 +965,26 @@ fn finite_or_zero(v: f64) -> f64 {
     if v.is_finite() { v } else { 0.0 }
 }
 
-/// The plant as an [`OdeSystem`] for [`Integrator`], with its inputs behind a
-/// Mutex (set between communication steps).
+/// What the right-hand side reads besides the state: the inputs (set between
+/// communication steps) and the chambers (switched at valve events).
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    inputs: DrivelineInputs,
+    chambers: Chambers,
+}
+
+/// The plant as an [`OdeSystem`] for [`Integrator`], with its inputs and
+/// chambers behind a Mutex.
 pub struct DrivelineOde {
     plant: DrivelinePlant,
-    inputs: Mutex<DrivelineInputs>,
+    held: Mutex<Held>,
 }
 
 impl DrivelineOde {
-    pub fn new(plant: DrivelinePlant, inputs: DrivelineInputs) -> Self {
+    pub fn new(plant: DrivelinePlant, inputs: DrivelineInputs, chambers: Chambers) -> Self {
         DrivelineOde {
             plant,
-            inputs: Mutex::new(inputs),
+            held: Mutex::new(Held { inputs, chambers }),
         }
     }
 
@@ -870,12 +992,36 @@ impl DrivelineOde {
         &self.plant
     }
 
+    fn held(&self) -> Held {
+        *self.held.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
     pub fn inputs(&self) -> DrivelineInputs {
-        *self.inputs.lock().unwrap_or_else(PoisonError::into_inner)
+        self.held().inputs
     }
 
     pub fn set_inputs(&self, inputs: DrivelineInputs) {
-        *self.inputs.lock().unwrap_or_else(PoisonError::into_inner) = inputs;
+        self.held
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .inputs = inputs;
+    }
+
+    pub fn chambers(&self) -> Chambers {
+        self.held().chambers
+    }
+
+    pub fn set_chambers(&self, chambers: Chambers) {
+        self.held
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .chambers = chambers;
+    }
+
+    /// Outputs at the integrator's state.
+    pub fn outputs(&self, t: f64, y: &[f64]) -> DrivelineOutputs {
+        let h = self.held();
+        self.plant.outputs(t, y, &h.inputs, &h.chambers)
     }
 }
 
@@ -885,8 +1031,87 @@ impl OdeSystem for DrivelineOde {
     }
 
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let inputs = self.inputs();
-        self.plant.rhs(t, y, &inputs, dy);
+        let h = self.held();
+        self.plant.rhs(t, y, &h.inputs, &h.chambers, dy);
+    }
+
+    fn event_count(&self) -> usize {
+        EVENTS
+    }
+
+    fn events(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+        let h = self.held();
+        self.plant.events(y, &h.inputs, &h.chambers, g);
+    }
+}
+
+/// Events at (nearly) the same time in a row after which [`advance`] gives
+/// up: a chamber switching back and forth without the crank moving.
+const MAX_STUCK_EVENTS: usize = 100;
+
+/// Advances `integ` to `t_end`, stopping and restarting it at every shift
+/// event (the right-hand side jumps there) and at every valve event (a
+/// chamber switches, `DrivelinePlant::switch`). First makes the chambers
+/// consistent with the state and the inputs, which a host may have changed
+/// since the last call (`DrivelinePlant::settle`). Calls `on_step(t, y,
+/// chambers)` at every accepted step and at every event.
+pub fn advance(
+    integ: &mut Integrator<DrivelineOde>,
+    t_end: f64,
+    mut on_step: impl FnMut(f64, &[f64], &Chambers),
+) -> Result<(), IntegratorError> {
+    let mut y = [0.0; DIM];
+    let (mut last_event, mut stuck) = (f64::NEG_INFINITY, 0usize);
+    loop {
+        let t = integ.time();
+        if t >= t_end {
+            return Ok(());
+        }
+        let (inputs, mut chambers) = {
+            let sys = integ.system();
+            (sys.inputs(), sys.chambers())
+        };
+        y.copy_from_slice(integ.state());
+        if integ.system().plant().settle(&y, &inputs, &mut chambers) {
+            integ.system().set_chambers(chambers);
+            integ.reset(t, &y)?;
+        }
+        let shift = integ.system().plant().next_event_after(&inputs, t);
+        let stop = match shift {
+            Some(e) if e < t_end => e,
+            _ => t_end,
+        };
+        match integ.advance_to_event(stop, |t, y| on_step(t, y, &chambers))? {
+            Some(ev) => {
+                if ev.t - last_event <= 1e-12 * ev.t.abs().max(1.0) {
+                    stuck += 1;
+                    if stuck > MAX_STUCK_EVENTS {
+                        return Err(IntegratorError::Solver {
+                            t: ev.t,
+                            message: format!(
+                                "pump chamber {} switches valve back and forth without the crank moving",
+                                ev.index / 2 + 1
+                            ),
+                        });
+                    }
+                } else {
+                    stuck = 0;
+                }
+                last_event = ev.t;
+                y.copy_from_slice(integ.event_state());
+                integ
+                    .system()
+                    .plant()
+                    .switch(ev.index, &y, &inputs, &mut chambers);
+                integ.system().set_chambers(chambers);
+                integ.reset(ev.t, &y)?;
+            }
+            None if Some(stop) == shift => {
+                y.copy_from_slice(integ.state());
+                integ.reset(stop, &y)?;
+            }
+            None => {}
+        }
     }
 }
 
@@ -903,9 +1128,9 @@ mod tests {
             [0.0; DIM],
             [1e300; DIM],
             [-1e300; DIM],
-            [1.0, 0.0, -5.0, 3.0, 0.0, 0.0, 1e12, -1e12, 0.0, 1.0, 2.0],
+            [1.0, 0.0, -5.0, 3.0, 0.0, 0.0],
         ] {
-            p.rhs(0.0, &y, &inp, &mut dy);
+            p.rhs(0.0, &y, &inp, &[Chamber::default(); CYLINDERS], &mut dy);
             assert!(dy.iter().all(|v| v.is_finite()), "{y:?} -> {dy:?}");
         }
     }

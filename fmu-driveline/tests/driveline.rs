@@ -6,6 +6,7 @@
 mod common;
 use common::*;
 use fmu_driveline::plant::*;
+use spool_fmi::integrator::Integrator;
 use std::f64::consts::TAU;
 
 const ENGINE: f64 = 1800.0 * RPM;
@@ -49,20 +50,29 @@ impl Means {
 /// whole number of cylinder periods (about 1 s each), 1 s apart.
 fn steady_run(p: &DrivelinePlant, gear: i64, psi: f64) -> (Vec<f64>, Means, Means) {
     let inp = p.inputs(ENGINE, gear, SUCTION, psi * PSI);
-    let y0 = p.initial_state(&inp).unwrap_or_else(|e| panic!("{e}"));
+    let (y0, chambers) = p.initial_state(&inp).unwrap_or_else(|e| panic!("{e}"));
     let w_p = ENGINE / (p.gear_ratio(gear as u8) * p.params().reduction_ratio);
     let pulse = TAU / (CYLINDERS as f64 * w_p);
     let window = (1.0 / pulse).ceil() * pulse;
-    let mut integ = integrator(p, inp, 0.0, &y0, p.integrator_options());
+    let mut integ = integrator(p, inp, chambers, 0.0, &y0, p.integrator_options());
     let (mut a, mut b) = (Means::new(), Means::new());
-    integ
-        .advance_to(window, |t, y| a.add(t, &p.outputs(t, y, &inp)))
-        .unwrap();
-    integ.advance_to(window + 1.0, |_, _| {}).unwrap();
-    integ
-        .advance_to(2.0 * window + 1.0, |t, y| b.add(t, &p.outputs(t, y, &inp)))
-        .unwrap();
+    sample(&mut integ, window, &mut a);
+    run_to(&mut integ, window + 1.0, |_, _| {});
+    sample(&mut integ, 2.0 * window + 1.0, &mut b);
     (y0, a, b)
+}
+
+/// Means of the outputs from the integrator's time to `t_end`, sampled every
+/// 0.1 ms (the solver's own steps are far apart between valve events).
+fn sample(integ: &mut Integrator<DrivelineOde>, t_end: f64, m: &mut Means) {
+    let t0 = integ.time();
+    let n = ((t_end - t0) / 1e-4).round() as usize;
+    m.add(t0, &integ.system().outputs(t0, integ.state()));
+    for k in 1..=n {
+        let t = t0 + (t_end - t0) * k as f64 / n as f64;
+        run_to(integ, t, |_, _| {});
+        m.add(t, &integ.system().outputs(t, integ.state()));
+    }
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -159,12 +169,10 @@ fn at_12000_psi_only_the_low_gears_carry_the_pump() {
 fn upshift(psi: f64, from: i64, to: i64) {
     let p = plant();
     let mut inp = p.inputs(ENGINE, from, SUCTION, psi * PSI);
-    let y0 = p.initial_state(&inp).unwrap();
-    let mut integ = integrator(&p, inp, 0.0, &y0, p.integrator_options());
+    let (y0, chambers) = p.initial_state(&inp).unwrap();
+    let mut integ = integrator(&p, inp, chambers, 0.0, &y0, p.integrator_options());
     let mut before = Means::new();
-    integ
-        .advance_to(1.0, |t, y| before.add(t, &p.outputs(t, y, &inp)))
-        .unwrap();
+    sample(&mut integ, 1.0, &mut before);
     // the gear command at t = 1 s
     let t_cmd = 1.0;
     assert!(inp.shift.command(p.shift_logic(), t_cmd, to));
@@ -175,8 +183,8 @@ fn upshift(psi: f64, from: i64, to: i64) {
     // 1 ms communication steps, stopping at the shift events
     for k in 1..=5000 {
         let t = t_cmd + k as f64 * 1e-3;
-        advance(&mut integ, t, &mut |_, _| {});
-        trace.push((t, p.outputs(t, integ.state(), &inp)));
+        run_to(&mut integ, t, |_, _| {});
+        trace.push((t, integ.system().outputs(t, integ.state())));
     }
     let at = |t: f64| trace.iter().find(|r| r.0 >= t - 1e-9).unwrap().1;
     let window = |a: f64, b: f64| {
@@ -264,20 +272,18 @@ fn unlocked_start_is_steady_and_converter_stall_is_an_error() {
     };
     let p = DrivelinePlant::new(prm).unwrap();
     let inp = p.inputs(ENGINE, 1, SUCTION, 3000.0 * PSI);
-    let y0 = p.initial_state(&inp).unwrap();
-    let o = p.outputs(0.0, &y0, &inp);
+    let (y0, chambers) = p.initial_state(&inp).unwrap();
+    let o = p.outputs(0.0, &y0, &inp, &chambers);
     assert!(!o.lockup_engaged);
     assert!(
         o.speed_ratio > 0.5 && o.speed_ratio < 0.99,
         "{}",
         o.speed_ratio
     );
-    let mut integ = integrator(&p, inp, 0.0, &y0, p.integrator_options());
+    let mut integ = integrator(&p, inp, chambers, 0.0, &y0, p.integrator_options());
     let mut m = Means::new();
-    integ
-        .advance_to(1.0, |t, y| m.add(t, &p.outputs(t, y, &inp)))
-        .unwrap();
-    let o1 = p.outputs(1.0, integ.state(), &inp);
+    sample(&mut integ, 1.0, &mut m);
+    let o1 = integ.system().outputs(1.0, integ.state());
     println!(
         "unlocked start, gear 1 at 3000 psi: speed ratio {:.4} -> {:.4}, impeller torque mean {:.0} lb-ft",
         o.speed_ratio,
@@ -292,8 +298,8 @@ fn unlocked_start_is_steady_and_converter_stall_is_an_error() {
     assert!(e.to_string().contains("stall"));
     // an engine at rest is a steady point too
     let rest = p.inputs(0.0, 2, SUCTION, 3000.0 * PSI);
-    let y = p.initial_state(&rest).unwrap();
-    let o = p.outputs(0.0, &y, &rest);
+    let (y, chambers) = p.initial_state(&rest).unwrap();
+    let o = p.outputs(0.0, &y, &rest, &chambers);
     assert!(
         o.pump_speed.abs() < 1e-3 && o.impeller_torque.is_finite(),
         "{o:?}"
@@ -311,16 +317,15 @@ fn unlocked_start_is_steady_and_converter_stall_is_an_error() {
 fn communication_step_does_not_change_the_answer() {
     let p = plant();
     let inp = p.inputs(ENGINE, 3, SUCTION, 12000.0 * PSI);
-    let y0 = p.initial_state(&inp).unwrap();
-    let mut coarse = integrator(&p, inp, 0.0, &y0, p.integrator_options());
-    let mut fine = integrator(&p, inp, 0.0, &y0, p.integrator_options());
-    coarse.advance_to(1.0, |_, _| {}).unwrap();
+    let (y0, chambers) = p.initial_state(&inp).unwrap();
+    let mut coarse = integrator(&p, inp, chambers, 0.0, &y0, p.integrator_options());
+    let mut fine = integrator(&p, inp, chambers, 0.0, &y0, p.integrator_options());
+    run_to(&mut coarse, 1.0, |_, _| {});
     for k in 1..=1000 {
-        fine.advance_to(k as f64 * 1e-3, |_, _| {}).unwrap();
+        run_to(&mut fine, k as f64 * 1e-3, |_, _| {});
     }
-    let (a, b) = (coarse.state(), fine.state());
-    let oa = p.outputs(1.0, a, &inp);
-    let ob = p.outputs(1.0, b, &inp);
+    let oa = coarse.system().outputs(1.0, coarse.state());
+    let ob = fine.system().outputs(1.0, fine.state());
     println!(
         "after 1 s: crank angle {:.4} vs {:.4} rad, pump speed {:.5} vs {:.5} rad/s, impeller torque {:.1} vs {:.1}",
         oa.crank_angle,

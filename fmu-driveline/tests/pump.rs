@@ -4,32 +4,57 @@
 //! displacement times the speed, less the compressibility loss).
 mod common;
 use common::*;
-use fmu_driveline::components::pump_cylinder::PumpCylinder;
+use fmu_driveline::components::pump_cylinder::{Chamber, ChamberMode, CylinderFlow, PumpCylinder};
 use fmu_driveline::plant::{CYLINDERS, PSI};
 use spool_fmi::integrator::{Integrator, IntegratorOptions, OdeSystem};
 use std::f64::consts::{PI, TAU};
+use std::sync::Mutex;
 
 const P_S: f64 = 60.0 * PSI;
 const P_D: f64 = 12_000.0 * PSI;
 
-/// Cylinders on a crank turning at a constant speed: theta = omega t.
+/// Cylinders on a crank turning at a constant speed: theta = omega t, the
+/// one state (the chambers are discrete, switched at their events).
 struct Rig {
     cyl: PumpCylinder,
     n: usize,
     omega: f64,
+    chambers: Mutex<Vec<Chamber>>,
 }
 
 impl Rig {
-    fn flows(
-        &self,
-        t: f64,
-        y: &[f64],
-    ) -> Vec<fmu_driveline::components::pump_cylinder::CylinderFlow> {
+    fn new(cyl: PumpCylinder, n: usize, omega: f64) -> Self {
+        // cylinders on their discharge stroke discharging, the others filling
+        let chambers = (0..n)
+            .map(|i| Chamber {
+                mode: if Self::offset(i).sin() < 0.0 {
+                    ChamberMode::Discharging
+                } else {
+                    ChamberMode::Filling
+                },
+                sealed_pressure: 0.0,
+                sealed_volume: 1.0,
+            })
+            .collect();
+        Rig {
+            cyl,
+            n,
+            omega,
+            chambers: Mutex::new(chambers),
+        }
+    }
+
+    fn offset(i: usize) -> f64 {
+        TAU * i as f64 / CYLINDERS as f64
+    }
+
+    fn flows(&self, theta: f64) -> Vec<CylinderFlow> {
+        let ch = self.chambers.lock().unwrap();
         (0..self.n)
             .map(|i| {
-                let th = self.omega * t + TAU * i as f64 / CYLINDERS as f64;
+                let th = theta + Self::offset(i);
                 self.cyl
-                    .evaluate(th.cos(), th.sin(), self.omega, y[i], P_S, P_D)
+                    .evaluate(th.cos(), th.sin(), self.omega, &ch[i], P_S, P_D)
             })
             .collect()
     }
@@ -37,17 +62,53 @@ impl Rig {
 
 impl OdeSystem for Rig {
     fn dim(&self) -> usize {
-        self.n
+        1
     }
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
-        for (d, f) in dy.iter_mut().zip(self.flows(t, y)) {
-            *d = f.pressure_rate;
+    fn rhs(&self, _t: f64, _y: &[f64], dy: &mut [f64]) {
+        dy[0] = self.omega;
+    }
+    fn event_count(&self) -> usize {
+        2 * self.n
+    }
+    fn events(&self, _t: f64, y: &[f64], g: &mut [f64]) {
+        let modes: Vec<ChamberMode> = self
+            .chambers
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|c| c.mode)
+            .collect();
+        for (i, f) in self.flows(y[0]).iter().enumerate() {
+            let e = self.cyl.events(modes[i], f, P_S, P_D);
+            g[2 * i] = e[0];
+            g[2 * i + 1] = e[1];
         }
     }
 }
 
-fn opts(n: usize) -> IntegratorOptions {
-    IntegratorOptions::new(1e-6, vec![100.0; n])
+/// Runs the rig from t = 0 to `t_end`, switching chambers at their events,
+/// and calls `sample(t, flows)` every `dt` from `t_from` on.
+fn run(rig: Rig, t_from: f64, t_end: f64, dt: f64, mut sample: impl FnMut(f64, &[CylinderFlow])) {
+    let opts = IntegratorOptions::new(1e-10, vec![1e-10]);
+    let mut integ = Integrator::new(rig, 0.0, &[0.0], opts).unwrap();
+    let n = (t_end / dt).round() as usize;
+    for k in 1..=n {
+        let t = k as f64 * dt;
+        while let Some(ev) = integ.advance_to_event(t, |_, _| {}).unwrap() {
+            let y = integ.event_state().to_vec();
+            let rig = integ.system();
+            let (i, which) = (ev.index / 2, ev.index % 2);
+            let f = rig.flows(y[0])[i];
+            let mut ch = rig.chambers.lock().unwrap();
+            ch[i] = rig.cyl.switch(&ch[i], which, &f, P_S, P_D);
+            drop(ch);
+            integ.reset(ev.t, &y).unwrap();
+        }
+        if t >= t_from - 1e-12 {
+            let theta = integ.state()[0];
+            sample(t, &integ.system().flows(theta));
+        }
+    }
 }
 
 /// Crank angle after BDC (pi) at which a chamber full at V_max compressed
@@ -70,22 +131,28 @@ fn angle_where_volume(cyl: &PumpCylinder, target: f64, from: f64, to: f64) -> f6
 fn figure_4_10_one_cylinder_against_12000_psi() {
     let cyl = *plant().cylinder();
     let omega = 50.0 * RPM; // Figure 4-10: BDC to TDC in about 0.6 s
-    let rig = Rig { cyl, n: 1, omega };
     let period = TAU / omega;
-    // start at TDC, chamber at the discharge pressure; skip one revolution
-    let mut integ = Integrator::new(rig, 0.0, &[P_D], opts(1)).unwrap();
-    integ.advance_to(period, |_, _| {}).unwrap();
-    let rig = Rig { cyl, n: 1, omega };
+    // start at TDC; skip one revolution, then sample 3600 times per revolution
     let mut samples = Vec::new(); // angle in [0, 2 pi), p, inlet opening, outlet opening, outlet flow
     let mut delivered = Trapz::new();
-    integ
-        .advance_to(2.0 * period, |t, y| {
-            let f = rig.flows(t, y)[0];
+    run(
+        Rig::new(cyl, 1, omega),
+        period,
+        2.0 * period,
+        period / 3600.0,
+        |t, f| {
+            let f = f[0];
             let th = (omega * t).rem_euclid(TAU);
-            samples.push((th, y[0], f.inlet.opening, f.outlet.opening, f.outlet.flow));
+            samples.push((
+                th,
+                f.pressure,
+                f.inlet.opening,
+                f.outlet.opening,
+                f.outlet.flow,
+            ));
             delivered.add(t, f.outlet.flow);
-        })
-        .unwrap();
+        },
+    );
     type Sample = (f64, f64, f64, f64, f64);
     let first = |pred: &dyn Fn(&Sample) -> bool, from: f64| {
         samples
@@ -148,41 +215,23 @@ fn figure_4_10_one_cylinder_against_12000_psi() {
 fn figure_4_12_five_cylinders_net_flow_and_torque() {
     let cyl = *plant().cylinder();
     let omega = 100.0 * RPM;
-    let rig = Rig {
-        cyl,
-        n: CYLINDERS,
-        omega,
-    };
     let period = TAU / omega;
-    let y0: Vec<f64> = (0..CYLINDERS)
-        .map(|i| {
-            if (TAU * i as f64 / 5.0).sin() < 0.0 {
-                P_D
-            } else {
-                P_S
-            }
-        })
-        .collect();
-    let mut integ = Integrator::new(rig, 0.0, &y0, opts(CYLINDERS)).unwrap();
-    integ.advance_to(2.0 * period, |_, _| {}).unwrap();
-    let rig = Rig {
-        cyl,
-        n: CYLINDERS,
-        omega,
-    };
     let (mut q, mut tq, mut qs) = (Trapz::new(), Trapz::new(), Trapz::new());
     let mut trace = Vec::new();
-    integ
-        .advance_to(3.0 * period, |t, y| {
-            let f = rig.flows(t, y);
+    run(
+        Rig::new(cyl, CYLINDERS, omega),
+        2.0 * period,
+        3.0 * period,
+        period / 7200.0,
+        |t, f| {
             let flow: f64 = f.iter().map(|c| c.outlet.flow).sum();
             let torque: f64 = -f.iter().map(|c| c.torque).sum::<f64>();
             q.add(t, flow);
             qs.add(t, f.iter().map(|c| c.inlet.flow).sum());
             tq.add(t, torque);
             trace.push((t, flow, torque));
-        })
-        .unwrap();
+        },
+    );
     let disp = CYLINDERS as f64 * cyl.swept_volume();
     let ideal = disp * omega / TAU;
     let v_max = cyl.clearance_volume + cyl.swept_volume();

@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
 
-use spool_fmi::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, OdeSystem};
+use spool_fmi::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, Method, OdeSystem};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
 use spool_fmi::units::{LBFFT_PER_NM, RPM_PER_RAD_S};
@@ -176,6 +176,7 @@ fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
         atol: plant.atol(),
         max_internal_step: None,
         max_steps_per_advance: 1_000_000,
+        method: Method::Bdf,
     }
 }
 

@@ -11,7 +11,7 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use spool_fmi::integrator::{Integrator, IntegratorOptions, OdeSystem};
+use spool_fmi::integrator::{Integrator, IntegratorOptions, Method, OdeSystem};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
 use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
@@ -227,6 +227,7 @@ fn options(dead_time: f64, dim: usize) -> IntegratorOptions {
         atol,
         max_internal_step: (dead_time > 0.0).then_some(dead_time),
         max_steps_per_advance: 1_000_000,
+        method: Method::Bdf,
     }
 }
 

@@ -1,22 +1,24 @@
 //! Hydraulic check valve (dissertation section 4.1.4, after the Simscape
 //! hydraulic check valve [39]): flow from port A to port B once the pressure
-//! difference p_A - p_B exceeds a cracking pressure.
+//! difference dp = p_A - p_B exceeds a cracking pressure.
 //!
-//! Orifice flow through a pressure-dependent area,
+//! Shut (dp below cracking) the valve leaks through a small area, with the
+//! orifice law regularised at the transition pressure p_tr,
 //!
-//!   Q = C_d A(dp) sqrt(2 / rho) dp / sqrt(|dp| + p_tr),
+//!   Q = C_d A_leak sqrt(2 / rho) dp / sqrt(|dp| + p_tr),
 //!
-//! which is the turbulent orifice law sqrt(2 |dp| / rho) sign(dp) for
-//! |dp| >> p_tr and turns laminar (linear in dp) below the transition pressure
-//! p_tr, so dQ/d(dp) stays finite and continuous (Simscape regularises with
-//! (dp^2 + p_tr^2)^(1/4) instead; this form needs one square root, not two).
+//! turbulent for |dp| >> p_tr, laminar (linear) below it, so a trapped
+//! chamber stays well defined (Simscape's leakage idea; it regularises with
+//! (dp^2 + p_tr^2)^(1/4) instead). Open, the opening is quasi-static (no
+//! poppet mass) and, as in Simscape's check valve, the area rises linearly
+//! from the leakage area at cracking to the full area at cracking +
+//! `opening_band`, with the turbulent law
 //!
-//! The opening is quasi-static (no poppet mass), and smoothed so that the
-//! Jacobian exists: the area rises from the leakage area at the cracking
-//! pressure to the full area at cracking + `opening_band` along the C1
-//! smoothstep 3x^2 - 2x^3 (Simscape uses a linear ramp with corners). A closed
-//! valve keeps a small leakage area (Simscape's default idea), so a trapped
-//! chamber stays well defined.
+//!   Q = C_d A(dp) sqrt(2 dp / rho).
+//!
+//! In sqrt(dp) that flow is a cubic, so its inverse, the pressure drop at a
+//! given flow ([`CheckValve::pressure_drop`], what an open chamber follows),
+//! is a few Newton steps on a polynomial.
 
 /// One check valve. Pressures in Pa (any common datum), areas in m^2. Built by
 /// [`CheckValve::new`], which checks the ranges and precomputes the constants
@@ -32,6 +34,7 @@ pub struct CheckValve {
     transition_pressure: f64,
     /// C_d sqrt(2 / rho).
     gain: f64,
+    band: Band,
 }
 
 /// Flow through a check valve at one pressure difference.
@@ -83,6 +86,15 @@ impl CheckValve {
                 "{name}leakage_area is {leakage_area}, must be >= 0 and below the open area {max_area}"
             ));
         }
+        let gain = discharge_coefficient * (2.0 / density).sqrt();
+        let band = Band::new(
+            cracking_pressure,
+            opening_band,
+            gain,
+            max_area,
+            leakage_area,
+            transition_pressure,
+        );
         Ok(CheckValve {
             cracking_pressure,
             opening_band,
@@ -91,7 +103,8 @@ impl CheckValve {
             discharge_coefficient,
             density,
             transition_pressure,
-            gain: discharge_coefficient * (2.0 / density).sqrt(),
+            gain,
+            band,
         })
     }
 
@@ -125,26 +138,123 @@ impl CheckValve {
         self.density
     }
 
-    /// Opening fraction at dp = p_A - p_B: 0 up to cracking, smoothstep
-    /// 3x^2 - 2x^3 to 1 at cracking + band.
+    /// Opening fraction at dp = p_A - p_B: 0 up to cracking, rising
+    /// linearly to 1 at cracking + band.
     #[inline]
     pub fn opening(&self, dp: f64) -> f64 {
-        let x = ((dp - self.cracking_pressure) / self.opening_band).clamp(0.0, 1.0);
-        x * x * (3.0 - 2.0 * x)
+        ((dp - self.cracking_pressure) / self.opening_band).clamp(0.0, 1.0)
     }
 
     /// Flow from A to B at p_A, p_B.
     #[inline]
     pub fn flow(&self, p_a: f64, p_b: f64) -> ValveFlow {
         let dp = p_a - p_b;
+        if dp <= self.cracking_pressure {
+            let reg = (dp.abs() + self.transition_pressure).sqrt();
+            return ValveFlow {
+                flow: self.gain * self.leakage_area * dp / reg,
+                opening: 0.0,
+                area: self.leakage_area,
+            };
+        }
         let opening = self.opening(dp);
         let area = self.leakage_area + (self.max_area - self.leakage_area) * opening;
-        let reg = (dp.abs() + self.transition_pressure).sqrt();
         ValveFlow {
-            flow: self.gain * area * dp / reg,
+            flow: self.gain * area * dp.sqrt(),
             opening,
             area,
         }
+    }
+
+    /// The pressure difference p_A - p_B (Pa, >= 0) at which the valve passes
+    /// `flow` (m^3/s from A to B; 0 for a flow <= 0): the inverse of
+    /// [`Self::flow`], which increases strictly with the pressure difference.
+    pub fn pressure_drop(&self, flow: f64) -> f64 {
+        if flow <= 0.0 || !flow.is_finite() {
+            return 0.0;
+        }
+        let b = &self.band;
+        if flow <= b.q_crack {
+            // leakage: Q^2 (dp + p_tr) = (g A dp)^2, a quadratic in dp
+            let k = (flow / (self.gain * self.leakage_area)).powi(2);
+            return 0.5 * (k + (k * k + 4.0 * k * self.transition_pressure).sqrt());
+        }
+        if flow >= b.q_full {
+            return (flow / (self.gain * self.max_area)).powi(2);
+        }
+        // in the band, with x = sqrt(dp): x^3 + a x - k Q = 0; x(Q) from the
+        // table by cubic Hermite interpolation, then one Halley step
+        let u = (flow - b.q_crack) / b.dq;
+        let i = (u as usize).min(BAND_INTERVALS - 1);
+        let s = u - i as f64;
+        let (x0, x1) = (b.x[i], b.x[i + 1]);
+        let (d0, d1) = (b.dxdq[i] * b.dq, b.dxdq[i + 1] * b.dq);
+        let (s2, s3) = (s * s, s * s * s);
+        let mut x = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
+            + (s3 - 2.0 * s2 + s) * d0
+            + (3.0 * s2 - 2.0 * s3) * x1
+            + (s3 - s2) * d1;
+        let f = x * x * x + b.a * x - b.k * flow;
+        let d = 3.0 * x * x + b.a;
+        x -= 2.0 * f * d / (2.0 * d * d - 6.0 * x * f);
+        x * x
+    }
+}
+
+/// Intervals of the table of sqrt(dp) against flow across the opening band.
+const BAND_INTERVALS: usize = 64;
+
+/// The flow law inside the opening band, precomputed by [`CheckValve::new`]
+/// for [`CheckValve::pressure_drop`]: there, with x = sqrt(dp), the flow Q
+/// solves the cubic x^3 + a x - k Q = 0, increasing and convex in x on
+/// [sqrt(cracking), sqrt(cracking + band)].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Band {
+    /// Flow at cracking (leakage law) and fully open, m^3/s.
+    q_crack: f64,
+    q_full: f64,
+    /// The cubic's coefficients.
+    a: f64,
+    k: f64,
+    /// Table step in flow, m^3/s.
+    dq: f64,
+    /// x and dx/dQ at q_crack + j dq, j = 0 ..= BAND_INTERVALS.
+    x: [f64; BAND_INTERVALS + 1],
+    dxdq: [f64; BAND_INTERVALS + 1],
+}
+
+impl Band {
+    fn new(c: f64, band: f64, gain: f64, max_area: f64, leakage_area: f64, ptr: f64) -> Self {
+        let full = c + band;
+        let da = max_area - leakage_area;
+        let mut b = Band {
+            q_crack: gain * leakage_area * c / (c + ptr).sqrt(),
+            q_full: gain * max_area * full.sqrt(),
+            a: leakage_area * band / da - c,
+            k: band / (gain * da),
+            dq: 0.0,
+            x: [0.0; BAND_INTERVALS + 1],
+            dxdq: [0.0; BAND_INTERVALS + 1],
+        };
+        b.dq = (b.q_full - b.q_crack) / BAND_INTERVALS as f64;
+        let (lo, hi) = (c.sqrt(), full.sqrt());
+        for j in 0..=BAND_INTERVALS {
+            let q = b.q_crack + j as f64 * b.dq;
+            // Newton from the upper end: monotone on an increasing convex cubic
+            let mut x = hi;
+            for _ in 0..200 {
+                let next =
+                    (x - (x * x * x + b.a * x - b.k * q) / (3.0 * x * x + b.a)).clamp(lo, hi);
+                let done = (next - x).abs() <= 1e-15 * x;
+                x = next;
+                if done {
+                    break;
+                }
+            }
+            b.x[j] = x;
+            b.dxdq[j] = b.k / (3.0 * x * x + b.a);
+        }
+        b
     }
 }
 
@@ -165,6 +275,19 @@ mod tests {
     }
 
     #[test]
+    fn pressure_drop_inverts_the_flow_law() {
+        let v = valve();
+        assert_eq!(v.pressure_drop(0.0), 0.0);
+        assert_eq!(v.pressure_drop(-1.0), 0.0);
+        // below cracking (leakage), in the band, fully open
+        for dp in [10.0, 5e4, 1e5, 1.01e5, 1.5e5, 2.9e5, 3e5, 4e5, 1e7] {
+            let q = v.flow(dp, 0.0).flow;
+            let back = v.pressure_drop(q);
+            assert!((back - dp).abs() < 1e-9 * dp, "{dp}: {back}");
+        }
+    }
+
+    #[test]
     fn closed_below_cracking_open_above_band_and_continuous() {
         let v = valve();
         assert_eq!(v.opening(0.5e5), 0.0);
@@ -174,7 +297,7 @@ mod tests {
         // fully open: the turbulent orifice law
         let q = v.flow(4e5, 0.0).flow;
         let expected = 0.7 * 1e-3 * (2.0 * 4e5 / 1000.0f64).sqrt();
-        assert!((q / expected - 1.0).abs() < 2e-3, "{q} vs {expected}");
+        assert!((q / expected - 1.0).abs() < 1e-12, "{q} vs {expected}");
         // reverse: leakage only
         let back = v.flow(0.0, 1e7).flow;
         assert!(back < 0.0 && back > -1e-6);

@@ -3,9 +3,10 @@
 //! (rad/s, N.m, Pa gauge, m^3, m^3/s); nothing in here knows how the plant
 //! wires them. [`crate::plant`] puts them into a state vector.
 //!
-//! Everything here is allocation-free once built, never panics for finite
-//! arguments, and is continuous (the check valves open smoothly) so that the
-//! BDF integrator's finite-difference Jacobian exists.
+//! Everything here is allocation-free once built and never panics for finite
+//! arguments. Within one mode of the pump chambers everything is continuous,
+//! so the integrator's finite-difference Jacobian exists; the valves switch
+//! the modes at events (`pump_cylinder`).
 
 pub mod check_valve;
 pub mod pump_cylinder;

@@ -10,9 +10,31 @@
 //! plunger, which is what the P_gage of equation 47 means). Flows in m^3/s,
 //! torque in N.m.
 //!
-//! Chamber (constant bulk modulus E, no cavitation model):
+//! The chamber (constant bulk modulus E, no cavitation model) obeys
+//! dp/dt = E / V (Q_in - Q_out - dV/dt) and is in one of three modes
+//! ([`ChamberMode`]):
 //!
-//!   dp/dt = E / V (Q_in - Q_out - dV/dt).
+//! * sealed, both valves shut: dp = -E dV / V, whose solution from the
+//!   pressure p0 and volume V0 where the chamber sealed is
+//!   p = p0 - E ln(V / V0), exact at any crank speed (compression after
+//!   bottom dead centre, re-expansion of the clearance after top dead
+//!   centre);
+//! * discharging (outlet open) or filling (inlet open): the chamber is at the
+//!   manifold pressure plus or minus the open valve's pressure drop at the
+//!   displaced flow, p = p_d + dp_out(-dV/dt) or p = p_s - dp_in(dV/dt). This
+//!   is the chamber equation's quasi-static limit: with a valve open the
+//!   chamber settles in V / (E dQ/dp), about 5 microseconds, against a stroke
+//!   of tens of milliseconds.
+//!
+//! A valve opens when the sealed pressure crosses the manifold pressure plus
+//! (outlet) or minus (inlet) its cracking pressure, and shuts when the
+//! plunger reverses (the displaced flow changes sign): the events of
+//! [`PumpCylinder::events`], where the integrator stops and
+//! [`PumpCylinder::switch`] changes the mode. Integrating the chamber
+//! equation itself through the microsecond valve transients cost the
+//! implicit solver about 40 steps per valve event, 20 events per crank
+//! revolution. Shut valves are tight (the leakage a chamber state needed to
+//! stay defined when trapped is not needed in closed form).
 
 use super::check_valve::{CheckValve, ValveFlow};
 use std::f64::consts::FRAC_PI_2;
@@ -47,9 +69,68 @@ pub struct Kinematics {
     pub dvolume_dangle: f64,
 }
 
+/// Which valve of a chamber is open.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum ChamberMode {
+    /// Both valves shut.
+    #[default]
+    Sealed,
+    /// Inlet (suction) valve open: the chamber fills.
+    Filling,
+    /// Outlet (discharge) valve open: the chamber discharges.
+    Discharging,
+}
+
+/// The discrete state of one chamber: its mode and, sealed, the pressure
+/// and volume it sealed at.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Chamber {
+    pub mode: ChamberMode,
+    /// Pressure p0 when the chamber sealed, Pa gauge.
+    pub sealed_pressure: f64,
+    /// Volume V0 when the chamber sealed, m^3.
+    pub sealed_volume: f64,
+}
+
+impl Chamber {
+    /// The chamber as three numbers for saved states: mode (0 sealed,
+    /// 1 filling, 2 discharging), p0, V0.
+    pub fn to_f64s(&self) -> [f64; 3] {
+        let m = match self.mode {
+            ChamberMode::Sealed => 0.0,
+            ChamberMode::Filling => 1.0,
+            ChamberMode::Discharging => 2.0,
+        };
+        [m, self.sealed_pressure, self.sealed_volume]
+    }
+
+    /// The inverse of [`Self::to_f64s`]; `None` for a mode code other than
+    /// 0, 1, 2 or a non-finite or non-positive volume.
+    pub fn from_f64s(d: [f64; 3]) -> Option<Self> {
+        let mode = match d[0] {
+            0.0 => ChamberMode::Sealed,
+            1.0 => ChamberMode::Filling,
+            2.0 => ChamberMode::Discharging,
+            _ => return None,
+        };
+        (d[1].is_finite() && d[2].is_finite() && d[2] > 0.0).then_some(Chamber {
+            mode,
+            sealed_pressure: d[1],
+            sealed_volume: d[2],
+        })
+    }
+}
+
+/// Margin beyond the opening thresholds, Pa: a chamber whose valve has just
+/// shut sits at least this far from reopening, so an event function never
+/// starts at zero, even with a zero cracking pressure.
+const THRESHOLD_MARGIN: f64 = 1.0;
+
 /// Everything one cylinder does at one state.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CylinderFlow {
+    /// Chamber pressure, Pa gauge.
+    pub pressure: f64,
     /// Chamber volume, m^3.
     pub volume: f64,
     /// dV/dt, m^3/s (eq. 46; negative on the discharge stroke).
@@ -61,8 +142,6 @@ pub struct CylinderFlow {
     /// Torque the chamber pressure applies to the crankshaft in the direction
     /// of theta, N.m (eq. 47; negative while pumping: a load).
     pub torque: f64,
-    /// dp/dt of the chamber, Pa/s.
-    pub pressure_rate: f64,
 }
 
 impl PumpCylinder {
@@ -106,31 +185,147 @@ impl PumpCylinder {
     }
 
     /// The cylinder at crank angle (cos, sin), crank speed `omega` (rad/s),
-    /// chamber pressure `p` and manifold pressures, all Pa gauge.
+    /// with its chamber's discrete state and the manifold pressures, Pa gauge.
     #[inline]
     pub fn evaluate(
         &self,
         cos_t: f64,
         sin_t: f64,
         omega: f64,
-        p: f64,
+        chamber: &Chamber,
         suction_pressure: f64,
         discharge_pressure: f64,
     ) -> CylinderFlow {
         let k = self.kinematics(cos_t, sin_t);
         let volume_rate = k.dvolume_dangle * omega; // eq. 46
-        let inlet = self.inlet.flow(suction_pressure, p);
-        let outlet = self.outlet.flow(p, discharge_pressure);
-        let volume = k.volume.max(1e-3 * self.clearance_volume);
-        let pressure_rate = self.bulk_modulus / volume * (inlet.flow - outlet.flow - volume_rate);
+        let shut = ValveFlow::default();
+        let (pressure, inlet, outlet) = match chamber.mode {
+            ChamberMode::Sealed => {
+                // volumes kept positive, so the pressure is finite for any state
+                let floor = 1e-3 * self.clearance_volume;
+                let v = k.volume.max(floor);
+                let p = chamber.sealed_pressure
+                    - self.bulk_modulus * (v / chamber.sealed_volume.max(floor)).ln();
+                (p, shut, shut)
+            }
+            ChamberMode::Discharging => {
+                let q = (-volume_rate).max(0.0);
+                let dp = self.outlet.pressure_drop(q);
+                (
+                    discharge_pressure + dp,
+                    shut,
+                    open_flow(&self.outlet, q, dp),
+                )
+            }
+            ChamberMode::Filling => {
+                let q = volume_rate.max(0.0);
+                let dp = self.inlet.pressure_drop(q);
+                (suction_pressure - dp, open_flow(&self.inlet, q, dp), shut)
+            }
+        };
         CylinderFlow {
+            pressure,
             volume: k.volume,
             volume_rate,
             inlet,
             outlet,
-            torque: p * k.dvolume_dangle, // eqs. 47-48
-            pressure_rate,
+            torque: pressure * k.dvolume_dangle, // eqs. 47-48
         }
+    }
+
+    /// Chamber pressure above which the outlet opens, Pa.
+    pub fn outlet_threshold(&self, discharge_pressure: f64) -> f64 {
+        discharge_pressure + self.outlet.cracking_pressure() + THRESHOLD_MARGIN
+    }
+
+    /// Chamber pressure below which the inlet opens, Pa.
+    pub fn inlet_threshold(&self, suction_pressure: f64) -> f64 {
+        suction_pressure - self.inlet.cracking_pressure() - THRESHOLD_MARGIN
+    }
+
+    /// The two event functions of the chamber in `mode`: sealed, its pressure
+    /// above the outlet threshold and above the inlet threshold (a valve
+    /// opens where one changes sign); with a valve open, the flow it passes
+    /// (it shuts where the plunger reverses) and a constant.
+    pub fn events(&self, mode: ChamberMode, flow: &CylinderFlow, p_s: f64, p_d: f64) -> [f64; 2] {
+        match mode {
+            ChamberMode::Sealed => [
+                flow.pressure - self.outlet_threshold(p_d),
+                flow.pressure - self.inlet_threshold(p_s),
+            ],
+            ChamberMode::Discharging => [-flow.volume_rate, 1.0],
+            ChamberMode::Filling => [flow.volume_rate, 1.0],
+        }
+    }
+
+    /// The chamber after its event function `which` (0 or 1, see
+    /// [`Self::events`]) changed sign at the state `flow` describes.
+    pub fn switch(
+        &self,
+        chamber: &Chamber,
+        which: usize,
+        flow: &CylinderFlow,
+        p_s: f64,
+        p_d: f64,
+    ) -> Chamber {
+        match (chamber.mode, which) {
+            (ChamberMode::Sealed, 0) => Chamber {
+                mode: ChamberMode::Discharging,
+                ..*chamber
+            },
+            (ChamberMode::Sealed, _) => Chamber {
+                mode: ChamberMode::Filling,
+                ..*chamber
+            },
+            (_, _) => self.seal(flow, p_s, p_d),
+        }
+    }
+
+    /// The chamber sealing at the state `flow` describes, at the pressure
+    /// the valve law gave (kept between the thresholds).
+    fn seal(&self, flow: &CylinderFlow, p_s: f64, p_d: f64) -> Chamber {
+        Chamber {
+            mode: ChamberMode::Sealed,
+            sealed_pressure: flow
+                .pressure
+                .clamp(self.inlet_threshold(p_s), self.outlet_threshold(p_d)),
+            sealed_volume: flow.volume.max(1e-3 * self.clearance_volume),
+        }
+    }
+
+    /// The chamber as it must be at this crank state, for a start or after
+    /// the manifold pressures or the direction of motion changed between
+    /// events: sealed beyond a threshold, that valve opens; open with the
+    /// flow reversed, the valve shuts (unchanged if consistent).
+    pub fn settle(
+        &self,
+        cos_t: f64,
+        sin_t: f64,
+        omega: f64,
+        chamber: &Chamber,
+        p_s: f64,
+        p_d: f64,
+    ) -> Chamber {
+        let mut c = *chamber;
+        // at most sealed -> open -> sealed
+        for _ in 0..2 {
+            let f = self.evaluate(cos_t, sin_t, omega, &c, p_s, p_d);
+            let next = match c.mode {
+                ChamberMode::Sealed if f.pressure > self.outlet_threshold(p_d) => Chamber {
+                    mode: ChamberMode::Discharging,
+                    ..c
+                },
+                ChamberMode::Sealed if f.pressure < self.inlet_threshold(p_s) => Chamber {
+                    mode: ChamberMode::Filling,
+                    ..c
+                },
+                ChamberMode::Discharging if f.volume_rate > 0.0 => self.seal(&f, p_s, p_d),
+                ChamberMode::Filling if f.volume_rate < 0.0 => self.seal(&f, p_s, p_d),
+                _ => break,
+            };
+            c = next;
+        }
+        c
     }
 
     /// Check every field is in range; names the offending field.
@@ -153,6 +348,16 @@ impl PumpCylinder {
             ));
         }
         Ok(())
+    }
+}
+
+/// An open valve passing `q` at pressure drop `dp` in steady flow.
+fn open_flow(valve: &CheckValve, q: f64, dp: f64) -> ValveFlow {
+    let opening = valve.opening(dp);
+    ValveFlow {
+        flow: q,
+        opening,
+        area: valve.leakage_area() + (valve.max_area() - valve.leakage_area()) * opening,
     }
 }
 

@@ -12,41 +12,37 @@ pub fn plant() -> DrivelinePlant {
     DrivelinePlant::default_2500hp()
 }
 
-/// The plant in an integrator at `y0`, inputs held in the system.
+/// The plant in an integrator at `y0` with its chambers, inputs held in the
+/// system.
 pub fn integrator(
     plant: &DrivelinePlant,
     inputs: DrivelineInputs,
+    chambers: Chambers,
     t0: f64,
     y0: &[f64],
     opts: IntegratorOptions,
 ) -> Integrator<DrivelineOde> {
-    Integrator::new(DrivelineOde::new(plant.clone(), inputs), t0, y0, opts).unwrap()
+    Integrator::new(
+        DrivelineOde::new(plant.clone(), inputs, chambers),
+        t0,
+        y0,
+        opts,
+    )
+    .unwrap()
 }
 
-/// Advance to `t_end`, stopping and restarting at every shift event on the way
-/// (the rhs jumps there), calling `on_step(t, y)` at every accepted step.
-pub fn advance(
+/// [`fmu_driveline::plant::advance`] to `t_end`, calling `on_step` with the outputs at every
+/// accepted step and event.
+pub fn run_to(
     integ: &mut Integrator<DrivelineOde>,
     t_end: f64,
-    on_step: &mut impl FnMut(f64, &[f64]),
+    mut on_step: impl FnMut(f64, &DrivelineOutputs),
 ) {
-    loop {
-        let t = integ.time();
-        if t >= t_end {
-            return;
-        }
-        let inputs = integ.system().inputs();
-        let ev = integ.system().plant().next_event_after(&inputs, t);
-        let stop = match ev {
-            Some(e) if e < t_end => e,
-            _ => t_end,
-        };
-        integ.advance_to(stop, &mut *on_step).unwrap();
-        if Some(stop) == ev {
-            let y = integ.state().to_vec();
-            integ.reset(stop, &y).unwrap();
-        }
-    }
+    let (plant, inputs) = (integ.system().plant().clone(), integ.system().inputs());
+    fmu_driveline::plant::advance(integ, t_end, |t, y, c| {
+        on_step(t, &plant.outputs(t, y, &inputs, c))
+    })
+    .unwrap();
 }
 
 /// Running time integrals of outputs over accepted steps (trapezoid).

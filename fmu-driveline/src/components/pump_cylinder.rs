@@ -105,7 +105,7 @@ impl Chamber {
     }
 
     /// The inverse of [`Self::to_f64s`]; `None` for a mode code other than
-    /// 0, 1, 2 or a non-finite or non-positive volume.
+    /// 0, 1, 2, a non-finite pressure or a non-finite or negative volume.
     pub fn from_f64s(d: [f64; 3]) -> Option<Self> {
         let mode = match d[0] {
             0.0 => ChamberMode::Sealed,
@@ -113,7 +113,7 @@ impl Chamber {
             2.0 => ChamberMode::Discharging,
             _ => return None,
         };
-        (d[1].is_finite() && d[2].is_finite() && d[2] > 0.0).then_some(Chamber {
+        (d[1].is_finite() && d[2].is_finite() && d[2] >= 0.0).then_some(Chamber {
             mode,
             sealed_pressure: d[1],
             sealed_volume: d[2],
@@ -364,6 +364,7 @@ fn open_flow(valve: &CheckValve, q: f64, dp: f64) -> ValveFlow {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     fn cyl() -> PumpCylinder {
         let v = CheckValve::new("", 5e4, 3e5, 3e-3, 1e-8, 0.7, 1000.0, 1e3).unwrap();
@@ -411,5 +412,97 @@ mod tests {
                 "{a} vs {b}"
             );
         }
+    }
+
+    const P_S: f64 = 4e5;
+    const P_D: f64 = 2e7;
+
+    fn at(c: &PumpCylinder, theta: f64, omega: f64, ch: &Chamber) -> CylinderFlow {
+        c.evaluate(theta.cos(), theta.sin(), omega, ch, P_S, P_D)
+    }
+
+    #[test]
+    fn sealed_chamber_follows_the_chamber_equation() {
+        // sealed at BDC at the suction pressure, compressed: dp = -E dV / V
+        let c = cyl();
+        let bdc = at(&c, PI, 10.0, &Chamber::default());
+        let ch = Chamber {
+            mode: ChamberMode::Sealed,
+            sealed_pressure: P_S,
+            sealed_volume: bdc.volume,
+        };
+        let (mut p, mut th) = (P_S, PI);
+        let dth = 1e-5;
+        while th < PI + 0.3 {
+            // integrate dp/dtheta = -E / V dV/dtheta by the midpoint rule
+            let k = c.kinematics((th + 0.5 * dth).cos(), (th + 0.5 * dth).sin());
+            p -= c.bulk_modulus / k.volume * k.dvolume_dangle * dth;
+            th += dth;
+        }
+        let f = at(&c, th, 10.0, &ch);
+        assert!((f.pressure - p).abs() < 1e-6 * p, "{} vs {p}", f.pressure);
+        assert!(f.inlet.flow == 0.0 && f.outlet.flow == 0.0);
+    }
+
+    #[test]
+    fn valves_switch_at_their_events() {
+        let c = cyl();
+        let omega = 10.0;
+        // discharging on the discharge stroke: the chamber sits above p_d by the valve drop
+        let open = Chamber {
+            mode: ChamberMode::Discharging,
+            ..Chamber::default()
+        };
+        let f = at(&c, 1.5 * PI, omega, &open);
+        assert!(f.pressure > P_D + c.outlet.cracking_pressure());
+        assert!(
+            (f.outlet.flow + f.volume_rate).abs() < 1e-15,
+            "all the displaced flow leaves"
+        );
+        assert!(c.events(open.mode, &f, P_S, P_D)[0] > 0.0);
+        // past TDC the flow reverses: the event function changes sign, the valve shuts at the
+        // pressure the valve law gave, and the chamber re-expands from there
+        let f = at(&c, 1e-3, omega, &open);
+        assert!(c.events(open.mode, &f, P_S, P_D)[0] < 0.0);
+        let shut = c.switch(&open, 0, &f, P_S, P_D);
+        assert_eq!(shut.mode, ChamberMode::Sealed);
+        assert_eq!(shut.sealed_pressure, f.pressure);
+        let later = at(&c, 0.05, omega, &shut);
+        assert!(later.pressure < shut.sealed_pressure);
+        // a sealed chamber below the inlet threshold fills; settle finds it
+        let low = Chamber {
+            sealed_pressure: 0.0,
+            ..shut
+        };
+        assert_eq!(
+            c.settle(0.05f64.cos(), 0.05f64.sin(), omega, &low, P_S, P_D)
+                .mode,
+            ChamberMode::Filling
+        );
+        // one above the outlet threshold but expanding vents to the discharge and shuts again
+        let high = Chamber {
+            sealed_pressure: 2.0 * P_D,
+            ..shut
+        };
+        let vented = c.settle(0.05f64.cos(), 0.05f64.sin(), omega, &high, P_S, P_D);
+        assert_eq!(vented.mode, ChamberMode::Sealed);
+        assert!(vented.sealed_pressure <= c.outlet_threshold(P_D));
+        // consistent chambers are left alone
+        assert_eq!(c.settle(1.0, 0.0, omega, &shut, P_S, P_D), shut);
+    }
+
+    #[test]
+    fn chamber_round_trips_through_numbers() {
+        let ch = Chamber {
+            mode: ChamberMode::Filling,
+            sealed_pressure: 1.5e6,
+            sealed_volume: 2e-3,
+        };
+        assert_eq!(Chamber::from_f64s(ch.to_f64s()), Some(ch));
+        assert_eq!(Chamber::from_f64s([3.0, 0.0, 1e-3]), None);
+        assert_eq!(Chamber::from_f64s([0.0, f64::NAN, 1e-3]), None);
+        assert_eq!(Chamber::from_f64s([0.0, 0.0, -1.0]), None);
+        let fresh = Chamber::default();
+        assert_eq!(Chamber::from_f64s(fresh.to_f64s()), Some(fresh));
     }
 }

@@ -603,7 +603,7 @@ impl DrivelinePlant {
         if y.len() < DIM || dy.len() < DIM {
             return;
         }
-        self.evaluate(t, y, inputs, chambers, Some(dy));
+        self.derivatives(t, y, inputs, chambers, dy);
     }
 
     /// Outputs at a state.
@@ -617,7 +617,7 @@ impl DrivelinePlant {
         if y.len() < DIM {
             return DrivelineOutputs::default();
         }
-        let mut out = self.evaluate(t, y, inputs, chambers, None);
+        let mut out = self.evaluate(t, y, inputs, chambers);
         out.crank_angle = y[CRANK_SIN].atan2(y[CRANK_COS]).rem_euclid(TAU);
         if !out.crank_angle.is_finite() {
             out.crank_angle = 0.0;
@@ -632,9 +632,11 @@ impl DrivelinePlant {
             return;
         }
         let (p_s, p_d) = self.manifolds(inputs);
-        let flows = self.cylinders(y, inputs, chambers);
-        for (i, f) in flows.iter().enumerate() {
-            let e = self.cylinder.events(chambers[i].mode, f, p_s, p_d);
+        let (cos_t, sin_t, _) = crank(y);
+        let w_p = self.pump_speed(y);
+        for (i, c) in chambers.iter().enumerate() {
+            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
+            let e = self.cylinder.events(ci, si, w_p, c, p_s, p_d);
             g[2 * i] = e[0];
             g[2 * i + 1] = e[1];
         }
@@ -712,48 +714,88 @@ impl DrivelinePlant {
         flows
     }
 
+    /// What the right-hand side and the outputs share: shift state,
+    /// transmission (eqs. 41-43) and converter (eqs. 34-40).
+    fn drivetrain(&self, t: f64, y: &[f64], inputs: &DrivelineInputs) -> Drivetrain {
+        let gear = inputs.shift.gear_at(&self.logic, t);
+        let locked = inputs.shift.locked_at(&self.logic, t);
+        let ratio = self.gear_ratio(gear);
+        let w_i = finite_or_zero(inputs.engine_speed).clamp(-W_CEIL, W_CEIL);
+        let w_t = y[OMEGA_TURBINE].clamp(-W_CEIL, W_CEIL);
+        let r_t = y[TORQUE_RATIO];
+        let phi = y[TWIST].clamp(-TWIST_CEIL, TWIST_CEIL);
+        let w_o = y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL);
+        let tr = self.transmission.evaluate(w_t, w_o, ratio, phi);
+        let conv = self
+            .converter
+            .evaluate(w_i, w_t, r_t, tr.input_torque, locked);
+        Drivetrain {
+            gear,
+            locked,
+            ratio,
+            w_i,
+            w_t,
+            w_o,
+            tr,
+            conv,
+        }
+    }
+
+    /// dy/dt; the pump enters through its crank torque alone.
+    fn derivatives(
+        &self,
+        t: f64,
+        y: &[f64],
+        inputs: &DrivelineInputs,
+        chambers: &Chambers,
+        dy: &mut [f64],
+    ) {
+        let d = self.drivetrain(t, y, inputs);
+        let (p_s, p_d) = self.manifolds(inputs);
+        let (cos_t, sin_t, _) = crank(y);
+        let w_p = self.pump_speed(y);
+        let mut crank_torque = 0.0;
+        for (i, c) in chambers.iter().enumerate() {
+            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
+            crank_torque -= self.cylinder.torque(ci, si, w_p, c, p_s, p_d);
+        }
+        dy[OMEGA_TURBINE] = d.conv.turbine_acceleration;
+        dy[TORQUE_RATIO] = d.conv.torque_ratio_rate;
+        dy[TWIST] = d.tr.twist_rate;
+        dy[OMEGA_OUTPUT] = (d.tr.output_torque - crank_torque / self.params.reduction_ratio)
+            / self.reflected_inertia;
+        // the pair turns at the pump speed and is pulled back onto the unit circle
+        let (c_raw, s_raw) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
+        let radial = CRANK_RADIUS_GAIN * (1.0 - (c_raw * c_raw + s_raw * s_raw));
+        dy[CRANK_COS] = -w_p * s_raw + radial * c_raw;
+        dy[CRANK_SIN] = w_p * c_raw + radial * s_raw;
+    }
+
     fn evaluate(
         &self,
         t: f64,
         y: &[f64],
         inputs: &DrivelineInputs,
         chambers: &Chambers,
-        dy: Option<&mut [f64]>,
     ) -> DrivelineOutputs {
-        let gear = inputs.shift.gear_at(&self.logic, t);
-        let locked = inputs.shift.locked_at(&self.logic, t);
-        let ratio = self.gear_ratio(gear);
-        let w_i = finite_or_zero(inputs.engine_speed).clamp(-W_CEIL, W_CEIL);
+        let d = self.drivetrain(t, y, inputs);
         let (p_s, p_d) = self.manifolds(inputs);
-
-        let w_t = y[OMEGA_TURBINE].clamp(-W_CEIL, W_CEIL);
-        let r_t = y[TORQUE_RATIO];
-        let phi = y[TWIST].clamp(-TWIST_CEIL, TWIST_CEIL);
-        let w_o = y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL);
-
-        // transmission (eqs. 41-43) and converter (eqs. 34-40)
-        let tr: TransmissionFlow = self.transmission.evaluate(w_t, w_o, ratio, phi);
-        let conv: ConverterFlow = self
-            .converter
-            .evaluate(w_i, w_t, r_t, tr.input_torque, locked);
-
-        // pump (eqs. 44-48)
         let n_red = self.params.reduction_ratio;
         let w_p = self.pump_speed(y);
         let mut out = DrivelineOutputs {
-            impeller_torque: conv.impeller_torque,
-            impeller_speed: w_i,
-            turbine_speed: w_t,
-            turbine_torque: conv.turbine_torque,
-            speed_ratio: conv.speed_ratio,
-            torque_ratio: conv.torque_ratio,
-            torque_ratio_target: conv.torque_ratio_target,
-            gear,
-            gear_ratio: ratio,
-            lockup_engaged: locked,
-            transmission_input_torque: tr.input_torque,
-            transmission_output_torque: tr.output_torque,
-            output_shaft_speed: w_o,
+            impeller_torque: d.conv.impeller_torque,
+            impeller_speed: d.w_i,
+            turbine_speed: d.w_t,
+            turbine_torque: d.conv.turbine_torque,
+            speed_ratio: d.conv.speed_ratio,
+            torque_ratio: d.conv.torque_ratio,
+            torque_ratio_target: d.conv.torque_ratio_target,
+            gear: d.gear,
+            gear_ratio: d.ratio,
+            lockup_engaged: d.locked,
+            transmission_input_torque: d.tr.input_torque,
+            transmission_output_torque: d.tr.output_torque,
+            output_shaft_speed: d.w_o,
             pump_speed: w_p,
             ..DrivelineOutputs::default()
         };
@@ -773,19 +815,6 @@ impl DrivelinePlant {
         out.pump_torque_at_input = crank_torque / n_red;
         out.pump_power = crank_torque * w_p;
         out.hydraulic_power = (p_d - p_s) * out.pump_flow_rate;
-
-        if let Some(dy) = dy {
-            dy[OMEGA_TURBINE] = conv.turbine_acceleration;
-            dy[TORQUE_RATIO] = conv.torque_ratio_rate;
-            dy[TWIST] = tr.twist_rate;
-            dy[OMEGA_OUTPUT] =
-                (tr.output_torque - out.pump_torque_at_input) / self.reflected_inertia;
-            // the pair turns at the pump speed and is pulled back onto the unit circle
-            let (c_raw, s_raw) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
-            let radial = CRANK_RADIUS_GAIN * (1.0 - (c_raw * c_raw + s_raw * s_raw));
-            dy[CRANK_COS] = -w_p * s_raw + radial * c_raw;
-            dy[CRANK_SIN] = w_p * c_raw + radial * s_raw;
-        }
         out
     }
 
@@ -946,6 +975,18 @@ impl DrivelinePlant {
         self.settle(&y, &settled, &mut chambers);
         Ok((y, chambers))
     }
+}
+
+/// The drivetrain at one state (see `DrivelinePlant::drivetrain`).
+struct Drivetrain {
+    gear: u8,
+    locked: bool,
+    ratio: f64,
+    w_i: f64,
+    w_t: f64,
+    w_o: f64,
+    tr: TransmissionFlow,
+    conv: ConverterFlow,
 }
 
 /// (cos, sin) of the crank angle from the state's pair, normalised, and the

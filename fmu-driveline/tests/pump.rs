@@ -71,15 +71,12 @@ impl OdeSystem for Rig {
         2 * self.n
     }
     fn events(&self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let modes: Vec<ChamberMode> = self
-            .chambers
-            .lock()
-            .unwrap()
-            .iter()
-            .map(|c| c.mode)
-            .collect();
-        for (i, f) in self.flows(y[0]).iter().enumerate() {
-            let e = self.cyl.events(modes[i], f, P_S, P_D);
+        let ch = self.chambers.lock().unwrap();
+        for i in 0..self.n {
+            let th = y[0] + Self::offset(i);
+            let e = self
+                .cyl
+                .events(th.cos(), th.sin(), self.omega, &ch[i], P_S, P_D);
             g[2 * i] = e[0];
             g[2 * i + 1] = e[1];
         }

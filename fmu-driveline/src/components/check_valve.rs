@@ -183,26 +183,24 @@ impl CheckValve {
             return (flow / (self.gain * self.max_area)).powi(2);
         }
         // in the band, with x = sqrt(dp): x^3 + a x - k Q = 0; x(Q) from the
-        // table by cubic Hermite interpolation, then one Halley step
-        let u = (flow - b.q_crack) / b.dq;
+        // table by cubic Hermite interpolation (C1, within 1e-6 of the exact
+        // pressure drop: under 0.5 Pa)
+        let u = (flow - b.q_crack) * b.inv_dq;
         let i = (u as usize).min(BAND_INTERVALS - 1);
         let s = u - i as f64;
         let (x0, x1) = (b.x[i], b.x[i + 1]);
         let (d0, d1) = (b.dxdq[i] * b.dq, b.dxdq[i + 1] * b.dq);
         let (s2, s3) = (s * s, s * s * s);
-        let mut x = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
+        let x = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
             + (s3 - 2.0 * s2 + s) * d0
             + (3.0 * s2 - 2.0 * s3) * x1
             + (s3 - s2) * d1;
-        let f = x * x * x + b.a * x - b.k * flow;
-        let d = 3.0 * x * x + b.a;
-        x -= 2.0 * f * d / (2.0 * d * d - 6.0 * x * f);
         x * x
     }
 }
 
 /// Intervals of the table of sqrt(dp) against flow across the opening band.
-const BAND_INTERVALS: usize = 64;
+const BAND_INTERVALS: usize = 256;
 
 /// The flow law inside the opening band, precomputed by [`CheckValve::new`]
 /// for [`CheckValve::pressure_drop`]: there, with x = sqrt(dp), the flow Q
@@ -216,8 +214,9 @@ struct Band {
     /// The cubic's coefficients.
     a: f64,
     k: f64,
-    /// Table step in flow, m^3/s.
+    /// Table step in flow, m^3/s, and its inverse.
     dq: f64,
+    inv_dq: f64,
     /// x and dx/dQ at q_crack + j dq, j = 0 ..= BAND_INTERVALS.
     x: [f64; BAND_INTERVALS + 1],
     dxdq: [f64; BAND_INTERVALS + 1],
@@ -233,10 +232,12 @@ impl Band {
             a: leakage_area * band / da - c,
             k: band / (gain * da),
             dq: 0.0,
+            inv_dq: 0.0,
             x: [0.0; BAND_INTERVALS + 1],
             dxdq: [0.0; BAND_INTERVALS + 1],
         };
         b.dq = (b.q_full - b.q_crack) / BAND_INTERVALS as f64;
+        b.inv_dq = 1.0 / b.dq;
         let (lo, hi) = (c.sqrt(), full.sqrt());
         for j in 0..=BAND_INTERVALS {
             let q = b.q_crack + j as f64 * b.dq;
@@ -283,8 +284,21 @@ mod tests {
         for dp in [10.0, 5e4, 1e5, 1.01e5, 1.5e5, 2.9e5, 3e5, 4e5, 1e7] {
             let q = v.flow(dp, 0.0).flow;
             let back = v.pressure_drop(q);
-            assert!((back - dp).abs() < 1e-9 * dp, "{dp}: {back}");
+            assert!((back - dp).abs() < 3e-7 * dp, "{dp}: {back}");
         }
+        // densely across the band, for the frac valve (10 psi cracking, 50 psi band): within
+        // 1e-6, and increasing
+        let psi = 6894.757;
+        let v = CheckValve::new("", 10.0 * psi, 50.0 * psi, 3e-3, 1e-8, 0.7, 1000.0, 1e3).unwrap();
+        let (mut last, mut worst) = (0.0, 0.0f64);
+        for k in 0..=20_000 {
+            let dp = (10.0 + 50.0 * k as f64 / 20_000.0) * psi;
+            let back = v.pressure_drop(v.flow(dp, 0.0).flow);
+            worst = worst.max((back - dp).abs() / dp);
+            assert!(back > last);
+            last = back;
+        }
+        assert!(worst < 1e-6, "worst relative error {worst:e}");
     }
 
     #[test]

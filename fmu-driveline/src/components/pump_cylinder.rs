@@ -196,31 +196,27 @@ impl PumpCylinder {
         suction_pressure: f64,
         discharge_pressure: f64,
     ) -> CylinderFlow {
-        let k = self.kinematics(cos_t, sin_t);
-        let volume_rate = k.dvolume_dangle * omega; // eq. 46
+        let (k, volume_rate, pressure) = self.chamber_state(
+            cos_t,
+            sin_t,
+            omega,
+            chamber,
+            suction_pressure,
+            discharge_pressure,
+        );
         let shut = ValveFlow::default();
-        let (pressure, inlet, outlet) = match chamber.mode {
-            ChamberMode::Sealed => {
-                // volumes kept positive, so the pressure is finite for any state
-                let floor = 1e-3 * self.clearance_volume;
-                let v = k.volume.max(floor);
-                let p = chamber.sealed_pressure
-                    - self.bulk_modulus * (v / chamber.sealed_volume.max(floor)).ln();
-                (p, shut, shut)
-            }
+        let (inlet, outlet) = match chamber.mode {
+            ChamberMode::Sealed => (shut, shut),
             ChamberMode::Discharging => {
                 let q = (-volume_rate).max(0.0);
-                let dp = self.outlet.pressure_drop(q);
                 (
-                    discharge_pressure + dp,
                     shut,
-                    open_flow(&self.outlet, q, dp),
+                    open_flow(&self.outlet, q, pressure - discharge_pressure),
                 )
             }
             ChamberMode::Filling => {
                 let q = volume_rate.max(0.0);
-                let dp = self.inlet.pressure_drop(q);
-                (suction_pressure - dp, open_flow(&self.inlet, q, dp), shut)
+                (open_flow(&self.inlet, q, suction_pressure - pressure), shut)
             }
         };
         CylinderFlow {
@@ -233,6 +229,60 @@ impl PumpCylinder {
         }
     }
 
+    /// The torque of [`Self::evaluate`] alone (what the right-hand side needs).
+    #[inline]
+    pub fn torque(
+        &self,
+        cos_t: f64,
+        sin_t: f64,
+        omega: f64,
+        chamber: &Chamber,
+        suction_pressure: f64,
+        discharge_pressure: f64,
+    ) -> f64 {
+        let (k, _, p) = self.chamber_state(
+            cos_t,
+            sin_t,
+            omega,
+            chamber,
+            suction_pressure,
+            discharge_pressure,
+        );
+        p * k.dvolume_dangle
+    }
+
+    /// Kinematics, dV/dt and chamber pressure at a crank state.
+    #[inline]
+    fn chamber_state(
+        &self,
+        cos_t: f64,
+        sin_t: f64,
+        omega: f64,
+        chamber: &Chamber,
+        suction_pressure: f64,
+        discharge_pressure: f64,
+    ) -> (Kinematics, f64, f64) {
+        let k = self.kinematics(cos_t, sin_t);
+        let volume_rate = k.dvolume_dangle * omega; // eq. 46
+        let pressure = match chamber.mode {
+            ChamberMode::Sealed => self.sealed_pressure(&k, chamber),
+            ChamberMode::Discharging => {
+                discharge_pressure + self.outlet.pressure_drop(-volume_rate)
+            }
+            ChamberMode::Filling => suction_pressure - self.inlet.pressure_drop(volume_rate),
+        };
+        (k, volume_rate, pressure)
+    }
+
+    /// p0 - E ln(V / V0), volumes kept positive so that it is finite for any
+    /// state.
+    #[inline]
+    fn sealed_pressure(&self, k: &Kinematics, chamber: &Chamber) -> f64 {
+        let floor = 1e-3 * self.clearance_volume;
+        chamber.sealed_pressure
+            - self.bulk_modulus * (k.volume.max(floor) / chamber.sealed_volume.max(floor)).ln()
+    }
+
     /// Chamber pressure above which the outlet opens, Pa.
     pub fn outlet_threshold(&self, discharge_pressure: f64) -> f64 {
         discharge_pressure + self.outlet.cracking_pressure() + THRESHOLD_MARGIN
@@ -243,18 +293,32 @@ impl PumpCylinder {
         suction_pressure - self.inlet.cracking_pressure() - THRESHOLD_MARGIN
     }
 
-    /// The two event functions of the chamber in `mode`: sealed, its pressure
-    /// above the outlet threshold and above the inlet threshold (a valve
-    /// opens where one changes sign); with a valve open, the flow it passes
-    /// (it shuts where the plunger reverses) and a constant.
-    pub fn events(&self, mode: ChamberMode, flow: &CylinderFlow, p_s: f64, p_d: f64) -> [f64; 2] {
-        match mode {
-            ChamberMode::Sealed => [
-                flow.pressure - self.outlet_threshold(p_d),
-                flow.pressure - self.inlet_threshold(p_s),
-            ],
-            ChamberMode::Discharging => [-flow.volume_rate, 1.0],
-            ChamberMode::Filling => [flow.volume_rate, 1.0],
+    /// The two event functions of the chamber at a crank state: sealed, its
+    /// pressure above the outlet threshold and above the inlet threshold (a
+    /// valve opens where one changes sign); with a valve open, the flow it
+    /// passes (it shuts where the plunger reverses) and a constant.
+    #[inline]
+    pub fn events(
+        &self,
+        cos_t: f64,
+        sin_t: f64,
+        omega: f64,
+        chamber: &Chamber,
+        p_s: f64,
+        p_d: f64,
+    ) -> [f64; 2] {
+        let k = self.kinematics(cos_t, sin_t);
+        let volume_rate = k.dvolume_dangle * omega;
+        match chamber.mode {
+            ChamberMode::Sealed => {
+                let p = self.sealed_pressure(&k, chamber);
+                [
+                    p - self.outlet_threshold(p_d),
+                    p - self.inlet_threshold(p_s),
+                ]
+            }
+            ChamberMode::Discharging => [-volume_rate, 1.0],
+            ChamberMode::Filling => [volume_rate, 1.0],
         }
     }
 
@@ -459,11 +523,12 @@ mod tests {
             (f.outlet.flow + f.volume_rate).abs() < 1e-15,
             "all the displaced flow leaves"
         );
-        assert!(c.events(open.mode, &f, P_S, P_D)[0] > 0.0);
+        let th = 1.5 * PI;
+        assert!(c.events(th.cos(), th.sin(), omega, &open, P_S, P_D)[0] > 0.0);
         // past TDC the flow reverses: the event function changes sign, the valve shuts at the
         // pressure the valve law gave, and the chamber re-expands from there
         let f = at(&c, 1e-3, omega, &open);
-        assert!(c.events(open.mode, &f, P_S, P_D)[0] < 0.0);
+        assert!(c.events(1e-3f64.cos(), 1e-3f64.sin(), omega, &open, P_S, P_D)[0] < 0.0);
         let shut = c.switch(&open, 0, &f, P_S, P_D);
         assert_eq!(shut.mode, ChamberMode::Sealed);
         assert_eq!(shut.sealed_pressure, f.pressure);

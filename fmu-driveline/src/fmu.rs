@@ -444,6 +444,18 @@ impl Model for FracDriveline {
         let Some(int) = self.integrator.as_mut() else {
             return Err("the model was not initialized".into());
         };
+        let (p_s, p_d) = (
+            values.real(SUCTION_PRESSURE),
+            values.real(DISCHARGE_PRESSURE),
+        );
+        if p_d < p_s {
+            return Err(format!(
+                "discharge_pressure ({:.1} psi) is below suction_pressure ({:.1} psi): the pump's \
+                 check valves would both stand open; keep discharge_pressure >= suction_pressure",
+                p_d / PSI,
+                p_s / PSI
+            ));
+        }
         let logic = *int.system().plant().shift_logic();
         let command = i64::from(values.integer(GEAR_COMMAND));
         let shifted = self.shift.command(&logic, time, command);
@@ -576,6 +588,17 @@ mod tests {
         let mut out = [0.0];
         assert_eq!(i.get(ty, &[vr], &mut out), Status::Ok);
         out[0]
+    }
+
+    #[test]
+    fn discharge_below_suction_is_an_error_not_a_panic() {
+        let mut i = running(3, 3000.0);
+        assert_eq!(i.do_step(0.0, 0.1), Status::Ok);
+        assert_eq!(
+            i.set(VarType::Real, &[DISCHARGE_PRESSURE.0], &[10.0 * PSI]),
+            Status::Ok
+        );
+        assert_eq!(i.do_step(0.1, 0.1), Status::Error);
     }
 
     /// Gear and lock around a shift commanded at 0.3 s, with communication

@@ -350,9 +350,11 @@ impl PumpCylinder {
     fn seal(&self, flow: &CylinderFlow, p_s: f64, p_d: f64) -> Chamber {
         Chamber {
             mode: ChamberMode::Sealed,
+            // max then min, not clamp: never a panic, even for p_d < p_s
             sealed_pressure: flow
                 .pressure
-                .clamp(self.inlet_threshold(p_s), self.outlet_threshold(p_d)),
+                .max(self.inlet_threshold(p_s))
+                .min(self.outlet_threshold(p_d)),
             sealed_volume: flow.volume.max(1e-3 * self.clearance_volume),
         }
     }

@@ -1,7 +1,11 @@
 /* A minimal FMI 2.0 host for memory checking (valgrind): drives one Spool
- * engine FMU through a full life cycle, the state functions and a set of bad
- * calls. Usage: host LIB.so GUID RESOURCE_URI. Exit 0 when every call returned
- * what it should. */
+ * FMU through a full life cycle, the state functions and a set of bad calls.
+ * Usage: host LIB.so GUID RESOURCE_URI [IN0 IN1 IN1_LATER OUT_VR OUT_MIN OUT_MAX]:
+ * the Reals of value references 0 and 1 are set to IN0 and IN1 (IN1 becomes
+ * IN1_LATER at 0.5 s), and Real OUT_VR must end within [OUT_MIN, OUT_MAX].
+ * The defaults fit an engine: 188.5 rad/s speed setpoint, 3000 -> 5000 N.m
+ * load, engine_speed (value reference 3) within 100..300 rad/s. Exit 0 when
+ * every call returned what it should. */
 #include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
@@ -30,7 +34,16 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 #define EXPECT(cond) do { if (!(cond)) { fprintf(stderr, "FAILED line %d: %s\n", __LINE__, #cond); failures++; } } while (0)
 
 int main(int argc, char **argv) {
-    if (argc != 4) { fprintf(stderr, "usage: host LIB.so GUID RESOURCE_URI\n"); return 2; }
+    if (argc != 4 && argc != 10) {
+        fprintf(stderr, "usage: host LIB.so GUID RESOURCE_URI [IN0 IN1 IN1_LATER OUT_VR OUT_MIN OUT_MAX]\n");
+        return 2;
+    }
+    double in0 = 188.5, in1 = 3000.0, in1_later = 5000.0, out_min = 100.0, out_max = 300.0;
+    fmi2ValueReference out_vr = 3;
+    if (argc == 10) {
+        in0 = atof(argv[4]); in1 = atof(argv[5]); in1_later = atof(argv[6]);
+        out_vr = (fmi2ValueReference)atoi(argv[7]); out_min = atof(argv[8]); out_max = atof(argv[9]);
+    }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 2; }
     LOAD(Instantiate) LOAD(FreeInstance) LOAD(SetupExperiment) LOAD(EnterInitializationMode)
@@ -52,7 +65,7 @@ int main(int argc, char **argv) {
         EXPECT(SetDebugLogging(c, 1, 1, cats) == fmi2OK);
         EXPECT(DoStep(c, 0.0, 0.01, 1) == fmi2Error); /* before initialization */
         fmi2ValueReference vr[2] = {0, 1};
-        fmi2Real in[2] = {188.5, 3000.0};
+        fmi2Real in[2] = {in0, in1};
         fmi2Real nan_in[1] = {NAN};
         EXPECT(SetReal(c, vr, 1, nan_in) == fmi2Error);
         EXPECT(SetReal(c, vr, 2, in) == fmi2OK);
@@ -62,16 +75,15 @@ int main(int argc, char **argv) {
         double t = 0.0;
         fmi2FMUstate s = NULL;
         for (int i = 0; i < 200; i++) {
-            if (i == 50) { in[1] = 5000.0; EXPECT(SetReal(c, vr, 2, in) == fmi2OK); }
+            if (i == 50) { in[1] = in1_later; EXPECT(SetReal(c, vr, 2, in) == fmi2OK); }
             if (i == 100) EXPECT(GetFMUstate(c, &s) == fmi2OK);
             EXPECT(DoStep(c, t, 0.01, 1) == fmi2OK);
             t += 0.01;
         }
         EXPECT(DoStep(c, t + 1.0, 0.01, 1) == fmi2Error); /* not the last point */
         fmi2Real out[1];
-        fmi2ValueReference speed = 3; /* engine_speed */
-        EXPECT(GetReal(c, &speed, 1, out) == fmi2OK);
-        EXPECT(out[0] > 100.0 && out[0] < 300.0);
+        EXPECT(GetReal(c, &out_vr, 1, out) == fmi2OK);
+        EXPECT(out[0] > out_min && out[0] < out_max);
         size_t size = 0;
         EXPECT(SerializedFMUstateSize(c, s, &size) == fmi2OK);
         fmi2Byte *buf = malloc(size);

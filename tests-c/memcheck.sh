@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
-# Memory check of the C boundary: builds the FMUs, extracts each engine FMU and
-# runs tests-c/host.c on it under valgrind memcheck. Fails on any leak,
-# invalid access or failed check. Run: make memcheck
+# Memory check of the C boundary: builds the FMUs, extracts each one and runs
+# tests-c/host.c on it under valgrind memcheck. Fails on any leak, invalid access or failed check. Run: make memcheck
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v valgrind >/dev/null || { echo "memcheck needs valgrind (apt-get install valgrind)"; exit 1; }
@@ -9,8 +8,13 @@ make -s fmus
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 gcc -std=c11 -Wall -Wextra -Werror -Iinclude -o "$work/host" tests-c/host.c -ldl -lm
-for fmu in dist/SimplifiedDiesel.fmu dist/DieselEngine.fmu; do
+# the driveline: 1800 rpm engine speed, discharge 3000 -> 5000 psi (in Pa),
+# impeller_torque (value reference 3) between 1000 and 20000 N.m at the end
+driveline_args=(188.5 2.0684e7 3.4474e7 3 1000 20000)
+for fmu in dist/SimplifiedDiesel.fmu dist/DieselEngine.fmu dist/GasEngine.fmu dist/FracDriveline.fmu; do
   name=$(basename "$fmu" .fmu)
+  args=()
+  [ "$name" = FracDriveline ] && args=("${driveline_args[@]}")
   dir="$work/$name unpacked é"
   mkdir -p "$dir"
   (cd "$dir" && python3 -c "import zipfile,sys; zipfile.ZipFile(sys.argv[1]).extractall()" "$OLDPWD/$fmu")
@@ -18,7 +22,7 @@ for fmu in dist/SimplifiedDiesel.fmu dist/DieselEngine.fmu; do
   uri="file://$(python3 -c 'import sys,urllib.parse; print(urllib.parse.quote(sys.argv[1]))' "$dir/resources")"
   echo "memcheck: $name"
   valgrind -q --leak-check=full --show-leak-kinds=definite,indirect,possible --errors-for-leak-kinds=definite,indirect,possible \
-    --error-exitcode=3 "$work/host" "$dir/binaries/linux64/$name.so" "$guid" "$uri" 2> "$work/$name.log" || {
+    --error-exitcode=3 "$work/host" "$dir/binaries/linux64/$name.so" "$guid" "$uri" "${args[@]}" 2> "$work/$name.log" || {
       cat "$work/$name.log"; echo "memcheck failed for $name"; exit 1; }
   grep -q "all checks passed" "$work/$name.log" || { cat "$work/$name.log"; exit 1; }
   echo "memcheck: $name clean (no leak, no invalid access, all checks passed)"

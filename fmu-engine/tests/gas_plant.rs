@@ -612,3 +612,61 @@ fn rhs_timing() {
         println!("GasPlant::rhs, {stages} stage(s): {ns:.0} ns per call ({acc:e})");
     }
 }
+
+/// Every load from no load to the maximum at 700-2000 rpm, one and two
+/// stages, both engine sizes, has a steady state or an explained refusal
+/// (SPEC section 4: steady start at any feasible input), and the steady
+/// state carries the load at the speed.
+#[test]
+fn steady_state_exists_over_the_whole_load_and_speed_range() {
+    let mut failures = vec![];
+    let (mut count, mut refused) = (0, 0);
+    for (size, stages) in [(0, 1), (0, 2), (1, 1)] {
+        let base = if size == 0 {
+            GasParams::default()
+        } else {
+            GasParams::frac_2500hp()
+        };
+        let params = GasParams {
+            turbo_stages: stages,
+            ..base
+        };
+        let p = GasPlant::new(params, GasMaps::shipped().unwrap()).unwrap();
+        for rpm in (700..=2000).step_by(100) {
+            let tmax = p.max_torque(rpm as f64 * RPM);
+            for k in 0..=10 {
+                let load = 0.999 * tmax * k as f64 / 10.0;
+                count += 1;
+                let inp = p.inputs(rpm as f64 * RPM, load);
+                match p.steady_state(&inp) {
+                    Ok(y) => {
+                        let o = p.outputs(&y, &inp);
+                        if (o.brake_torque - load).abs() > 1e-3 * load.max(100.0)
+                            || (o.engine_speed / (rpm as f64 * RPM) - 1.0).abs() > 1e-6
+                        {
+                            failures.push(format!(
+                                "size {size}, {stages} stages, {rpm} rpm, {load:.0} N.m: steady state off ({:.0} N.m, {:.1} rpm)",
+                                o.brake_torque,
+                                o.engine_speed / RPM
+                            ));
+                        }
+                    }
+                    Err(SteadyStateError::InfeasibleLoad { reason, .. })
+                        if reason.contains("wide open") =>
+                    {
+                        // the turbocharger cannot supply the air: explained
+                        refused += 1;
+                    }
+                    Err(e) => {
+                        failures.push(format!("size {size}, {stages} stages, {rpm} rpm: {e}"))
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "{count} operating points, {refused} refused as beyond wide open, {} failures",
+        failures.len()
+    );
+    assert!(failures.is_empty(), "{failures:#?}");
+}

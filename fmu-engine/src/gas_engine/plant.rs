@@ -1057,8 +1057,8 @@ impl GasPlant {
         let n = l.dim;
         let scale = self.state_nominal();
         let positive: Vec<bool> = (0..n).map(|i| i != l.x_i && i != l.x_wg).collect();
-        let solve = |y0: Vec<f64>, inp: &GasInputs| {
-            solve_steady(y0, scale, &positive, 1e-9, |y, dy| self.rhs(y, inp, dy))
+        let solve = |y0: Vec<f64>, inp: &GasInputs, tol: f64| {
+            solve_steady(y0, scale, &positive, tol, |y, dy| self.rhs(y, inp, dy))
         };
         // Directly from the initial guess; failing that (Newton can cycle on
         // the kinks of the tabulated compressor map near surge, where a
@@ -1067,23 +1067,39 @@ impl GasPlant {
         // From the wide-open point (when it exists and makes more than the
         // load) the transient only has to close the throttle, so it is tried
         // first at heavy load.
-        let settle =
-            |y0: Vec<f64>| settle_steady(y0, scale, 1e-9, 600.0, |y, dy| self.rhs(y, inputs, dy));
+        let settle = |y0: Vec<f64>, tol: f64| {
+            settle_steady(y0, scale, tol, 600.0, |y, dy| self.rhs(y, inputs, dy))
+        };
         let mut wot_cache: Option<Option<(Vec<f64>, GasOutputs)>> = None;
         let mut wot = || {
             wot_cache
                 .get_or_insert_with(|| self.wide_open_point(w))
                 .clone()
         };
-        let solved = solve(self.initial_guess(inputs), inputs).or_else(|r| {
-            let from_wot = wot().filter(|(_, o)| o.brake_torque > load);
-            let first = match &from_wot {
-                Some((y, _)) => solve(y.clone(), inputs).or_else(|_| settle(y.clone())),
-                None => Err(r),
-            };
-            first
-                .or_else(|_| settle(self.initial_guess(inputs)))
-                .map_err(|s| s.min(r))
+        let mut attempt = |tol: f64| {
+            solve(self.initial_guess(inputs), inputs, tol).or_else(|r| {
+                let from_wot = wot().filter(|(_, o)| o.brake_torque > load);
+                let first = match &from_wot {
+                    Some((y, _)) => {
+                        solve(y.clone(), inputs, tol).or_else(|_| settle(y.clone(), tol))
+                    }
+                    None => Err(r),
+                };
+                first
+                    .or_else(|_| settle(self.initial_guess(inputs), tol))
+                    .map_err(|s| s.min(r))
+            })
+        };
+        // A scaled residual of 1e-9 is the target; near the maximum torque at
+        // low speed the finite-difference Newton can stall just above it, and
+        // 1e-8 (rates of 1e-8 of each state's scale per second) is still a
+        // steady start.
+        let solved = attempt(1e-9).or_else(|r| {
+            if r < 1e-7 {
+                attempt(1e-8).map_err(|s| s.min(r))
+            } else {
+                Err(r)
+            }
         });
         let beyond_wot = |wot: Option<f64>| {
             infeasible(match wot {

@@ -1039,6 +1039,13 @@ fn advance_solver<'a>(
     }
 }
 
+/// Re-evaluates the solver's Jacobian and refactorises its Newton matrix (diffsol does both when
+/// a state is set).
+fn refresh_jacobian<'a>(solver: &mut impl OdeSolverMethod<'a, Equations>) {
+    let state = solver.state_clone();
+    solver.set_state(state);
+}
+
 /// A solver of `method` at `(t, h, y, dy)` (BDF at first order), with a fresh Jacobian and its
 /// work space sized.
 fn new_solver<'a>(
@@ -1064,8 +1071,8 @@ fn new_solver<'a>(
         h,
     };
     let built = catch_unwind(AssertUnwindSafe(|| {
+        // built with the warm-up Jacobian, then refreshed with the model's
         problem.eqn.warm_up_lu.store(true, Ordering::Relaxed);
-        // set_state re-evaluates the Jacobian and refactorises, now with the model's
         match method {
             Method::Bdf => Bdf::new(
                 problem,
@@ -1074,8 +1081,7 @@ fn new_solver<'a>(
             )
             .map(|mut s| {
                 problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
-                let state = s.state_clone();
-                s.set_state(state);
+                refresh_jacobian(&mut s);
                 Solver::Bdf(s)
             }),
             Method::Esdirk34 => Sdirk::new(
@@ -1087,11 +1093,9 @@ fn new_solver<'a>(
             .map(|mut s| {
                 // Sdirk::new leaves the factorisation to the first Jacobian update: make that
                 // one the warm-up's
-                let state = s.state_clone();
-                s.set_state(state);
+                refresh_jacobian(&mut s);
                 problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
-                let state = s.state_clone();
-                s.set_state(state);
+                refresh_jacobian(&mut s);
                 Solver::Esdirk(s)
             }),
         }

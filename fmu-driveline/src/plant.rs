@@ -631,12 +631,10 @@ impl DrivelinePlant {
         if y.len() < DIM || g.len() < EVENTS {
             return;
         }
-        let (p_s, p_d) = self.manifolds(inputs);
-        let (cos_t, sin_t, _) = crank(y);
-        let w_p = self.pump_speed(y);
+        let s = self.pump_state(y, inputs);
         for (i, c) in chambers.iter().enumerate() {
-            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
-            let e = self.cylinder.events(ci, si, w_p, c, p_s, p_d);
+            let (ci, si) = s.angles[i];
+            let e = self.cylinder.events(ci, si, s.w_p, c, s.p_s, s.p_d);
             g[2 * i] = e[0];
             g[2 * i + 1] = e[1];
         }
@@ -654,9 +652,11 @@ impl DrivelinePlant {
         if i >= CYLINDERS || y.len() < DIM {
             return;
         }
-        let (p_s, p_d) = self.manifolds(inputs);
-        let f = self.cylinders(y, inputs, chambers)[i];
-        chambers[i] = self.cylinder.switch(&chambers[i], index % 2, &f, p_s, p_d);
+        let s = self.pump_state(y, inputs);
+        let f = self.cylinder_at(&s, i, &chambers[i]);
+        chambers[i] = self
+            .cylinder
+            .switch(&chambers[i], index % 2, &f, s.p_s, s.p_d);
     }
 
     /// Make the chambers consistent with the state (at a start, or after the
@@ -666,52 +666,43 @@ impl DrivelinePlant {
         if y.len() < DIM {
             return false;
         }
-        let (p_s, p_d) = self.manifolds(inputs);
-        let (cos_t, sin_t, _) = crank(y);
-        let w_p = self.pump_speed(y);
+        let s = self.pump_state(y, inputs);
         let mut changed = false;
         for (i, c) in chambers.iter_mut().enumerate() {
-            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
-            let next = self.cylinder.settle(ci, si, w_p, c, p_s, p_d);
+            let (ci, si) = s.angles[i];
+            let next = self.cylinder.settle(ci, si, s.w_p, c, s.p_s, s.p_d);
             changed |= next != *c;
             *c = next;
         }
         changed
     }
 
-    fn manifolds(&self, inputs: &DrivelineInputs) -> (f64, f64) {
-        (
-            finite_or_zero(inputs.suction_pressure).clamp(-P_CEIL, P_CEIL),
-            finite_or_zero(inputs.discharge_pressure).clamp(-P_CEIL, P_CEIL),
-        )
-    }
-
-    fn pump_speed(&self, y: &[f64]) -> f64 {
-        y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL) / self.params.reduction_ratio
-    }
-
-    /// (cos, sin) of cylinder i's crank angle theta + 2 pi i / 5.
-    fn cylinder_angle(&self, i: usize, cos_t: f64, sin_t: f64) -> (f64, f64) {
-        let (co, so) = self.offsets[i];
-        (cos_t * co - sin_t * so, sin_t * co + cos_t * so)
-    }
-
-    /// The five cylinders at a state.
-    fn cylinders(
-        &self,
-        y: &[f64],
-        inputs: &DrivelineInputs,
-        chambers: &Chambers,
-    ) -> [CylinderFlow; CYLINDERS] {
-        let (p_s, p_d) = self.manifolds(inputs);
-        let (cos_t, sin_t, _) = crank(y);
-        let w_p = self.pump_speed(y);
-        let mut flows = [CylinderFlow::default(); CYLINDERS];
-        for (i, f) in flows.iter_mut().enumerate() {
-            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
-            *f = self.cylinder.evaluate(ci, si, w_p, &chambers[i], p_s, p_d);
+    /// Where the cylinders are at a state, and the manifold pressures.
+    fn pump_state(&self, y: &[f64], inputs: &DrivelineInputs) -> PumpState {
+        let (c, s) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
+        let r2 = c * c + s * s;
+        let (cos_t, sin_t) = if r2 > 1e-12 {
+            let r = r2.sqrt();
+            (c / r, s / r)
+        } else {
+            (1.0, 0.0)
+        };
+        // cylinder i sits at theta + 2 pi i / 5
+        let angles = self
+            .offsets
+            .map(|(co, so)| (cos_t * co - sin_t * so, sin_t * co + cos_t * so));
+        PumpState {
+            angles,
+            w_p: y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL) / self.params.reduction_ratio,
+            p_s: finite_or_zero(inputs.suction_pressure).clamp(-P_CEIL, P_CEIL),
+            p_d: finite_or_zero(inputs.discharge_pressure).clamp(-P_CEIL, P_CEIL),
         }
-        flows
+    }
+
+    /// Cylinder i with its chamber.
+    fn cylinder_at(&self, s: &PumpState, i: usize, chamber: &Chamber) -> CylinderFlow {
+        let (ci, si) = s.angles[i];
+        self.cylinder.evaluate(ci, si, s.w_p, chamber, s.p_s, s.p_d)
     }
 
     /// What the right-hand side and the outputs share: shift state,
@@ -751,13 +742,11 @@ impl DrivelinePlant {
         dy: &mut [f64],
     ) {
         let d = self.drivetrain(t, y, inputs);
-        let (p_s, p_d) = self.manifolds(inputs);
-        let (cos_t, sin_t, _) = crank(y);
-        let w_p = self.pump_speed(y);
+        let s = self.pump_state(y, inputs);
         let mut crank_torque = 0.0;
         for (i, c) in chambers.iter().enumerate() {
-            let (ci, si) = self.cylinder_angle(i, cos_t, sin_t);
-            crank_torque -= self.cylinder.torque(ci, si, w_p, c, p_s, p_d);
+            let (ci, si) = s.angles[i];
+            crank_torque -= self.cylinder.torque(ci, si, s.w_p, c, s.p_s, s.p_d);
         }
         dy[OMEGA_TURBINE] = d.conv.turbine_acceleration;
         dy[TORQUE_RATIO] = d.conv.torque_ratio_rate;
@@ -767,8 +756,8 @@ impl DrivelinePlant {
         // the pair turns at the pump speed and is pulled back onto the unit circle
         let (c_raw, s_raw) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
         let radial = CRANK_RADIUS_GAIN * (1.0 - (c_raw * c_raw + s_raw * s_raw));
-        dy[CRANK_COS] = -w_p * s_raw + radial * c_raw;
-        dy[CRANK_SIN] = w_p * c_raw + radial * s_raw;
+        dy[CRANK_COS] = -s.w_p * s_raw + radial * c_raw;
+        dy[CRANK_SIN] = s.w_p * c_raw + radial * s_raw;
     }
 
     fn evaluate(
@@ -779,9 +768,9 @@ impl DrivelinePlant {
         chambers: &Chambers,
     ) -> DrivelineOutputs {
         let d = self.drivetrain(t, y, inputs);
-        let (p_s, p_d) = self.manifolds(inputs);
+        let s = self.pump_state(y, inputs);
+        let (p_s, p_d, w_p) = (s.p_s, s.p_d, s.w_p);
         let n_red = self.params.reduction_ratio;
-        let w_p = self.pump_speed(y);
         let mut out = DrivelineOutputs {
             impeller_torque: d.conv.impeller_torque,
             impeller_speed: d.w_i,
@@ -799,9 +788,9 @@ impl DrivelinePlant {
             pump_speed: w_p,
             ..DrivelineOutputs::default()
         };
-        let flows = self.cylinders(y, inputs, chambers);
         let mut crank_torque = 0.0;
-        for (i, f) in flows.iter().enumerate() {
+        for (i, c) in chambers.iter().enumerate() {
+            let f = self.cylinder_at(&s, i, c);
             crank_torque -= f.torque;
             out.chamber_pressure[i] = f.pressure;
             out.chamber_volume[i] = f.volume;
@@ -821,8 +810,8 @@ impl DrivelinePlant {
     /// A first guess of the periodic state: speeds from the gear and the
     /// converter's steady slip (unlocked) at the mean pump load
     /// (p_d - p_s) V_rev / (2 pi) (none with the engine at rest), the transmission twist that carries it,
-    /// crank angle 0, each chamber at the discharge pressure on its discharge
-    /// stroke and at the suction pressure on its suction stroke.
+    /// crank angle 0, each chamber discharging on its discharge stroke and
+    /// filling on its suction stroke.
     pub fn initial_guess(
         &self,
         inputs: &DrivelineInputs,
@@ -989,17 +978,15 @@ struct Drivetrain {
     conv: ConverterFlow,
 }
 
-/// (cos, sin) of the crank angle from the state's pair, normalised, and the
-/// pair's squared radius.
-fn crank(y: &[f64]) -> (f64, f64, f64) {
-    let (c, s) = (y[CRANK_COS].clamp(-2.0, 2.0), y[CRANK_SIN].clamp(-2.0, 2.0));
-    let r2 = c * c + s * s;
-    if r2 > 1e-12 {
-        let r = r2.sqrt();
-        (c / r, s / r, r2)
-    } else {
-        (1.0, 0.0, r2)
-    }
+/// The pump at one state (see `DrivelinePlant::pump_state`).
+struct PumpState {
+    /// (cos, sin) of each cylinder's crank angle.
+    angles: [(f64, f64); CYLINDERS],
+    /// Pump crankshaft speed, rad/s.
+    w_p: f64,
+    /// Suction and discharge pressures, Pa gauge.
+    p_s: f64,
+    p_d: f64,
 }
 
 fn finite_or_zero(v: f64) -> f64 {

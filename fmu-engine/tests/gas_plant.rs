@@ -437,18 +437,19 @@ fn frac_2500hp_reaches_rated_power_at_1900_rpm() {
     assert!((20_000.0..90_000.0).contains(&(o.turbo_speed / RPM)));
 }
 
-/// Calibration aid: parameters from the environment (DT, DC, ITC, J, KP, KI,
-/// DTH), prints steady states, the wide-open curve and both ramps.
-#[test]
-#[ignore]
-fn explore() {
-    let maps = GasMaps::shipped().unwrap();
-    let get = |k: &str, d: f64| {
-        std::env::var(k)
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(d)
-    };
+/// A number from the environment variable `k`, else `d` (calibration aids).
+fn env_or(k: &str, d: f64) -> f64 {
+    std::env::var(k)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(d)
+}
+
+/// The default parameters with the calibration aids' overrides from the
+/// environment: DT, DC, ITC (single rotor), ITCHP, ITCLP, STAGES, J, KP, KI,
+/// DTH, WGD, WGR, WGKP, WGKI.
+fn params_from_env() -> GasParams {
+    let get = env_or;
     let mut par = GasParams::default();
     par.single.turbine_diameter = get("DT", par.single.turbine_diameter);
     par.single.compressor_diameter = get("DC", par.single.compressor_diameter);
@@ -464,9 +465,19 @@ fn explore() {
     par.turbo_stages = get("STAGES", 1.0) as u32;
     par.hp.inertia = get("ITCHP", par.hp.inertia);
     par.lp.inertia = get("ITCLP", par.lp.inertia);
+    par
+}
+
+/// Calibration aid: parameters from the environment (see `params_from_env`),
+/// prints steady states, the wide-open curve and both ramps.
+#[test]
+#[ignore]
+fn explore() {
+    let maps = GasMaps::shipped().unwrap();
+    let par = params_from_env();
     let p = GasPlant::new(par, maps).unwrap();
     let w = 1800.0 * RPM;
-    if get("MATCH", 0.0) > 0.0 {
+    if env_or("MATCH", 0.0) > 0.0 {
         println!(
             "{:#?}",
             p.match_turbocharger(1456e3, w, 1456.0 / 4021.0).unwrap()
@@ -515,7 +526,7 @@ fn explore() {
             println!("WOT {rpm}: none");
         }
     }
-    if get("RAMP", 1.0) > 0.0 {
+    if env_or("RAMP", 1.0) > 0.0 {
         let rate = 833.0 * LBFT;
         for (a, b) in [(0.15, 0.40), (0.40, 0.65)] {
             let r = ramp(
@@ -524,8 +535,8 @@ fn explore() {
                 pct(&p, a),
                 pct(&p, b),
                 rate,
-                get("T", 12.0),
-                get("H", 1e-4),
+                env_or("T", 12.0),
+                env_or("H", 1e-4),
             );
             println!("{a}->{b}: {r:?}");
         }
@@ -537,29 +548,17 @@ fn explore() {
 #[ignore]
 fn settle() {
     let maps = GasMaps::shipped().unwrap();
-    let get = |k: &str, d: f64| {
-        std::env::var(k)
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(d)
-    };
-    let mut par = GasParams::default();
-    par.single.turbine_diameter = get("DT", par.single.turbine_diameter);
-    par.single.inertia = get("ITC", par.single.inertia);
-    par.crank_inertia = get("J", par.crank_inertia);
-    par.governor_kp = get("KP", par.governor_kp);
-    par.governor_ki = get("KI", par.governor_ki);
-    par.throttle_diameter = get("DTH", par.throttle_diameter);
+    let par = params_from_env();
     let p = GasPlant::new(par, maps).unwrap();
     let w = 1800.0 * RPM;
     let inp0 = p.inputs(w, pct(&p, 0.4));
     let mut y = p.steady_state(&inp0).unwrap();
-    let target = pct(&p, get("TO", 0.15));
+    let target = pct(&p, env_or("TO", 0.15));
     let h = 1e-4;
     let n = p.dim();
     let mut dy = vec![0.0; n];
     let mut rk4 = Rk4::new(n);
-    for k in 0..(get("T", 40.0) / h) as usize {
+    for k in 0..(env_or("T", 40.0) / h) as usize {
         let t = k as f64 * h;
         let l = inp0.load_torque + (target - inp0.load_torque) * (t / 5.0).min(1.0);
         let i = p.inputs(w, l);

@@ -86,16 +86,7 @@ impl CheckValve {
                 "{name}leakage_area is {leakage_area}, must be >= 0 and below the open area {max_area}"
             ));
         }
-        let gain = discharge_coefficient * (2.0 / density).sqrt();
-        let band = Band::new(
-            cracking_pressure,
-            opening_band,
-            gain,
-            max_area,
-            leakage_area,
-            transition_pressure,
-        );
-        Ok(CheckValve {
+        let mut valve = CheckValve {
             cracking_pressure,
             opening_band,
             max_area,
@@ -103,9 +94,11 @@ impl CheckValve {
             discharge_coefficient,
             density,
             transition_pressure,
-            gain,
-            band,
-        })
+            gain: discharge_coefficient * (2.0 / density).sqrt(),
+            band: Band::EMPTY,
+        };
+        valve.band = Band::new(&valve);
+        Ok(valve)
     }
 
     /// Cracking pressure p_crack, Pa.
@@ -189,7 +182,7 @@ impl CheckValve {
         let i = (u as usize).min(BAND_INTERVALS - 1);
         let s = u - i as f64;
         let (x0, x1) = (b.x[i], b.x[i + 1]);
-        let (d0, d1) = (b.dxdq[i] * b.dq, b.dxdq[i + 1] * b.dq);
+        let (d0, d1) = (b.dxdu[i], b.dxdu[i + 1]);
         let (s2, s3) = (s * s, s * s * s);
         let x = (2.0 * s3 - 3.0 * s2 + 1.0) * x0
             + (s3 - 2.0 * s2 + s) * d0
@@ -214,33 +207,43 @@ struct Band {
     /// The cubic's coefficients.
     a: f64,
     k: f64,
-    /// Table step in flow, m^3/s, and its inverse.
-    dq: f64,
+    /// Inverse of the table step in flow, 1/(m^3/s).
     inv_dq: f64,
-    /// x and dx/dQ at q_crack + j dq, j = 0 ..= BAND_INTERVALS.
+    /// x and its derivative per table step, dx/dQ dq, at q_crack + j dq,
+    /// j = 0 ..= BAND_INTERVALS.
     x: [f64; BAND_INTERVALS + 1],
-    dxdq: [f64; BAND_INTERVALS + 1],
+    dxdu: [f64; BAND_INTERVALS + 1],
 }
 
 impl Band {
-    fn new(c: f64, band: f64, gain: f64, max_area: f64, leakage_area: f64, ptr: f64) -> Self {
+    /// A placeholder until [`Band::new`] fills the table.
+    const EMPTY: Band = Band {
+        q_crack: 0.0,
+        q_full: 0.0,
+        a: 0.0,
+        k: 0.0,
+        inv_dq: 0.0,
+        x: [0.0; BAND_INTERVALS + 1],
+        dxdu: [0.0; BAND_INTERVALS + 1],
+    };
+
+    /// The table of `valve`'s band, from its flow law.
+    fn new(valve: &CheckValve) -> Self {
+        let (c, band) = (valve.cracking_pressure, valve.opening_band);
         let full = c + band;
-        let da = max_area - leakage_area;
+        let da = valve.max_area - valve.leakage_area;
         let mut b = Band {
-            q_crack: gain * leakage_area * c / (c + ptr).sqrt(),
-            q_full: gain * max_area * full.sqrt(),
-            a: leakage_area * band / da - c,
-            k: band / (gain * da),
-            dq: 0.0,
-            inv_dq: 0.0,
-            x: [0.0; BAND_INTERVALS + 1],
-            dxdq: [0.0; BAND_INTERVALS + 1],
+            q_crack: valve.flow(c, 0.0).flow,
+            q_full: valve.flow(full, 0.0).flow,
+            a: valve.leakage_area * band / da - c,
+            k: band / (valve.gain * da),
+            ..Band::EMPTY
         };
-        b.dq = (b.q_full - b.q_crack) / BAND_INTERVALS as f64;
-        b.inv_dq = 1.0 / b.dq;
+        let dq = (b.q_full - b.q_crack) / BAND_INTERVALS as f64;
+        b.inv_dq = 1.0 / dq;
         let (lo, hi) = (c.sqrt(), full.sqrt());
         for j in 0..=BAND_INTERVALS {
-            let q = b.q_crack + j as f64 * b.dq;
+            let q = b.q_crack + j as f64 * dq;
             // Newton from the upper end: monotone on an increasing convex cubic
             let mut x = hi;
             for _ in 0..200 {
@@ -253,7 +256,7 @@ impl Band {
                 }
             }
             b.x[j] = x;
-            b.dxdq[j] = b.k / (3.0 * x * x + b.a);
+            b.dxdu[j] = b.k / (3.0 * x * x + b.a) * dq;
         }
         b
     }

@@ -274,8 +274,8 @@ impl PumpCylinder {
         (k, volume_rate, pressure)
     }
 
-    /// p0 - E ln(V / V0), volumes kept positive so that it is finite for any
-    /// state.
+    /// p0 - E ln(V / V0), both volumes kept above a thousandth of the
+    /// clearance volume so that it is finite for any state.
     #[inline]
     fn sealed_pressure(&self, k: &Kinematics, chamber: &Chamber) -> f64 {
         let floor = 1e-3 * self.clearance_volume;
@@ -355,7 +355,7 @@ impl PumpCylinder {
                 .pressure
                 .max(self.inlet_threshold(p_s))
                 .min(self.outlet_threshold(p_d)),
-            sealed_volume: flow.volume.max(1e-3 * self.clearance_volume),
+            sealed_volume: flow.volume,
         }
     }
 

@@ -91,7 +91,7 @@ const GEAR_NOTE: &str = "transmission ratio (input / output speed); the disserta
 static VARIABLES: &[Var] = &[
     Var::real(ENGINE_SPEED, "engine_speed", "impeller (engine crankshaft) speed imposed by the engine")
         .input().unit(RAD_PER_S).display("rpm").start(1800.0 * RPM).range(0.0, 1000.0),
-    Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi")
+    Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi; below suction_pressure a step is an fmi2Error")
         .input().unit(PASCAL).display("psi").start(3000.0 * PSI).range(0.0, 3e8),
     Var::real(SUCTION_PRESSURE, "suction_pressure", "pump inlet pressure, gauge (boost from the blender); default 60 psi [E: frac suction manifolds run 50-100 psi]")
         .input().unit(PASCAL).display("psi").start(60.0 * PSI).range(-1e5, 1e8),

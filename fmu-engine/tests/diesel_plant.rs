@@ -237,18 +237,22 @@ fn full_load_operating_point_is_plausible_for_a_50_l_two_stage_engine() {
 #[test]
 fn mass_and_power_balances_close_at_steady_state() {
     for stages in [2, 1] {
-        let params = DieselParams {
-            turbo_stages: stages,
-            ..Default::default()
-        };
-        let p = DieselPlant::new(params, DieselMaps::shipped().unwrap()).unwrap();
-        for (rpm, frac) in [
+        let p =
+            DieselPlant::new(one_stage_or_default(stages), DieselMaps::shipped().unwrap()).unwrap();
+        // Both carry these; one stage is smoke-limited at part load below
+        // 1700 rpm (see `one_stage_or_default`), two only below 1500 rpm.
+        let mut points = vec![
             (1800.0, 0.1),
             (1800.0, 0.5),
             (1800.0, 0.9),
-            (1200.0, 0.6),
+            (1200.0, 0.3),
             (1900.0, 0.3),
-        ] {
+        ];
+        if stages == 2 {
+            points.extend([(1500.0, 0.6), (1500.0, 1.0)]);
+        }
+        for (rpm, frac) in points {
+            let frac = frac * 0.999;
             let (y, inp, o) = steady(&p, rpm, frac * p.max_torque(rpm * RPM));
             let mut dy = vec![0.0; p.dim()];
             p.rhs(&y, &inp, &mut dy);
@@ -309,12 +313,19 @@ fn infeasible_load_errors_name_the_load_and_the_maximum() {
     );
 }
 
+/// The defaults, with the smoke limit of a one-stage engine when `stages` is
+/// 1 (see `DieselParams::single`: one stage cannot reach the two-stage boost).
+fn one_stage_or_default(stages: u32) -> DieselParams {
+    DieselParams {
+        turbo_stages: stages,
+        afr_min: if stages == 1 { 20.0 } else { 26.0 },
+        ..Default::default()
+    }
+}
+
 #[test]
 fn one_stage_engine_reaches_a_plausible_steady_state() {
-    let params = DieselParams {
-        turbo_stages: 1,
-        ..Default::default()
-    };
+    let params = one_stage_or_default(1);
     let p = DieselPlant::new(params, DieselMaps::shipped().unwrap()).unwrap();
     assert_eq!(p.dim(), 7);
     let (_, _, o) = steady(&p, 1800.0, 0.9 * p.max_torque(1800.0 * RPM));
@@ -460,12 +471,10 @@ fn table_2_6_ramps() {
 fn steady_state_exists_over_the_whole_load_and_speed_range() {
     let mut failures = vec![];
     let mut count = 0;
+    let mut smoke_refused = vec![];
     for stages in [2, 1] {
-        let params = DieselParams {
-            turbo_stages: stages,
-            ..Default::default()
-        };
-        let p = DieselPlant::new(params, DieselMaps::shipped().unwrap()).unwrap();
+        let p =
+            DieselPlant::new(one_stage_or_default(stages), DieselMaps::shipped().unwrap()).unwrap();
         let mut loads: Vec<(f64, f64)> = vec![(1800.0, 531.0)];
         for rpm in (600..=2000).step_by(100) {
             let tmax = p.max_torque(rpm as f64 * RPM);
@@ -484,13 +493,27 @@ fn steady_state_exists_over_the_whole_load_and_speed_range() {
                 Err(SteadyStateError::InfeasibleLoad { reason, .. })
                     if reason.contains("smoke") || reason.contains("maximum-fueling") =>
                 {
-                    // the smoke limit binds near the maximum at low speed
-                    // with one stage: explained, not a solver failure
+                    // the smoke limit binds where the boost is low for the
+                    // fuel: part load below 1500 rpm with two stages (the
+                    // lug region), near the maximum at low speed with one:
+                    // explained, not a solver failure
+                    smoke_refused.push((stages, rpm, load / p.max_torque(rpm * RPM)));
                 }
                 Err(e) => failures.push(format!("{stages} stages: {e}")),
             }
         }
     }
-    println!("{count} operating points, {} failures", failures.len());
+    println!(
+        "{count} operating points, {} failures, {} refused at the smoke limit: {smoke_refused:.2?}",
+        failures.len(),
+        smoke_refused.len()
+    );
     assert!(failures.is_empty(), "{failures:#?}");
+    // The speeds a genset and a frac driveline run at carry every load.
+    assert!(
+        smoke_refused
+            .iter()
+            .all(|&(stages, rpm, _)| stages == 1 || rpm < 1500.0),
+        "two stages refuse no load at 1500-2000 rpm"
+    );
 }

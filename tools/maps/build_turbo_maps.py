@@ -30,10 +30,28 @@ tip Mach number c0 = omega D / sqrt(gamma R T_in) (eq. 10):
                speed; S rises from 0 at PR = 1 (no work: the printed floor) to
                1 near surge and falls slightly at surge.
 Turbine, on the expansion ratio ER = p_in / p_out and c0 (exhaust gas):
-  flow         nozzle, phi = phi_max (1 - ER^-K)^m * (1 - A(c0) exp(-(ER - 1)/lam))
+  flow         nozzle, phi = phi_max (1 - ER^-K)^m * (1 - B (c0/c0_max)^2)
+                             * (1 - A(c0) exp(-(ER - 1)/lam(c0)))
                the last factor is the centrifugal head of the spinning rotor
                that throttles the flow at low expansion ratio and high speed;
-               A(c0) = A_max (c0/c_a)^q / (1 + (c0/c_a)^q)
+               A(c0) = A_max (c0/c_a)^q / (1 + (c0/c_a)^q). The throttling
+               fades over the centrifugal head itself, in expansion-ratio
+               terms lam(c0) = k_head (ER_c - 1) with
+               ER_c = (1 + (g-1)/2 (U/a)^2)^(g/(g-1)) and U/a = c0/2 (the
+               isentropic pressure ratio of the tip speed): negligible for a
+               slow rotor, about 0.71 at the map's top speed. k_head = 1.25:
+               at 1 the throttling changes so fast with rotor speed that the
+               two-stage diesel's turbochargers have two steady branches at
+               part load below 1500 rpm (the boost jumps between them); at 2
+               the fit misses the printed corners at ER >= 3.85 by 0.0015
+               (the suite's tolerance is 0.001). The printed corners fix the flow only at ER <= 1.0187
+               and ER >= 3.85; a decay length that does not grow with speed
+               (an earlier fit: 1.09 at every speed, pinned by the 6 % lower
+               choked flow at high speed) throttled a fast rotor up to
+               ER 2-3, so that a turbine at light load needed a high
+               expansion ratio to pass any flow and held the boost up (1.9 bar
+               at 10 % load on the diesel). The small drop of the choked flow
+               with speed is its own factor, B (c0/c0_max)^2.
   efficiency   parabola in blade speed ratio, eta = eta_max - c (BSR - BSR_opt)^2,
                BSR = U / sqrt(2 cp T (1 - ER^(-(g-1)/g)))
                    = c0 sqrt((g - 1)/8) / sqrt(1 - ER^(-(g-1)/g)),
@@ -165,12 +183,26 @@ def fit_compressor(t):
 
 
 # ------------------------------------------------------------------- turbine
+C0T_MAX = 1.7794  # the turbine map's top tip Mach number (Table 8-4)
+K_HEAD = 1.25  # the throttling's decay length in units of the centrifugal head (docstring)
+
+
+def centrifugal_head(c0):
+    """Decay length of the throttling in expansion ratio: K_HEAD times the
+    expansion ratio that the rotor's tip speed alone would take up, less one
+    (the isentropic pressure ratio of U^2/2 with U/a = c0/2)."""
+    g = G_EXH
+    er_c = (1.0 + 0.5 * (g - 1.0) * (c0 / 2.0) ** 2) ** (g / (g - 1.0))
+    return K_HEAD * np.maximum(er_c - 1.0, 1e-6)
+
+
 def turb_phi(er, c0, q):
-    phi_max, K, m, a_max, c_a, qa, lam = q
+    phi_max, K, m, a_max, c_a, qa, b = q
     er = np.maximum(er, 1.0)
     nozzle = np.maximum(1.0 - er ** (-K), 0.0) ** m
+    choke = 1.0 - b * (c0 / C0T_MAX) ** 2
     A = a_max * (c0 / c_a) ** qa / (1.0 + (c0 / c_a) ** qa)
-    return phi_max * nozzle * (1.0 - A * np.exp(-(er - 1.0) / lam))
+    return phi_max * nozzle * choke * (1.0 - A * np.exp(-(er - 1.0) / centrifugal_head(c0)))
 
 
 def bsr(er, c0):
@@ -193,9 +225,9 @@ def fit_turbine(t):
     def rf(q):
         return ((turb_phi(E, C, q) - phi) / (0.0003 + 0.01 * phi)).ravel()
 
-    q0 = [0.1, 2.0, 0.5, 0.92, 0.6, 4.0, 1.0]
-    lb = [0.05, 0.5, 0.2, 0.0, 0.05, 1.0, 0.05]
-    ub = [0.2, 6.0, 1.5, 1.0, 3.0, 20.0, 10.0]
+    q0 = [0.1, 2.0, 0.5, 0.92, 0.6, 4.0, 0.05]
+    lb = [0.05, 0.5, 0.2, 0.0, 0.05, 1.0, 0.0]
+    ub = [0.2, 6.0, 1.5, 1.0, 3.0, 20.0, 0.5]
     qf = least_squares(rf, q0, bounds=(lb, ub)).x
 
     eta = np.array(t["table_8_5_turbine_efficiency"]["eta"])
@@ -278,7 +310,7 @@ def main():
     turb = {
         "kind": "turbine_map",
         "description": "Generic non-dimensional turbine map (dissertation chapter 5; Appendix I eq. 70, Tables 8-4, 8-5). Scale by wheel diameter D: mdot = N_TC * phi * D^2 * p_in / sqrt(R T_in), c0 = omega D / sqrt(gamma R T_in).",
-        "source": "Fit by tools/maps/build_turbo_maps.py to the printed corners of dissertation Tables 8-4, 8-5: nozzle flow with a centrifugal-head throttling term; efficiency a parabola in blade speed ratio (modeling notes), 0.1 floor as printed. Expansion-ratio axis 1 + 3 (i/59)^1.5, the spacing the printed axis implies.",
+        "source": "Fit by tools/maps/build_turbo_maps.py to the printed corners of dissertation Tables 8-4, 8-5: nozzle flow with a centrifugal-head throttling term that fades over the rotor's own centrifugal head (the isentropic pressure ratio of the tip speed) and a small drop of the choked flow with speed; efficiency a parabola in blade speed ratio (modeling notes), 0.1 floor as printed. Expansion-ratio axis 1 + 3 (i/59)^1.5, the spacing the printed axis implies.",
         "fit_max_abs_error_at_printed_corners": {k: round(v, 6) for k, v in res.items() if k.startswith("turb")},
         "fit_parameters": {"flow": list(map(float, tf)), "efficiency": list(map(float, te))},
         "gas": {"gamma": G_EXH, "R_J_per_kgK": 286.0},

@@ -90,17 +90,30 @@ pub struct DieselParams {
     /// parallel per stage (QSK50 two-stage layout); compressor wheels 108 mm
     /// (HP) and 144 mm (LP) from eq. 59 by hand at the rated air flow
     /// (about 2.8 kg/s, phi_req about 0.2, equal stage pressure ratios);
-    /// turbine wheels 160 mm (HP) and 200 mm (LP) picked so the rotors
-    /// balance at a rated boost near 3.8 bar (not the full eq. 61-65 solve;
-    /// the HP stage then runs at efficiencies 0.55-0.65, below the maps'
-    /// best). Rotor inertia 4.5e-4 kg m^2 (modeling notes: 3-6e-4).
+    /// turbine wheels 140 mm (HP) and 180 mm (LP), about 1.3 times the
+    /// compressor wheels (the generic maps' speed ranges, c0 up to 2.79 on
+    /// the compressor and 1.78 on the turbine, put the original rotor's
+    /// wheels at about equal size; larger turbine wheels here give the
+    /// two-stage pressure ratio at rated flow), picked so the boost rises
+    /// from 1.6 bar at 10 % load to 4.3 bar at full load at 1800 rpm with a
+    /// full-load AFR of 27 (not the full eq. 61-65 solve, which is for one
+    /// stage). Rotor inertia of one HP turbocharger 4.2e-3 kg m^2: the r^5
+    /// scaling of the modeling notes from 2e-4 kg m^2 at 40 mm radius,
+    /// applied to both wheels, 2e-4 [(54/40)^5 + (70/40)^5] (the turbine
+    /// wheel scaled like the compressor wheel: its nickel alloy is denser,
+    /// its blades thinner); the notes' band is a factor of 3 either way.
     pub hp: TurboStageParams,
-    /// Low-pressure stage (two stages); inertia 1.0e-3 kg m^2 (modeling
-    /// notes: 0.6-1.5e-3).
+    /// Low-pressure stage (two stages); inertia 1.53e-2 kg m^2, the same
+    /// scaling: 2e-4 [(72/40)^5 + (90/40)^5].
     pub lp: TurboStageParams,
     /// The only stage when `turbo_stages` = 1 (permutation 1): two
     /// turbochargers, 130 mm compressor and 160 mm turbine wheels (hand
-    /// estimate, not calibrated), inertia 6e-4 kg m^2.
+    /// estimate, not calibrated), inertia 8.7e-3 kg m^2 (the scaling above).
+    /// One stage of the generic compressor map cannot reach the two-stage
+    /// boost (its surge line ends at a pressure ratio of 4.0): at 1800 rpm the
+    /// full-load AFR is 21, so with the two-stage smoke limit (`afr_min` 26)
+    /// this engine carries about 45 % of the maximum torque; give it an
+    /// `afr_min` near 20 to use its whole range.
     pub single: TurboStageParams,
     /// Linear friction. Default 20 kW at 600 rpm (FMEP 0.8 bar) and 100 kW at
     /// 1900 rpm (FMEP 1.25 bar on 50.3 L; large diesels 1-1.5 bar at rated);
@@ -113,10 +126,16 @@ pub struct DieselParams {
     /// the test cell's, which has far less inertia than a genset with its
     /// alternator, 80-120 kg m^2).
     pub crank_inertia: f64,
-    /// Minimum air-fuel ratio of the smoke limit. Default 20: the 20 % ramps
-    /// of Table 2-6 stay clear of it (section 2.1.2; their lowest AFR is 25 on
-    /// the 53 -> 74 % ramp) while larger, faster steps hit it; modeling notes:
-    /// 17.7 hard floor, 18-25 calibrated range for a Tier 2 engine.
+    /// Minimum air-fuel ratio R_min of the smoke limit (section 2.2.7:
+    /// m_f,smoke = m_a / R_min, with m_a the air flow into the cylinders).
+    /// Default 26, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft
+    /// at 1800 rpm): at 294 lb-ft/s the lowest AFR is 26.9 (clear), at 500
+    /// lb-ft/s and 833 lb-ft/s the limit binds; the Table 2-6 ramps stay
+    /// clear of it (their lowest AFR is 27.0, on 53 -> 74 %) and the
+    /// full-load AFR at 1800 rpm is 26.9. Modeling notes: 17.7 hard floor,
+    /// 18-25 a reasonable Tier 2 range; this engine's air path leaves the
+    /// 2.1.1 outcomes in a window of about 25.3-26.3 (below it the 500 lb-ft/s
+    /// ramp dips less than 8 %, above it the engine cannot carry full load).
     pub afr_min: f64,
     /// Lower fuel limit, kg/s. Default 0 (fuel cut).
     pub fuel_min: f64,
@@ -147,21 +166,21 @@ impl Default for DieselParams {
             volume_turbine_interstage: 0.0375,
             hp: TurboStageParams {
                 compressor_diameter: 0.108,
-                turbine_diameter: 0.16,
+                turbine_diameter: 0.14,
                 parallel: 2.0,
-                inertia: 4.5e-4,
+                inertia: 4.2e-3,
             },
             lp: TurboStageParams {
                 compressor_diameter: 0.144,
-                turbine_diameter: 0.20,
+                turbine_diameter: 0.18,
                 parallel: 2.0,
-                inertia: 1.0e-3,
+                inertia: 1.53e-2,
             },
             single: TurboStageParams {
                 compressor_diameter: 0.130,
                 turbine_diameter: 0.16,
                 parallel: 2.0,
-                inertia: 6.0e-4,
+                inertia: 8.7e-3,
             },
             friction: LinearFriction {
                 power_idle: 20.0e3,
@@ -170,7 +189,7 @@ impl Default for DieselParams {
                 speed_rated: 1900.0 * RPM,
             },
             crank_inertia: 40.0,
-            afr_min: 20.0,
+            afr_min: 26.0,
             fuel_min: 0.0,
             derivative_filter: 50.0,
             speed_floor: 5.0,
@@ -425,6 +444,9 @@ pub struct DieselPlant {
     exhaust_port: CombustorExhaust,
     crankshaft: Crankshaft,
     governor: Governor,
+    /// The governor without its smoke limit, for the steady-state solve (see
+    /// `steady_state`).
+    governor_unlimited: Governor,
 }
 
 impl DieselPlant {
@@ -518,6 +540,10 @@ impl DieselPlant {
                 inertia: params.crank_inertia,
             },
             governor: params.governor(),
+            governor_unlimited: Governor {
+                afr_min: f64::MIN_POSITIVE,
+                ..params.governor()
+            },
             params,
             maps,
         })
@@ -594,7 +620,7 @@ impl DieselPlant {
         if y.len() < n || dy.len() < n {
             return;
         }
-        self.evaluate(y, inputs, Some(dy));
+        self.evaluate(y, inputs, Some(dy), &self.governor);
     }
 
     /// Right-hand side and the outputs at the same state, in one evaluation
@@ -605,7 +631,7 @@ impl DieselPlant {
         if y.len() < n || dy.len() < n {
             return DieselOutputs::default();
         }
-        self.evaluate(y, inputs, Some(dy))
+        self.evaluate(y, inputs, Some(dy), &self.governor)
     }
 
     /// Outputs at a state.
@@ -613,10 +639,16 @@ impl DieselPlant {
         if y.len() < self.layout.dim {
             return DieselOutputs::default();
         }
-        self.evaluate(y, inputs, None)
+        self.evaluate(y, inputs, None, &self.governor)
     }
 
-    fn evaluate(&self, y: &[f64], inputs: &DieselInputs, dy: Option<&mut [f64]>) -> DieselOutputs {
+    fn evaluate(
+        &self,
+        y: &[f64],
+        inputs: &DieselInputs,
+        dy: Option<&mut [f64]>,
+        governor: &Governor,
+    ) -> DieselOutputs {
         let l = &self.layout;
         // States are read through bounds far outside any operating point, so
         // that no product below overflows for any finite state.
@@ -644,10 +676,8 @@ impl DieselPlant {
         // that results.
         let pass = |load: f64| {
             let air = self.intake_port.air_mass_flow(rho2, w, load);
-            let limits = self.governor.limits(air, mf_curve);
-            let gov = self
-                .governor
-                .output(&inputs.gains, error, x_i, w, x_d, &limits);
+            let limits = governor.limits(air, mf_curve);
+            let gov = governor.output(&inputs.gains, error, x_i, w, x_d, &limits);
             let tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
             (
                 load_fraction(tau_i - tau_f, tau_max),
@@ -674,8 +704,8 @@ impl DieselPlant {
                     .derivatives(p3, t3, m_exh, t_exh, tf.hp_turbine.mass_flow);
             dy[l.p3] = dp3;
             dy[l.t3] = dt3;
-            dy[l.x_i] = self.governor.integrator_rate(&inputs.gains, error, &gov);
-            dy[l.x_d] = self.governor.filter_rate(w, x_d);
+            dy[l.x_i] = governor.integrator_rate(&inputs.gains, error, &gov);
+            dy[l.x_d] = governor.filter_rate(w, x_d);
         }
 
         DieselOutputs {
@@ -808,7 +838,13 @@ impl DieselPlant {
         let n = self.layout.dim;
         let positive: Vec<bool> = (0..n).map(|i| i != self.layout.x_i).collect();
         let scale = self.state_nominal();
-        let rhs = |y: &[f64], dy: &mut [f64]| self.rhs(y, inputs, dy);
+        // Solved without the smoke limit, then checked against it below: a
+        // steady state the limit does not cap is one whatever the limit, but
+        // a path to it that crosses the limit (the air path lags the fuel on
+        // the way from the guess) would stall the solver short of it.
+        let rhs = |y: &[f64], dy: &mut [f64]| {
+            self.evaluate(y, inputs, Some(dy), &self.governor_unlimited);
+        };
         let solve = |y0: Vec<f64>| solve_steady(y0, scale, &positive, STEADY_TOL, rhs);
         // Newton with pseudo-transient continuation from the guess; where it
         // stalls (on a kink of the tabulated maps, or cycling between the

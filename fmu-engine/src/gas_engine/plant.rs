@@ -132,12 +132,11 @@ pub struct GasParams {
     /// Compressor wheel 0.1269 m: eq. 59 of the chapter-5 match
     /// (`GasPlant::match_turbocharger`: 1456 kWm, 1800 rpm, AFR 27.5, brake
     /// efficiency 0.362, eta_v 0.90, T_m 323 K, compressor at P_idx 0.75,
-    /// pressure ratio 2.99). Turbine wheel 0.158 m [Cal]: eqs. 61-65 give
-    /// 0.157 m for a 10 % boost reserve, but the plant (whose throttled
-    /// compressor climbs its speed line) then makes 116 % of rated torque
-    /// wide open; 0.158 m with this compressor makes 102 % wide open at
-    /// 1800 rpm, so rated torque is reached with the throttle just below
-    /// wide open. Rotor inertia 3e-3 kg m^2 [Cal, ramp A of section 3.2]:
+    /// pressure ratio 2.99). Turbine wheel 0.152 m [Cal]: the plant makes
+    /// 104 % of rated torque wide open at 1800 rpm with it, so rated torque
+    /// is reached with the throttle just below wide open (0.158 m did so with
+    /// the earlier turbine map, whose throttling at low expansion ratio faded
+    /// over the same expansion ratio at every rotor speed). Rotor inertia 3e-3 kg m^2 [Cal, ramp A of section 3.2]:
     /// the r^5 scaling of the modeling notes from 2e-4 kg m^2 at 40 mm gives
     /// 2.3e-3 at the 63 mm compressor radius, more with the 79 mm turbine.
     pub single: TurboStageParams,
@@ -255,7 +254,7 @@ impl Default for GasParams {
             volume_turbine_interstage: 0.045,
             single: TurboStageParams {
                 compressor_diameter: 0.1269,
-                turbine_diameter: 0.158,
+                turbine_diameter: 0.152,
                 parallel: 2.0,
                 inertia: 3.0e-3,
             },

@@ -68,22 +68,11 @@ def test_nadir_below_nominal_and_deeper_for_bigger_steps(steps):
     assert dips == sorted(dips) and dips[0] < dips[-1], dips
 
 
-#: Known departures of an engine model from "a bigger step never gets a better class", reported to
-#: the lead, with the reason; the check still runs and passes once the model changes.
-KNOWN_CLASS_INVERSIONS = {
-    "diesel": "DieselEngine's low-load governor gains (below 29 % of maximum torque, gain_schedule.json: ki "
-              "0.00015 against 0.00099 above 31 %) bring the speed back from a 15 % step from no load in about "
-              "10 s, in genset-load-step (shaft_mode 0) as under ANDES: no class at 15 %, G2 at 35 %",
-}
-
-
 def test_bigger_step_never_gets_a_better_class(steps):
     engine, results = steps
     classes = [results[pct].summary["iso8528_class"] for pct in STEPS_PCT]
     ranks = [class_rank(c) for c in classes]
-    if ranks != sorted(ranks, reverse=True) and engine in KNOWN_CLASS_INVERSIONS:
-        pytest.xfail(KNOWN_CLASS_INVERSIONS[engine] + f" (classes at {STEPS_PCT} %: {classes})")
-    assert ranks == sorted(ranks, reverse=True), classes
+    assert ranks == sorted(ranks, reverse=True), f"{engine}: classes at {STEPS_PCT} %: {classes}"
 
 
 def test_class_agrees_with_the_dip_limits(steps):
@@ -170,3 +159,21 @@ def test_largest_step_per_class_and_anomalies():
     assert largest_step_per_class(steps, classes) == {"G3": 40.0, "G2": 40.0, "G1": 40.0}
     assert steps_worse_than_bigger(steps, classes) == [10.0, 30.0]
     assert largest_step_per_class(steps, [None] * 5) == {"G3": None, "G2": None, "G1": None}
+
+
+def test_state_based_diesel_refuses_what_the_simplified_model_accepts():
+    """Section 2.4: simplified models "provide a false sense of system integrity". The same 300 -> 1100 kW
+    step on the same island: DieselEngine's turbocharger lags, its smoke limit caps the fuel and it dips
+    deeper than SimplifiedDiesel, which takes the step."""
+    runs = {}
+    for engine in ("simplified", "diesel"):
+        if not (DIST / f"{ENGINES[engine]}.fmu").is_file():
+            pytest.skip(f"{ENGINES[engine]}.fmu not built yet")
+        runs[engine] = run_scenario("microgrid", {"engine": engine, "from-kw": 300.0, "to-kw": 1100.0,
+                                                  "fmu": str(DIST), **TIMING}).summary
+    simplified, diesel = runs["simplified"], runs["diesel"]
+    got = (f"dip: DieselEngine {diesel['frequency_dip_pct']:.2f} %, SimplifiedDiesel "
+           f"{simplified['frequency_dip_pct']:.2f} %; DieselEngine on the smoke limit {diesel['smoke_limited_s']:.2f} s")
+    assert diesel["smoke_limited_s"] > 0.1, got
+    assert diesel["frequency_dip_pct"] > simplified["frequency_dip_pct"] + 1.0, got
+    assert simplified["iso8528_class"] is not None and simplified["recovery_time_s"] is not None, got

@@ -318,7 +318,11 @@ fn infeasible_load_errors_name_the_load_and_the_maximum() {
 fn one_stage_or_default(stages: u32) -> DieselParams {
     DieselParams {
         turbo_stages: stages,
-        afr_min: if stages == 1 { 20.0 } else { 26.0 },
+        afr_min: if stages == 1 {
+            DieselParams::ONE_STAGE_AFR_MIN
+        } else {
+            DieselParams::default().afr_min
+        },
         ..Default::default()
     }
 }

@@ -19,6 +19,10 @@ DEMO_RUNS = (
     ("simplified-ramp", "simplified-ramp", {}, "SimplifiedDiesel"),
     ("genset-load-step", "genset-load-step", {"engine": "simplified"}, "SimplifiedDiesel"),
     ("diesel-ramp", "diesel-ramp", {}, "DieselEngine"),
+    # section 2.1.1: 700 -> 3700 lb-ft at 4.2, 7.1 and 12 %/s (clear; smoke-limited, recovers; stalls)
+    ("diesel-ramp-294", "diesel-ramp", {"from-lbft": 700.0, "to-lbft": 3700.0, "rate-lbft-s": 294.0}, "DieselEngine"),
+    ("diesel-ramp-500", "diesel-ramp", {"from-lbft": 700.0, "to-lbft": 3700.0, "rate-lbft-s": 500.0}, "DieselEngine"),
+    ("diesel-ramp-833", "diesel-ramp", {"from-lbft": 700.0, "to-lbft": 3700.0, "rate-lbft-s": 833.0}, "DieselEngine"),
     ("genset-load-step-diesel", "genset-load-step", {"engine": "diesel"}, "DieselEngine"),
     ("gas-ramp", "gas-ramp", {}, "GasEngine"),
     ("gas-ramp-b", "gas-ramp", {"from-pct": 40.0, "to-pct": 65.0}, "GasEngine"),
@@ -42,8 +46,9 @@ CLASS_SWEEP_ENGINES = (("simplified", "SimplifiedDiesel"), ("diesel", "DieselEng
 #: (output folder, scenario, fixed options, grid, FMU it needs): sweeps whose
 #: regimes.png maps the outcomes (clear, limit-bound and recovered, stall).
 DEMO_SWEEPS = (
+    # ramps from 10 % of 7000 lb-ft by 21-54 % of it, at 2.1-15 %/s: the rates of the section 2.1.1 experiment
     ("diesel-ramp", "diesel-ramp", {"from-lbft": 700.0},
-     {"to-lbft": [3700.0, 5200.0, 6000.0, 6300.0, 6650.0], "rate-lbft-s": [833.0, 3000.0, 10000.0, 60000.0]},
+     {"to-lbft": [2200.0, 3000.0, 3700.0, 4500.0], "rate-lbft-s": [150.0, 294.0, 500.0, 833.0, 1050.0]},
      "DieselEngine"),
 )
 
@@ -125,12 +130,12 @@ def _rows(folder: str, summary: dict) -> list[list[str]]:
             if "frequency_nadir_hz" in c else ref_text
         rows.append([folder, c.get("engine", ""), c.get("case", ""), _fmt(c["max_speed_deviation_pct"], ".2f"),
                      _fmt(c["recovery_time_s"], ".2f"), _fmt(c["min_speed_rpm"], ".0f"),
-                     "STALL" if c["stalled"] else "no", extra])
+                     "STALL" if c["stalled"] else "no", c.get("regime", ""), extra])
     return rows
 
 
 def table(rows: list[list[str]]) -> str:
-    head = ["run", "engine", "case", "dev %", "recovery s", "min rpm", "stalled", "reference / frequency"]
+    head = ["run", "engine", "case", "dev %", "recovery s", "min rpm", "stalled", "regime", "reference / frequency"]
     widths = [max(len(str(r[i])) for r in [head] + rows) for i in range(len(head))]
     lines = ["  ".join(str(x).ljust(w) for x, w in zip(r, widths)).rstrip() for r in [head] + rows]
     lines.insert(1, "  ".join("-" * w for w in widths))

@@ -257,7 +257,8 @@ class FracShift(Scenario):
         Option("from-gear", int, None, "gear to shift up from (default: chosen from the pressure)"),
         Option("start-rpm", float, 1600.0, "commanded engine speed at the start [rpm]"),
         Option("ramp-rate-rpm-s", float, 15.0, "rate of the commanded speed ramp to 1950 rpm [rpm/s]"),
-        Option("stop-s", float, 45.0, "end of the run [s]"),
+        Option("stop-s", float, 60.0, "end of the run [s] (the gear command is at "
+               f"{GEAR_COMMAND_S:g} s; the pump speed after the shift is the mean of the last 3 s)"),
         Option("suction-psi", float, 60.0, "pump suction pressure [psi]"),
     )
 

@@ -206,10 +206,63 @@ def engine_figure(case, path):
     return _finish(fig, path)
 
 
+def load_acceptance_figure(case, path):
+    """Figures 2-2 and 2-3 of the dissertation, extended: engine speed and load
+    against time, then what decides whether the engine takes the load: the
+    air-fuel ratio against the smoke limit, the fuel against its smoke limit
+    and the turbocharger rotor speeds. For engines with a smoke limit."""
+    from .scenarios import afr_limit
+
+    tr = case.trace
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True,
+                             gridspec_kw={"height_ratios": [1.4, 1, 1, 1]})
+    ax = axes[0]
+    ax.plot(tr.time, rads_to_rpm(tr["engine_speed"]), color="C0", lw=1.6, label="engine speed")
+    ax.plot(tr.time, rads_to_rpm(tr["speed_setpoint"]), color="C0", lw=0.8, ls=":", label="commanded speed")
+    ax.set_ylabel("engine speed [rpm]", color="C0")
+    _mark_stall(ax, tr)
+    load = ax.twinx()
+    load.plot(tr.time, nm_to_lbft(tr["load_torque"]), color="0.3", lw=1.2, ls="--", label="load torque")
+    load.set_ylabel("load torque [lb-ft]")
+    lines = ax.get_legend_handles_labels()[0] + load.get_legend_handles_labels()[0]
+    ax.legend(lines, [h.get_label() for h in lines], fontsize=8, loc="lower left")
+    ax.set_title(_title(case, "load acceptance"))
+    on = tr["smoke_limited"] > 0.5
+    afr_min = afr_limit(case.fmu, case.parameters)
+    afr = axes[1]
+    afr.plot(tr.time, np.minimum(tr["air_fuel_ratio"], 100.0), color="C2", lw=1.4, label="air-fuel ratio")
+    if afr_min is not None:
+        afr.axhline(afr_min, color="C3", ls="--", lw=1, label=f"smoke limit afr_min = {afr_min:g}")
+    afr.set_ylabel("AFR [1]")
+    fuel = axes[2]
+    fuel.plot(tr.time, 1000 * tr["fuel_mass_flow"], color="C1", lw=1.4, label="fuel mass flow")
+    fuel.plot(tr.time, 1000 * tr["fuel_limit_smoke"], color="C3", lw=1.0, ls="--",
+              label="smoke limit (air mass flow / afr_min)")
+    fuel.set_ylabel("fuel [g/s]")
+    rotors = axes[3]
+    for i, name in enumerate(("turbo_speed", "turbo_speed_lp")):
+        if name in tr and np.any(tr[name] != 0):
+            label = "high-pressure rotor" if name == "turbo_speed" else "low-pressure rotor"
+            rotors.plot(tr.time, rads_to_rpm(tr[name]) / 1000, color=f"C{4 + i}", lw=1.4, label=label)
+    rotors.set_ylabel("turbocharger [krpm]")
+    rotors.set_xlabel("time [s]")
+    for a in axes:
+        if on.any():
+            a.fill_between(tr.time, 0, 1, where=on, transform=a.get_xaxis_transform(), color="C3", alpha=0.12,
+                           label="fuel held at the smoke limit" if a is axes[1] else None)
+        _mark_event(a, case)
+        a.grid(alpha=0.3)
+    for a in axes[1:]:
+        a.legend(fontsize=8)
+    return _finish(fig, path)
+
+
 def case_figures(case, out_dir: Path) -> list[Path]:
     """Every PNG of one case: speed (or frequency), torque, engine states."""
     out_dir = Path(out_dir)
     paths = [speed_figure(case, out_dir / "speed.png"), torque_figure(case, out_dir / "torque.png")]
+    if case.kind == "ramp" and "smoke_limited" in case.trace and "fuel_limit_smoke" in case.trace:
+        paths.append(load_acceptance_figure(case, out_dir / "load_acceptance.png"))
     if case.kind in ("genset", "microgrid"):
         paths.append(frequency_figure(case, out_dir / "frequency.png"))
     if case.kind == "microgrid":

@@ -42,6 +42,14 @@ REFERENCES = {
     "SimplifiedDiesel": ("Table 2-3, simplified model", ((3.3, 3.85), (3.1, 3.62), (3.9, 3.53))),
     "DieselEngine": ("Table 2-6, experiment", ((5.5, 6.7), (3.6, 4.6), (2.9, 4.5))),
 }
+#: Section 2.1.1's 43 % ramps (700 -> 3700 lb-ft at 1800 rpm), experiment
+#: outcomes by ramp rate in lb-ft/s (shared/data: section_2_1_1_outcomes).
+SMOKE_LIMIT_RAMP_LBFT = (700.0, 3700.0)
+SMOKE_LIMIT_REFERENCES = {
+    294.0: {"max_speed_deviation_pct": 2.7, "smoke_limit": False, "stalled": False},
+    500.0: {"max_speed_deviation_pct": 13.1, "smoke_limit": True, "stalled": False},
+    833.0: {"smoke_limit": True, "stalled": True},
+}
 #: Section 3.2's gas-engine ramps at 1800 rpm and 833 lb-ft/s, by (from %, to %).
 GAS_REFERENCES = {
     (15.0, 40.0): {"min_speed_rpm": 1711.0, "stalled": False},  # ramp A: 4.9 % deviation
@@ -151,6 +159,14 @@ def _fmt_s(x):
     return "never" if x is None else f"{x:.2f} s"
 
 
+def _limits_text(summary: dict) -> str:
+    """", regime smoke-limited, min AFR 26.0, smoke limit 7.51 s" for an engine with a smoke limit."""
+    if "smoke_limited_s" not in summary:
+        return ""
+    return (f", regime {summary['regime']}, min AFR {summary['min_air_fuel_ratio']:.1f}, "
+            f"smoke limit {summary['smoke_limited_s']:.2f} s")
+
+
 def reference_text(ref: dict | None) -> str:
     """What the dissertation reports for this case, e.g. "3.3 % / 3.85 s (Table 2-3, simplified model)"."""
     if not ref:
@@ -162,6 +178,8 @@ def reference_text(ref: dict | None) -> str:
         parts.append(f"{ref['recovery_time_s']} s")
     if "min_speed_rpm" in ref:
         parts.append(f"min {ref['min_speed_rpm']:.0f} rpm")
+    if "smoke_limit" in ref:
+        parts.append("smoke limit met" if ref["smoke_limit"] else "smoke limit not met")
     if "stalled" in ref:
         parts.append("stalls" if ref["stalled"] else "recovers")
     return " / ".join(parts) + f" ({ref['source']})"
@@ -345,7 +363,7 @@ class Scenario:
 
     def line(self, cases: list[Case], summary: dict) -> str:
         parts = [f"{c.name}: dev {_fmt_pct(c.summary['max_speed_deviation_pct'])}, "
-                 f"recovery {_fmt_s(c.summary['recovery_time_s'])}" for c in cases]
+                 f"recovery {_fmt_s(c.summary['recovery_time_s'])}" + _limits_text(c.summary) for c in cases]
         stall = "STALLED" if summary["stalled"] else "no stall"
         return f"{self.name} ({cases[0].fmu.model_identifier}): " + "; ".join(parts) + \
             f"; min {summary['min_speed_rpm']:.0f} rpm; {stall}"
@@ -432,6 +450,11 @@ class EngineRamp(Scenario):
                 source, values = reference
                 summary["reference"] = {"source": source, "max_speed_deviation_pct": values[i][0],
                                         "recovery_time_s": values[i][1]}
+            elif fmu.model_identifier == "DieselEngine" and opts["rpm"] == TABLE_RPM \
+                    and (round(nm_to_lbft(a), 6), round(nm_to_lbft(b), 6)) == SMOKE_LIMIT_RAMP_LBFT \
+                    and opts["rate_lbft_s"] in SMOKE_LIMIT_REFERENCES:
+                summary["reference"] = {"source": "section 2.1.1, experiment",
+                                        **SMOKE_LIMIT_REFERENCES[opts["rate_lbft_s"]]}
             self.case_extras(summary, max_nm)
             name = self.case_name(a, b, max_nm)
             summary["case"] = name

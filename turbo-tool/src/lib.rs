@@ -408,6 +408,7 @@ fn scale_field(text: &str, path: &[&str], factor: f64) -> Result<String, String>
 /// power at `speed_rpm`; friction, manifold volumes and crankshaft inertia
 /// with displacement (equal friction mean effective pressure, volumes as
 /// multiples of V_d, modeling notes); governor gains with the torque scale;
+/// the one-stage smoke limit (`DieselParams::ONE_STAGE_AFR_MIN`);
 /// rotor inertia with D_C^5 (modeling notes). Speed-load maps (volumetric and
 /// thermal efficiency, exhaust temperature: Tables 8-6 to 8-8) are per load
 /// and shared.
@@ -424,6 +425,7 @@ pub fn genset_plant(
     let mut p = DieselParams {
         turbo_stages: 1,
         displacement: g.displacement,
+        afr_min: DieselParams::ONE_STAGE_AFR_MIN,
         ..DieselParams::default()
     };
     p.volume_compressor_interstage *= r;

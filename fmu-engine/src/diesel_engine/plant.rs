@@ -112,8 +112,8 @@ pub struct DieselParams {
     /// One stage of the generic compressor map cannot reach the two-stage
     /// boost (its surge line ends at a pressure ratio of 4.0): at 1800 rpm the
     /// full-load AFR is 21, so with the two-stage smoke limit (`afr_min` 26)
-    /// this engine carries about 45 % of the maximum torque; give it an
-    /// `afr_min` near 20 to use its whole range.
+    /// this engine carries about 45 % of the maximum torque; give it
+    /// `ONE_STAGE_AFR_MIN` to use its whole range.
     pub single: TurboStageParams,
     /// Linear friction. Default 20 kW at 600 rpm (FMEP 0.8 bar) and 100 kW at
     /// 1900 rpm (FMEP 1.25 bar on 50.3 L; large diesels 1-1.5 bar at rated);
@@ -200,6 +200,11 @@ impl Default for DieselParams {
 }
 
 impl DieselParams {
+    /// The smoke limit `afr_min` for a one-stage engine (see `single`): one
+    /// stage of the generic compressor map does not reach the two-stage
+    /// boost, and the chapter-5 sizing matches one stage at an AFR of 23.
+    pub const ONE_STAGE_AFR_MIN: f64 = 20.0;
+
     /// Check every parameter is in range.
     pub fn validate(&self) -> Result<(), ParamError> {
         if self.turbo_stages != 1 && self.turbo_stages != 2 {

@@ -132,8 +132,8 @@ pub struct GasParams {
     /// Compressor wheel 0.1269 m: eq. 59 of the chapter-5 match
     /// (`GasPlant::match_turbocharger`: 1456 kWm, 1800 rpm, AFR 27.5, brake
     /// efficiency 0.362, eta_v 0.90, T_m 323 K, compressor at P_idx 0.75,
-    /// pressure ratio 2.99). Turbine wheel 0.152 m [Cal]: the plant makes
-    /// 104 % of rated torque wide open at 1800 rpm with it, so rated torque
+    /// pressure ratio 2.99). Turbine wheel 0.149 m [Cal]: the plant makes
+    /// 105 % of rated torque wide open at 1800 rpm with it, so rated torque
     /// is reached with the throttle just below wide open (0.158 m did so with
     /// the earlier turbine map, whose throttling at low expansion ratio faded
     /// over the same expansion ratio at every rotor speed). Rotor inertia 3e-3 kg m^2 [Cal, ramp A of section 3.2]:
@@ -254,7 +254,7 @@ impl Default for GasParams {
             volume_turbine_interstage: 0.045,
             single: TurboStageParams {
                 compressor_diameter: 0.1269,
-                turbine_diameter: 0.152,
+                turbine_diameter: 0.149,
                 parallel: 2.0,
                 inertia: 3.0e-3,
             },

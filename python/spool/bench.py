@@ -3,11 +3,16 @@ through fmpy on the packaged FMUs, one core, and printed as a table.
 
 * real-time factor: a 60 s load ramp integrated in 1 s communication steps
   (at that step the host's overhead is negligible, so this is the model's own
-  cost); targets: engines 5000 x, driveline 500 x;
+  cost); targets: DieselEngine and GasEngine 20 000 x, SimplifiedDiesel
+  10 000 x, driveline 500 x (SPEC section 7 asks 1000 x in every gear of it:
+  not met yet);
 * cost of one 1 ms doStep plus reading every output, next to the same loop on
   ``dist/bench/Trivial.fmu`` (a do-nothing FMU of the kit) measured in the
   same run: the host's own per-step overhead. Target: the engines' own cost
-  (their loop minus the trivial loop) below the host's overhead;
+  (their loop minus the trivial loop) below half the host's overhead, the
+  driveline's below the host's overhead; a stalled engine (the stall latched
+  by a load far above its maximum torque) costs no more per step than a
+  running one (10 % and 0.2 us of timing noise allowed);
 * memory: resident set size before and after 10^6 steps of 1 ms.
 
 Heap allocations inside doStep are counted in Rust, by
@@ -37,8 +42,13 @@ RAMPS = {
     # Engine speed 1700 -> 1900 rpm into the pump at its default gear and pressures.
     "FracDriveline": {"engine_speed": (1700 * 0.10471975511965977, 1900 * 0.10471975511965977)},
 }
-TARGET_RTF = {"FracDriveline": 500.0}
-DEFAULT_TARGET_RTF = 5000.0
+TARGET_RTF = {"FracDriveline": 500.0, "SimplifiedDiesel": 10_000.0}
+DEFAULT_TARGET_RTF = 20_000.0
+#: Own cost per 1 ms step as a fraction of the host's overhead (SPEC section 7).
+TARGET_OWN_FRACTION = {"FracDriveline": 1.0}
+DEFAULT_OWN_FRACTION = 0.5
+#: A load that stalls an engine: far above its maximum torque.
+STALL_LOAD_NM = 50_000.0
 
 
 class Bench:
@@ -87,23 +97,39 @@ class Bench:
             f.freeInstance()
         return 60.0 / best
 
-    def step_cost_us(self, n_inputs: int, n_outputs: int, steps: int = 20000) -> float:
+    def stall(self, f) -> float:
+        """Drive a started engine into a stall; the time it latched, s."""
+        t, h = 0.0, 1e-3
+        f.setReal([self.vr["load_torque"]], [STALL_LOAD_NM])
+        stalled = self.vr["stalled"]
+        while not f.getBoolean([stalled])[0]:
+            f.doStep(t, 0.1)
+            t += 0.1
+            if t > 60.0:
+                raise RuntimeError(f"{self.name} did not stall under {STALL_LOAD_NM} N.m")
+        return t
+
+    def step_cost_us(self, n_inputs: int, n_outputs: int, steps: int = 20000, stalled: bool = False) -> float:
         """Wall time of one 1 ms step: set `n_inputs` inputs, doStep, read
         `n_outputs` outputs (the Trivial FMU repeats its one input and output
-        so that the host does the same work as for the FMU it is compared with)."""
+        so that the host does the same work as for the FMU it is compared with).
+        With `stalled`, measured after the engine has stalled, its load held."""
         f = self.start()
-        t, h = 0.0, 1e-3
+        t, h = (self.stall(f), 1e-3) if stalled else (0.0, 1e-3)
+        t0_sim = t
         outputs = (self.outputs * n_outputs)[:n_outputs]
         t0 = time.perf_counter()
         for k in range(steps):
             vrs, vals = self.inputs(t)
             if self.name == "Trivial":
                 vrs, vals = [self.vr["u"]] * n_inputs, [t] * n_inputs
+            if stalled:
+                vals = [STALL_LOAD_NM] * len(vrs)
             if vrs:
                 f.setReal(vrs, vals)
             f.doStep(t, h)
             f.getReal(outputs)
-            t = (k + 1) * h
+            t = t0_sim + (k + 1) * h
         dt = time.perf_counter() - t0
         f.terminate()
         f.freeInstance()
@@ -138,7 +164,7 @@ def main(argv=None) -> int:
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     dist = Path(a.dist)
     trivial = Bench(dist / "bench" / "Trivial.fmu")
-    rows, ok = [], True
+    rows, stalls, ok = [], [], True
     for path in sorted(dist.glob("*.fmu")):
         b = Bench(path)
         rtf = b.realtime_factor()
@@ -148,9 +174,16 @@ def main(argv=None) -> int:
         own_us = max(step_us - host_us, 0.0)
         rss0, rss1 = b.memory_growth_kib(a.memory_steps)
         target = TARGET_RTF.get(b.name, DEFAULT_TARGET_RTF)
-        row_ok = rtf >= target and own_us < host_us and rss1 - rss0 < 1024
+        own_max = TARGET_OWN_FRACTION.get(b.name, DEFAULT_OWN_FRACTION) * host_us
+        row_ok = rtf >= target and own_us < own_max and rss1 - rss0 < 1024
         ok &= row_ok
         rows.append((b.name, rtf, target, step_us, host_us, own_us, rss1 - rss0, row_ok))
+        if "stalled" in b.vr and "load_torque" in b.vr:
+            stalled_us = b.step_cost_us(*shape, stalled=True)
+            stalled_own = max(stalled_us - host_us, 0.0)
+            stall_ok = stalled_own <= 1.1 * own_us + 0.2
+            ok &= stall_ok
+            stalls.append((b.name, stalled_own, own_us, stall_ok))
     print("fmpy on one core; 'host' is the same calls on the do-nothing Trivial FMU; "
           "'own' = 1 ms step - host; RSS growth from 10^4 to "
           f"{a.memory_steps} steps")
@@ -159,6 +192,9 @@ def main(argv=None) -> int:
     for name, rtf, target, step_us, host_us, own_us, growth, row_ok in rows:
         print(f"{name:<18}{rtf:>13.0f}x{target:>7.0f}x{step_us:>10.2f}us{host_us:>8.2f}us"
               f"{own_us:>8.2f}us{growth:>9.0f} KiB  {'ok' if row_ok else 'MISSED'}")
+    print("own cost of a 1 ms step once the engine has stalled, against running:")
+    for name, stalled_own, own_us, stall_ok in stalls:
+        print(f"{name:<18}stalled {stalled_own:.2f}us, running {own_us:.2f}us  {'ok' if stall_ok else 'MISSED'}")
     return 0 if ok else 1
 
 

@@ -36,8 +36,13 @@
 //!      low-speed and a high-speed shape;
 //!    - turbine flow as a nozzle with the centrifugal head of the spinning
 //!      rotor throttling it at low expansion ratio:
-//!      phi = phi_max (1 - ER^-K)^m (1 - A(c0) exp(-(ER - 1) / lambda)),
-//!      A = A_max (c0/c_a)^q / (1 + (c0/c_a)^q);
+//!      phi = phi_max (1 - ER^-K)^m (1 - B (c0/c0_ref)^2)
+//!            (1 - A(c0) exp(-(ER - 1) / lambda(c0))),
+//!      A = A_max (c0/c_a)^q / (1 + (c0/c_a)^q); the throttling fades over
+//!      lambda(c0) = 1.25 (ER_c - 1), ER_c = (1 + (gamma-1)/2 (c0/2)^2)^(gamma/(gamma-1))
+//!      the isentropic pressure ratio of the tip speed (the form and factor of
+//!      tools/maps/build_turbo_maps.py, which built the generic map); B is the
+//!      small drop of the choked flow with speed, c0_ref the data's top c0;
 //!    - turbine efficiency against blade speed ratio,
 //!      eta = max(f, eta_max - c |BSR - BSR_opt|^w),
 //!      BSR = c0 sqrt((gamma - 1) / 8) / sqrt(1 - ER^(-(gamma-1)/gamma)),
@@ -743,8 +748,10 @@ fn comp_eta(e: &[f64], x: f64, c0: f64, floor: f64, blend: f64, zero: f64) -> f6
 pub struct TurbineForm {
     /// Ratio of specific heats of the exhaust.
     pub gamma: f64,
-    /// Flow: phi_max, K, m, A_max, c_a, q, lambda.
+    /// Flow: phi_max, K, m, A_max, c_a, q, B.
     pub flow: [f64; 7],
+    /// Tip Mach number B is referred to (the data's highest).
+    pub c0_ref: f64,
     /// Efficiency: eta_max, BSR_opt, c, w.
     pub efficiency: [f64; 4],
     /// Efficiency floor (Table 8-5: 0.1).
@@ -754,7 +761,7 @@ pub struct TurbineForm {
 impl TurbineForm {
     /// phi(ER, c0) (Table 8-4's surface).
     pub fn flow(&self, er: f64, c0: f64) -> f64 {
-        turb_flow(&self.flow, er, c0)
+        turb_flow(&self.flow, er, c0, self.gamma, self.c0_ref)
     }
     /// eta(ER, c0) (Table 8-5's surface).
     pub fn efficiency(&self, er: f64, c0: f64) -> f64 {
@@ -762,13 +769,24 @@ impl TurbineForm {
     }
 }
 
-fn turb_flow(q: &[f64], er: f64, c0: f64) -> f64 {
-    let [phi_max, kk, m, a_max, c_a, qa, lam] = [q[0], q[1], q[2], q[3], q[4], q[5], q[6]];
+/// Decay length of the turbine's centrifugal-head throttling in expansion
+/// ratio: `HEAD_FACTOR` times the isentropic pressure ratio of the tip
+/// speed, less one (U / a = c0 / 2).
+fn centrifugal_head(c0: f64, gamma: f64) -> f64 {
+    const HEAD_FACTOR: f64 = 1.25;
+    let er_c = (1.0 + 0.5 * (gamma - 1.0) * (0.5 * c0).powi(2)).powf(gamma / (gamma - 1.0));
+    HEAD_FACTOR * (er_c - 1.0).max(1e-6)
+}
+
+fn turb_flow(q: &[f64], er: f64, c0: f64, gamma: f64, c0_ref: f64) -> f64 {
+    let [phi_max, kk, m, a_max, c_a, qa, b] = [q[0], q[1], q[2], q[3], q[4], q[5], q[6]];
     let er = er.max(1.0);
+    let c0 = c0.max(0.0);
     let nozzle = (1.0 - er.powf(-kk)).max(0.0).powf(m);
-    let u = (c0.max(0.0) / c_a).powf(qa);
+    let choke = 1.0 - b * (c0 / c0_ref).powi(2);
+    let u = (c0 / c_a).powf(qa);
     let a = a_max * u / (1.0 + u);
-    phi_max * nozzle * (1.0 - a * (-(er - 1.0) / lam).exp())
+    phi_max * nozzle * choke * (1.0 - a * (-(er - 1.0) / centrifugal_head(c0, gamma)).exp())
 }
 
 /// Blade speed ratio U / C_s from c0 and the expansion ratio.
@@ -1520,14 +1538,18 @@ pub fn normalize_turbine(
     // flow
     let flow_res = |q: &[f64], r: &mut [f64]| {
         for (i, p) in pts.iter().enumerate() {
-            r[i] = (turb_flow(q, p.er, p.c0) - p.phi) / (0.003 * phi_max + 0.01 * p.phi);
+            r[i] =
+                (turb_flow(q, p.er, p.c0, gamma, c_max) - p.phi) / (0.003 * phi_max + 0.01 * p.phi);
         }
     };
-    let lo = [0.5 * phi_max, 0.5, 0.2, 0.0, 0.02 * c_max, 1.0, 0.05];
-    let hi = [2.0 * phi_max, 6.0, 1.5, 1.0, 2.0 * c_max, 20.0, 10.0];
+    let lo = [0.5 * phi_max, 0.5, 0.2, 0.0, 0.02 * c_max, 1.0, 0.0];
+    let hi = [2.0 * phi_max, 6.0, 1.5, 1.0, 2.0 * c_max, 20.0, 0.5];
+    // the third start: throttling deep at any speed, its reach set by the
+    // centrifugal head alone (the shape of the generic map)
     let starts = [
-        [1.05 * phi_max, 2.0, 0.5, 0.8, 0.4 * c_max, 4.0, 1.0],
-        [1.2 * phi_max, 1.5, 0.7, 0.5, 0.8 * c_max, 2.0, 0.5],
+        [1.05 * phi_max, 2.0, 0.5, 0.8, 0.4 * c_max, 4.0, 0.05],
+        [1.2 * phi_max, 1.5, 0.7, 0.5, 0.8 * c_max, 2.0, 0.0],
+        [1.0 * phi_max, 2.0, 0.5, 0.93, 0.03 * c_max, 20.0, 0.06],
     ];
     let mut best: Option<LsqFit> = None;
     for s0 in &starts {
@@ -1539,6 +1561,7 @@ pub fn normalize_turbine(
     let mut form = TurbineForm {
         gamma,
         flow: [0.0; 7],
+        c0_ref: c_max,
         efficiency: [0.0; 4],
         efficiency_floor: opts.efficiency_floor,
     };

@@ -37,7 +37,7 @@
 //!    - turbine flow as a nozzle with the centrifugal head of the spinning
 //!      rotor throttling it at low expansion ratio:
 //!      phi = phi_max (1 - ER^-K)^m (1 - B (c0/c0_ref)^2)
-//!            (1 - A(c0) exp(-(ER - 1) / lambda(c0))),
+//!      times (1 - A(c0) exp(-(ER - 1) / lambda(c0))),
 //!      A = A_max (c0/c_a)^q / (1 + (c0/c_a)^q); the throttling fades over
 //!      lambda(c0) = 1.25 (ER_c - 1), ER_c = (1 + (gamma-1)/2 (c0/2)^2)^(gamma/(gamma-1))
 //!      the isentropic pressure ratio of the tip speed (the form and factor of

@@ -102,11 +102,12 @@ def test_a_stall_keeps_answering_with_finite_outputs():
 
 
 def test_one_stage_variant_starts_steady_and_takes_a_ramp():
-    s = ramp(700, 2200, 833, **{"param.turbo_stages": 1}).summary
+    """One stage reaches less boost: it runs with the smoke limit its parameter description gives (20)."""
+    s = ramp(700, 2200, 833, **{"param.turbo_stages": 1, "param.afr_min": 20.0}).summary
     assert not s["stalled"] and s["recovery_time_s"] is not None
     fmu = Fmu.open(FMU)
     with Instance(fmu, "one-stage") as inst:
-        inst.initialize(parameters={"turbo_stages": 1},
+        inst.initialize(parameters={"turbo_stages": 1, "afr_min": 20.0},
                         inputs={"speed_setpoint": 1800 * np.pi / 30, "load_torque": 5000.0})
         out = inst.outputs()
         assert out["turbo_speed_lp"] == 0.0 and out["turbo_speed"] > 1000.0

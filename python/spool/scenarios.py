@@ -160,7 +160,7 @@ def _fmt_s(x):
 
 
 def _limits_text(summary: dict) -> str:
-    """", regime smoke-limited, min AFR 26.0, smoke limit 7.51 s" for an engine with a smoke limit."""
+    """", regime smoke-limited, min AFR 25.8, smoke limit 5.35 s" for an engine with a smoke limit."""
     if "smoke_limited_s" not in summary:
         return ""
     return (f", regime {summary['regime']}, min AFR {summary['min_air_fuel_ratio']:.1f}, "

@@ -126,10 +126,10 @@ static VARIABLES: &[Var] = &[
         "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
     ),
     port::stall_speed(STALL_SPEED, 300.0 / RPM_PER_RAD_S),
-    Var::real(AFR_MIN, "afr_min", "smoke limit R_min (section 2.2.7): the governor holds fuel at most at air mass flow / afr_min. 26, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft at 1800 rpm: clear at 294 lb-ft/s, met at 500 and 833); the Table 2-6 ramps stay clear of it and the full-load AFR at 1800 rpm is 26.9. With turbo_stages 1 use about 20: one stage reaches less boost")
+    Var::real(AFR_MIN, "afr_min", "smoke limit R_min (section 2.2.7): the governor holds fuel at most at air mass flow / afr_min. 25.75, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft at 1800 rpm: clear at 294 lb-ft/s, met at 500 and 833); the Table 2-6 ramps stay clear of it and the full-load AFR at 1800 rpm is 26.9. With turbo_stages 1 use about 20: one stage reaches less boost")
         .fixed()
         .unit(DIMENSIONLESS)
-        .start(26.0)
+        .start(25.75)
         .range(10.0, 60.0),
     Var::real(LOAD_FILTER_TIME, "load_filter_time", "time constant of the governor's load estimate that schedules its gains (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")
         .fixed()

@@ -111,7 +111,7 @@ pub struct DieselParams {
     /// estimate, not calibrated), inertia 8.7e-3 kg m^2 (the scaling above).
     /// One stage of the generic compressor map cannot reach the two-stage
     /// boost (its surge line ends at a pressure ratio of 4.0): at 1800 rpm the
-    /// full-load AFR is 21, so with the two-stage smoke limit (`afr_min` 26)
+    /// full-load AFR is 21, so with the two-stage smoke limit (`afr_min` 25.75)
     /// this engine carries about 45 % of the maximum torque; give it
     /// `ONE_STAGE_AFR_MIN` to use its whole range.
     pub single: TurboStageParams,
@@ -128,14 +128,14 @@ pub struct DieselParams {
     pub crank_inertia: f64,
     /// Minimum air-fuel ratio R_min of the smoke limit (section 2.2.7:
     /// m_f,smoke = m_a / R_min, with m_a the air flow into the cylinders).
-    /// Default 26, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft
-    /// at 1800 rpm): at 294 lb-ft/s the lowest AFR is 26.9 (clear), at 500
-    /// lb-ft/s and 833 lb-ft/s the limit binds; the Table 2-6 ramps stay
+    /// Default 25.75, calibrated on the section 2.1.1 ramps (700 -> 3700
+    /// lb-ft at 1800 rpm): at 294 lb-ft/s the lowest AFR is 26.9 (clear), at
+    /// 500 lb-ft/s and 833 lb-ft/s the limit binds; the Table 2-6 ramps stay
     /// clear of it (their lowest AFR is 27.0, on 53 -> 74 %) and the
     /// full-load AFR at 1800 rpm is 26.9. Modeling notes: 17.7 hard floor,
-    /// 18-25 a reasonable Tier 2 range; this engine's air path leaves the
-    /// 2.1.1 outcomes in a window of about 25.3-26.3 (below it the 500 lb-ft/s
-    /// ramp dips less than 8 %, above it the engine cannot carry full load).
+    /// 18-25 a reasonable Tier 2 range. The three 2.1.1 outcomes hold from
+    /// about 25.25 (the 500 lb-ft/s ramp dips 8.1 %) to below 26.25 (there
+    /// it stalls too): 25.75 is the middle of that window (RK4 on the plant).
     pub afr_min: f64,
     /// Lower fuel limit, kg/s. Default 0 (fuel cut).
     pub fuel_min: f64,
@@ -189,7 +189,7 @@ impl Default for DieselParams {
                 speed_rated: 1900.0 * RPM,
             },
             crank_inertia: 40.0,
-            afr_min: 26.0,
+            afr_min: 25.75,
             fuel_min: 0.0,
             derivative_filter: 50.0,
             speed_floor: 5.0,

@@ -234,6 +234,37 @@ fn full_load_operating_point_is_plausible_for_a_50_l_two_stage_engine() {
     }
 }
 
+/// The air path at part load (issue 11): a large two-stage genset diesel's
+/// boost rises from little at light load to its full value at full load, so
+/// a ramp from light load starts with the turbochargers slow and the air
+/// short of what the final fuel needs.
+#[test]
+fn part_load_boost_rises_from_little_at_light_load() {
+    let p = qsk50();
+    let amb = p.params().ambient.pressure;
+    let tmax = p.max_torque(1800.0 * RPM);
+    let mut gauge = vec![];
+    let mut afr = vec![];
+    for frac in [0.1, 0.3, 0.53, 0.75, 0.999] {
+        let (_, _, o) = steady(&p, 1800.0, frac * tmax);
+        gauge.push(o.intake_manifold_pressure - amb);
+        afr.push(o.air_fuel_ratio);
+    }
+    println!("1800 rpm, 10-100 % load: gauge boost {gauge:.0?} Pa, AFR {afr:.1?}");
+    assert!(
+        gauge.windows(2).all(|w| w[1] > w[0]),
+        "boost rises with load"
+    );
+    assert!(
+        gauge[0] < 0.25 * gauge[4],
+        "light-load boost is a small part of the full-load boost"
+    );
+    // the air at 10 % load cannot burn the 53 % fuel at the smoke limit
+    let (_, _, light) = steady(&p, 1800.0, 0.1 * tmax);
+    let (_, _, mid) = steady(&p, 1800.0, 0.53 * tmax);
+    assert!(light.air_mass_flow / p.params().afr_min < 0.75 * mid.fuel_mass_flow);
+}
+
 #[test]
 fn mass_and_power_balances_close_at_steady_state() {
     for stages in [2, 1] {

@@ -92,6 +92,14 @@ def test_the_smoke_limit_is_what_binds():
     assert np.all(tr["air_fuel_ratio"][on] == pytest.approx(afr_min, rel=0.005))
 
 
+def test_load_acceptance_figure(tmp_path):
+    """Figures 2-2 / 2-3 style: speed and load, AFR against the limit, fuel against the smoke limit, rotors."""
+    from spool.plots import load_acceptance_figure
+
+    path = load_acceptance_figure(smoke_ramp(500), tmp_path / "load_acceptance.png")
+    assert path.is_file() and path.stat().st_size > 20_000
+
+
 def test_a_stall_keeps_answering_with_finite_outputs():
     case = smoke_ramp(833)
     tr = case.trace

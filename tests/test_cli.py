@@ -66,6 +66,55 @@ def test_run_names_a_missing_fmu(tmp_path):
 def test_unknown_option_is_a_usage_error(tmp_path):
     run = spool("run", "simplified-ramp", "--pressure-psi", "3000", "--out", tmp_path)
     assert run.returncode == 2
+    # the scenario's own usage, not the top-level one
+    assert "spool run simplified-ramp" in run.stderr and "--pressure-psi" in run.stderr, run.stderr
+
+
+def _help_commands():
+    from spool.scenarios import SCENARIOS
+
+    yield ("--help",)
+    for command in ("run", "sweep", "demo", "turbo"):
+        yield (command, "--help")
+    for name in SCENARIOS:
+        yield ("run", name, "--help")
+        yield ("sweep", name, "--help")
+    for tool in ("normalize", "size", "points", "plot"):
+        yield ("turbo", tool, "--help")
+
+
+@pytest.mark.parametrize("args", list(_help_commands()), ids=" ".join)
+def test_every_help_prints_without_a_traceback(args):
+    run = spool(*args, timeout=60)
+    assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
+    assert "usage:" in run.stdout
+
+
+@pytest.mark.parametrize("value", ["0", "-500", "nan"])
+def test_a_non_positive_rate_is_refused_before_running(value, tmp_path):
+    run = spool("run", "diesel-ramp", "--rate-lbft-s", value, "--out", tmp_path / "x", timeout=60)
+    assert run.returncode == 1 and "--rate-lbft-s must be above 0" in run.stderr, run.stderr
+    assert not (tmp_path / "x").exists(), "refused before anything ran or was written"
+
+
+def test_an_out_that_is_a_file_is_refused_before_running(tmp_path):
+    f = tmp_path / "taken"
+    f.write_text("")
+    run = spool("run", "diesel-ramp", "--out", f, timeout=60)
+    assert run.returncode == 1 and "is a file, not a folder" in run.stderr, run.stderr
+
+
+def test_a_parameter_that_is_not_a_number_is_named(simplified_fmu, tmp_path):
+    run = spool("run", "simplified-ramp", "--fmu", simplified_fmu, "--param", "shaft_inertia=abc",
+                "--out", tmp_path / "x", timeout=60)
+    assert run.returncode == 1 and "shaft_inertia = 'abc'" in run.stderr and "Real" in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr
+
+
+def test_an_fmu_error_names_its_function_once(simplified_fmu, tmp_path):
+    run = spool("run", "simplified-ramp", "--fmu", simplified_fmu, "--from-lbft", "20000", "--to-lbft", "21000",
+                "--out", tmp_path / "x", timeout=60)
+    assert run.returncode == 1 and run.stderr.count("fmi2ExitInitializationMode") == 1, run.stderr
 
 
 def test_sweep_on_a_2x1_grid_with_two_workers(simplified_fmu, tmp_path):

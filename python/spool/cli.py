@@ -11,6 +11,7 @@ names it), 2 for usage errors.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -19,12 +20,17 @@ from .scenarios import SCENARIOS, Scenario, write_result
 from .turbo import add_turbo_parser, run_turbo
 
 
+def _help(text: str) -> str:
+    """A help text as argparse wants it: it %-formats help strings, so a literal % is %%."""
+    return text.replace("%", "%%")
+
+
 def _add_scenario_options(parser: argparse.ArgumentParser, scenario: Scenario):
     group = parser.add_argument_group(f"{scenario.name} options")
     for o in scenario.all_options():
         default = "" if o.default is None else f" (default: {o.default})"
         group.add_argument(f"--{o.name}", dest=o.dest, type=o.type, choices=o.choices, default=argparse.SUPPRESS,
-                           metavar=o.dest.upper() if not o.choices else None, help=o.help + default)
+                           metavar=o.dest.upper() if not o.choices else None, help=_help(o.help + default))
     group.add_argument("--param", action="append", default=argparse.SUPPRESS, metavar="NAME=VALUE",
                        help="set any FMU parameter before initialization (repeatable), e.g. shaft_inertia=12")
 
@@ -34,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="spool",
         description="Run Spool's engine FMUs through fmpy: dissertation scenarios, metrics, plots, sweeps.")
     commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,demo,turbo}")
+    parser.scenario_parsers = {}  # (command, scenario) -> its parser, for errors in the scenario's own usage
 
     run = commands.add_parser("run", help="run one scenario; writes summary.json, trace.csv and PNGs",
                               description="Run one scenario and write DIR/summary.json, DIR/trace.csv, DIR/*.png.")
@@ -45,13 +52,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     for scenario in SCENARIOS.values():
         desc = (scenario.help[:1].upper() + scenario.help[1:] + ". " + scenario.description).strip()
-        p = run_scenarios.add_parser(scenario.name, help=scenario.help, description=desc)
+        p = run_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc)
+        parser.scenario_parsers[("run", scenario.name)] = p
         _add_scenario_options(p, scenario)
         p.add_argument("--out", type=Path, default=None, help="output folder (default: out/SCENARIO)")
         p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
 
-        s = sweep_scenarios.add_parser(scenario.name, help=scenario.help, description=desc +
+        s = sweep_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc +
                                        " Options given outside --grid apply to every case.")
+        parser.scenario_parsers[("sweep", scenario.name)] = s
         s.add_argument("--grid", action="append", required=True, metavar="OPTION=V1,V2,...",
                        help="an option (or param.NAME) and its values; repeat for more dimensions")
         s.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -73,8 +82,25 @@ def build_parser() -> argparse.ArgumentParser:
 _META = {"command", "scenario", "out", "no_plots", "grid", "scheduler", "workers", "keep_cases"}
 
 
+def _check_out(out: Path):
+    """Refuse an output folder that cannot be written before anything runs."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder: give a folder (it is created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--out {out}: cannot create the folder ({e.strerror}): choose a writable place") from None
+    if not os.access(out, os.W_OK):
+        raise ValueError(f"--out {out}: the folder is not writable: choose a writable place")
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # a misspelled option: say so in the usage of the command it was given to
+        own = parser.scenario_parsers.get((args.command, getattr(args, "scenario", None)), parser)
+        own.error(f"unrecognized arguments: {' '.join(unknown)}")
     options = {k: v for k, v in vars(args).items() if k not in _META}
     try:
         if args.command == "turbo":
@@ -85,12 +111,15 @@ def main(argv=None) -> int:
         if args.command == "run":
             from .scenarios import run_scenario
             out = args.out or Path("out") / args.scenario
+            SCENARIOS[args.scenario].normalize(options)  # the options' own errors first
+            _check_out(out)
             result = run_scenario(args.scenario, options)
             write_result(result, out, plots=not args.no_plots)
             print(f"{result.line()} -> {out}")
         else:
             from .sweep import parse_grid, run_sweep, summary_line
             out = args.out or Path("out") / f"sweep-{args.scenario}"
+            _check_out(out)
             rows = run_sweep(args.scenario, parse_grid(args.grid), options, out_dir=out,
                              scheduler=args.scheduler, workers=args.workers, keep_cases=args.keep_cases)
             print(summary_line(args.scenario, rows, out))

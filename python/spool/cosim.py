@@ -137,6 +137,8 @@ class FmuError(RuntimeError):
         self.trace = trace  # what was recorded before the failure, if any
         label = f"status {STATUS_NAMES[status]}" if status is not None and 0 <= status < 5 else "failed"
         text = "; ".join(m.message for m in self.messages) or "the FMU logged no message"
+        # an FMU's own message often starts with the function's name already
+        text = text.removeprefix(f"{function}: ")
         super().__init__(f"{function}: {label}: {text}")
 
 
@@ -433,14 +435,19 @@ class Instance:
             v = self._variable(name)
             vrs, vals = by_type.setdefault(v.type, ([], []))
             vrs.append(v.vr)
-            if v.type == "String":
-                value = str(value).encode("utf-8")
-            elif v.type == "Boolean":
-                value = fmi2True if value else fmi2False
-            elif v.type in ("Integer", "Enumeration"):
-                value = int(value)
-            else:
-                value = float(value)
+            try:
+                if v.type == "String":
+                    value = str(value).encode("utf-8")
+                elif v.type == "Boolean":
+                    value = fmi2True if value else fmi2False
+                elif v.type in ("Integer", "Enumeration"):
+                    value = int(value)
+                else:
+                    value = float(value)
+            except (TypeError, ValueError):
+                unit = f" [{v.unit}]" if getattr(v, "unit", None) else ""
+                raise ValueError(f"{name} = {value!r}: {self.fmu.model_identifier}'s {name} is "
+                                 f"{'an' if v.type[0] in 'IE' else 'a'} {v.type}{unit}; give a number") from None
             vals.append(value)
         for type_name, (vrs, vals) in by_type.items():
             n = len(vrs)

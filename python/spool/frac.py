@@ -33,6 +33,7 @@ shift: the pump runs at its top rate, 16 bbl/min) and 3rd -> 4th at 12000 psi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -253,18 +254,18 @@ class FracShift(Scenario):
     )
     options = (
         Option("engine", str, "diesel", "engine FMU", ("diesel", "gas")),
-        Option("pressure-psi", float, 3000.0, "pump discharge pressure [psi]"),
+        Option("pressure-psi", float, 3000.0, "pump discharge pressure [psi]", above=0.0),
         Option("from-gear", int, None, "gear to shift up from (default: chosen from the pressure)"),
-        Option("start-rpm", float, 1600.0, "commanded engine speed at the start [rpm]"),
-        Option("ramp-rate-rpm-s", float, 15.0, "rate of the commanded speed ramp to 1950 rpm [rpm/s]"),
+        Option("start-rpm", float, 1600.0, "commanded engine speed at the start [rpm]", above=0.0),
+        Option("ramp-rate-rpm-s", float, 15.0, "rate of the commanded speed ramp to 1950 rpm [rpm/s]", above=0.0),
         Option("stop-s", float, 60.0, "end of the run [s] (the gear command is at "
-               f"{GEAR_COMMAND_S:g} s; the pump speed after the shift is the mean of the last 3 s)"),
-        Option("suction-psi", float, 60.0, "pump suction pressure [psi]"),
+               f"{GEAR_COMMAND_S:g} s; the pump speed after the shift is the mean of the last 3 s)", above=0.0),
+        Option("suction-psi", float, 60.0, "pump suction pressure [psi]", at_least=0.0),
     )
 
     def all_options(self):
         # the coupling step: 5 ms (halving it moves the minimum engine speed by < 0.5 %, tests/test_frac.py)
-        return self.options + tuple(Option(o.name, o.type, 0.005 if o.name == "dt-s" else o.default, o.help)
+        return self.options + tuple(dataclasses.replace(o, default=0.005) if o.name == "dt-s" else o
                                     for o in super().all_options() if o not in self.options)
 
     def cases(self, opts):

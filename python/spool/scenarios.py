@@ -70,6 +70,19 @@ class Option:
     default: object
     help: str
     choices: tuple | None = None
+    #: the value must be greater than this (a rate, a speed, a step)
+    above: float | None = None
+    #: the value must be at least this (a time, a load)
+    at_least: float | None = None
+
+    def check(self, value) -> None:
+        """ValueError naming the option when a number is out of its range (NaN never passes)."""
+        if value is None or not isinstance(value, (int, float)) or isinstance(value, bool):
+            return
+        if self.above is not None and not value > self.above:
+            raise ValueError(f"--{self.name} must be above {self.above:g}, got {value:g}")
+        if self.at_least is not None and not value >= self.at_least:
+            raise ValueError(f"--{self.name} must be at least {self.at_least:g}, got {value:g}")
 
     @property
     def dest(self) -> str:
@@ -78,13 +91,13 @@ class Option:
 
 #: Options every scenario has.
 COMMON_OPTIONS = (
-    Option("dt-s", float, 0.01, "communication step of the master [s]"),
+    Option("dt-s", float, 0.01, "communication step of the master [s]", above=0.0),
     Option("fmu", str, None, "FMU file (or folder holding <Name>.fmu) to use instead of dist/ (env SPOOL_DIST)"),
 )
 
 RAMP_TIMING_OPTIONS = (
-    Option("hold-s", float, 2.0, "time at the initial load before the ramp starts [s]"),
-    Option("after-s", float, 20.0, "time simulated after the ramp ends, for the recovery [s]"),
+    Option("hold-s", float, 2.0, "time at the initial load before the ramp starts [s]", at_least=0.0),
+    Option("after-s", float, 20.0, "time simulated after the ramp ends, for the recovery [s]", at_least=0.0),
 )
 
 
@@ -344,6 +357,7 @@ class Scenario:
                 opts[o.dest] = o.type(opts[o.dest])
             if o.choices and opts[o.dest] not in o.choices:
                 raise ValueError(f"--{o.name} must be one of {', '.join(map(str, o.choices))}")
+            o.check(opts[o.dest])
         return opts
 
     def run(self, options: Mapping[str, object] | None = None) -> Result:
@@ -405,8 +419,8 @@ class EngineRamp(Scenario):
         self.options = (
             Option(f"from-{u}", float, None, f"initial load [{what}] (default: the dissertation's ramps)"),
             Option(f"to-{u}", float, None, f"final load [{what}]"),
-            Option("rate-lbft-s", float, TABLE_RAMP_RATE_LBFT_S, "ramp rate [lb-ft/s]"),
-            Option("rpm", float, TABLE_RPM, "commanded engine speed [rpm]"),
+            Option("rate-lbft-s", float, TABLE_RAMP_RATE_LBFT_S, "ramp rate [lb-ft/s]", above=0.0),
+            Option("rpm", float, TABLE_RPM, "commanded engine speed [rpm]", above=0.0),
         ) + self.extra_options() + RAMP_TIMING_OPTIONS
 
     def extra_options(self) -> tuple[Option, ...]:
@@ -473,7 +487,7 @@ class GasRamp(EngineRamp):
 
     def extra_options(self):
         return (Option("max-torque-lbft", float, None,
-                       "maximum torque at the commanded speed [lb-ft] (default: asked of the FMU)"),)
+                       "maximum torque at the commanded speed [lb-ft] (default: asked of the FMU)", above=0.0),)
 
     def ramps(self, opts, fmu, speed):
         max_nm = lbft_to_nm(opts["max_torque_lbft"]) if opts["max_torque_lbft"] else \
@@ -513,15 +527,15 @@ class GensetLoadStep(Scenario):
     )
     options = (
         Option("engine", str, "simplified", "engine FMU", tuple(ENGINE_FMUS)),
-        Option("from-kw", float, 0.0, "electrical load before the step [kW]"),
+        Option("from-kw", float, 0.0, "electrical load before the step [kW]", at_least=0.0),
         Option("to-kw", float, 750.0, "electrical load after the step [kW] (default: about half of a "
-                                      "1.5 MW QSK50-class genset, from no load)"),
-        Option("rpm", float, TABLE_RPM, "commanded speed [rpm] (1800: 60 Hz, 1500: 50 Hz)"),
+                                      "1.5 MW QSK50-class genset, from no load)", at_least=0.0),
+        Option("rpm", float, TABLE_RPM, "commanded speed [rpm] (1800: 60 Hz, 1500: 50 Hz)", above=0.0),
         Option("inertia-kgm2", float, GENSET_INERTIA_KGM2,
                "shaft inertia of engine + flywheel + alternator [kg m^2]; default from J = 2 H S / omega^2, "
-               "H = 0.9 s, S = 2 MVA, 1800 rpm"),
-        Option("step-at-s", float, 2.0, "time of the load step [s]"),
-        Option("after-s", float, 20.0, "time simulated after the step [s]"),
+               "H = 0.9 s, S = 2 MVA, 1800 rpm", above=0.0),
+        Option("step-at-s", float, 2.0, "time of the load step [s]", at_least=0.0),
+        Option("after-s", float, 20.0, "time simulated after the step [s]", at_least=0.0),
     )
 
     def cases(self, opts):
@@ -577,20 +591,20 @@ class Microgrid(Scenario):
     )
     options = (
         Option("engine", str, "diesel", "engine FMU", tuple(ENGINE_FMUS)),
-        Option("from-kw", float, 0.0, "electrical load before the step [kW]"),
-        Option("to-kw", float, 750.0, "electrical load after the step [kW] (as genset-load-step)"),
+        Option("from-kw", float, 0.0, "electrical load before the step [kW]", at_least=0.0),
+        Option("to-kw", float, 750.0, "electrical load after the step [kW] (as genset-load-step)", at_least=0.0),
         Option("to-pct", float, None, "load after the step in percent of the engine's rated power at the commanded "
-                                      "speed (overrides --to-kw; handy to sweep engines of different sizes)"),
+                                      "speed (overrides --to-kw; handy to sweep engines of different sizes)", above=0.0),
         Option("machine-mva", float, None, "alternator rating [MVA] (default: the engine's maximum power at the "
-                                           "commanded speed at 0.8 power factor, 2.24 MVA for a 1789 kW engine)"),
+                                           "commanded speed at 0.8 power factor, 2.24 MVA for a 1789 kW engine)", above=0.0),
         Option("inertia-h", float, None, "inertia constant of alternator + flywheel + engine crankshaft on the "
                                          "machine rating [s] (default: genset-load-step's 100 kg m^2 as "
-                                         "H = J omega^2 / (2 S), 0.79 s at 2.24 MVA and 1800 rpm)"),
-        Option("load-pf", float, 1.0, "power factor of the load, before and after the step"),
+                                         "H = J omega^2 / (2 S), 0.79 s at 2.24 MVA and 1800 rpm)", above=0.0),
+        Option("load-pf", float, 1.0, "power factor of the load, before and after the step", above=0.0),
         Option("rpm", float, TABLE_RPM, "commanded speed = the machine's synchronous speed [rpm] (four poles: "
-                                        "1800 is 60 Hz, 1500 is 50 Hz)"),
-        Option("step-at-s", float, 1.0, "time of the load step [s] (on a communication point)"),
-        Option("after-s", float, 12.0, "time simulated after the step [s]"),
+                                        "1800 is 60 Hz, 1500 is 50 Hz)", above=0.0),
+        Option("step-at-s", float, 1.0, "time of the load step [s] (on a communication point)", at_least=0.0),
+        Option("after-s", float, 12.0, "time simulated after the step [s]", at_least=0.0),
     )
 
     def island(self, opts: dict, fmu: Fmu, speed: float):

@@ -131,6 +131,22 @@ def test_sweep_on_a_2x1_grid_with_two_workers(simplified_fmu, tmp_path):
     devs = [float(r["max_speed_deviation_pct"]) for r in rows]
     assert devs[0] < devs[1], "a faster ramp must dip deeper"
     assert (out / "sweep.png").stat().st_size > 5_000
+    progress = [line for line in run.stderr.splitlines() if line.startswith("sweep: ")]
+    assert [p.split()[1] for p in progress] == ["1/2", "2/2"], run.stderr
+
+
+def test_sweep_with_a_failed_case_says_why_and_exits_1(simplified_fmu, tmp_path):
+    run = spool("sweep", "simplified-ramp", "--grid", "from-lbft=700,20000", "--to-lbft", "2200", "--after-s", "4",
+                "--workers", "1", "--fmu", simplified_fmu, "--out", tmp_path / "sweep")
+    assert run.returncode == 1, run.stderr
+    assert "case from-lbft=20000 failed" in run.stderr and "fmi2ExitInitializationMode" in run.stderr, run.stderr
+    assert "1 failed" in run.stdout
+
+
+def test_sweep_checks_every_grid_value_before_starting(tmp_path):
+    run = spool("sweep", "simplified-ramp", "--grid", "rate-lbft-s=833,0", "--out", tmp_path / "sweep", timeout=60)
+    assert run.returncode == 1 and "--rate-lbft-s must be above 0" in run.stderr, run.stderr
+    assert "sweep: " not in run.stderr, "nothing ran"
 
 
 def test_demo_writes_the_simplified_results(simplified_fmu, tmp_path):

@@ -5,7 +5,7 @@ Each scenario's options come from its `Option` table in `spool.scenarios`, so
 the command line, the sweep grid keys and the Python API accept the same
 names. Exit status: 0 when the run completed (a stalled engine is a result,
 not an error), 1 when an FMU, a file or an option was refused (the message
-names it), 2 for usage errors.
+names it) or a sweep case failed (each reason is printed), 2 for usage errors.
 """
 
 from __future__ import annotations
@@ -94,6 +94,23 @@ def _check_out(out: Path):
         raise ValueError(f"--out {out}: the folder is not writable: choose a writable place")
 
 
+def _grid_keys(grid_items) -> set:
+    """The option names a --grid list sweeps over."""
+    return {item.partition("=")[0].strip() for item in grid_items}
+
+
+def _point(row: dict, keys: set) -> str:
+    return ", ".join(f"{k}={v}" for k, v in row.items() if k in keys)
+
+
+def _progress_printer(keys: set):
+    """One line per finished case on stderr: a sweep is never silent."""
+    def progress(done: int, total: int, row: dict):
+        what = "failed" if row.get("error") else "done"
+        print(f"sweep: {done}/{total} cases ({what}: {_point(row, keys)})", file=sys.stderr, flush=True)
+    return progress
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
@@ -120,9 +137,16 @@ def main(argv=None) -> int:
             from .sweep import parse_grid, run_sweep, summary_line
             out = args.out or Path("out") / f"sweep-{args.scenario}"
             _check_out(out)
+            keys = _grid_keys(args.grid)
             rows = run_sweep(args.scenario, parse_grid(args.grid), options, out_dir=out,
-                             scheduler=args.scheduler, workers=args.workers, keep_cases=args.keep_cases)
+                             scheduler=args.scheduler, workers=args.workers, keep_cases=args.keep_cases,
+                             progress=_progress_printer(keys))
             print(summary_line(args.scenario, rows, out))
+            failed = [r for r in rows if r.get("error")]
+            for r in failed:
+                print(f"spool: case {_point(r, keys)} failed: {r['error']}", file=sys.stderr)
+            if failed:
+                return 1
     except (FmuError, FileNotFoundError, ValueError, KeyError) as e:
         print(f"spool: error: {e}", file=sys.stderr)
         return 1

@@ -20,7 +20,7 @@ import logging
 import os
 import re
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 from .scenarios import SCENARIOS, parse_value, run_scenario, write_json, write_result
 
@@ -75,9 +75,13 @@ def run_case(scenario: str, options: Mapping, point: Mapping, out_dir: str | Non
 
 def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | None = None, *,
               out_dir: str | os.PathLike, scheduler: str | None = None, workers: int | None = None,
-              keep_cases: bool = False) -> list[dict]:
-    """Run every grid point on Dask, write sweep.csv and sweep.png into `out_dir`, return the rows."""
-    from dask.distributed import Client, LocalCluster
+              keep_cases: bool = False, progress: Callable[[int, int, dict], None] | None = None) -> list[dict]:
+    """Run every grid point on Dask, write sweep.csv and sweep.png into `out_dir`, return the rows.
+
+    `progress(done, total, row)` is called as each case finishes (in the
+    order they finish); the rows come back in grid order.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
 
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; known: {', '.join(SCENARIOS)}")
@@ -85,7 +89,8 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
     if options.get("fmu"):  # workers resolve it from their own cwd otherwise
         options["fmu"] = str(Path(options["fmu"]).resolve())
     points = expand(grid)
-    SCENARIOS[scenario].normalize({**options, **points[0]})  # reject unknown options before starting
+    for point in points:  # reject unknown options and out-of-range values before starting
+        SCENARIOS[scenario].normalize({**options, **point})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     case_dirs = [str(out / "cases" / _case_dir_name(i, p)) if keep_cases else None for i, p in enumerate(points)]
@@ -101,7 +106,12 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
     try:
         futures = client.map(run_case, [scenario] * len(points), [options] * len(points), points, case_dirs,
                              pure=False)
-        rows = client.gather(futures)
+        index = {f.key: i for i, f in enumerate(futures)}
+        rows: list[dict] = [{} for _ in points]
+        for done, future in enumerate(as_completed(futures), start=1):
+            rows[index[future.key]] = future.result()
+            if progress:
+                progress(done, len(points), rows[index[future.key]])
     finally:
         client.close()
         if cluster is not None:

@@ -79,3 +79,20 @@ def test_sweep_figure_one_and_two_dimensions(tmp_path):
     assert plots.sweep_figure(rows, ["rpm", "to-kw"], tmp_path / "map.png").stat().st_size > 5_000
     line = [r for r in rows if r["rpm"] == 1800]
     assert plots.sweep_figure(line, ["to-kw"], tmp_path / "line.png").stat().st_size > 5_000
+
+
+def test_sweep_axes_are_labelled_with_the_options_words_and_units():
+    assert plots.option_label("rate-lbft-s", "diesel-ramp") == "ramp rate [lb-ft/s]"
+    assert plots.option_label("to-kw", "microgrid") == "electrical load after the step [kW]"
+    assert plots.option_label("param.shaft_inertia") == "shaft_inertia (FMU parameter)"
+
+
+def test_each_regime_has_its_own_colour():
+    assert len(set(plots.REGIME_COLORS.values())) == len(plots.REGIME_COLORS)
+
+
+def test_the_afr_panel_does_not_scale_to_a_fuel_cut():
+    case = fake_case()
+    case.trace["air_fuel_ratio"][-1] = 1000.0  # the fuel cut's value
+    _, panels = plots._extra_panels(case)
+    assert max(np.max(y) for _, y in panels[0][1]) <= 100.0

@@ -144,7 +144,8 @@ def _extra_panels(case):
     panels = []
     if "air_fuel_ratio" in tr:
         from .scenarios import afr_limit
-        panels.append(("air-fuel ratio", [("AFR", tr["air_fuel_ratio"])], "AFR [1]",
+        panels.append(("air-fuel ratio", [("AFR (shown up to 100; 1000 with the fuel cut)",
+                                            np.minimum(tr["air_fuel_ratio"], 100.0))], "AFR [1]",
                        {"hline": afr_limit(fmu, case.parameters), "shade": "smoke_limited"}))
     pressures = [n for n in tr.names if units.get(n) == "Pa" and fmu.variables[n].causality == "output"]
     if pressures:
@@ -296,7 +297,8 @@ def overlay_figure(cases, path: Path, title: str):
     return _finish(fig, path)
 
 
-def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "max_speed_deviation_pct"):
+def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "max_speed_deviation_pct",
+                 scenario: str | None = None):
     """One grid dimension: metric against it; two: a map of the metric with stalls marked.
 
     More dimensions: one map per value of the third and further ones would
@@ -333,7 +335,7 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
             ax.plot(x[stalled], vals[stalled], "x", color="red", ms=12, mew=2, label="stalled")
         if not numeric:
             ax.set_xticks(x, xs)
-        ax.set_xlabel(keys[0])
+        ax.set_xlabel(option_label(keys[0], scenario))
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper left")
@@ -349,19 +351,23 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
                 grid[i, j] = v
             mark[i, j] |= s
         fig, ax = plt.subplots(figsize=(1.6 + 1.3 * len(xs), 1.6 + 0.9 * len(ys)))
+        # a stall's 100 % would squeeze every other cell into one colour: stalls get their own
+        grid[mark] = np.nan
         im = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+        for i, j in zip(*np.nonzero(mark)):
+            ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, color=REGIME_COLORS["stall"], alpha=0.85))
         fig.colorbar(im, ax=ax, label=label)
         for i in range(len(ys)):
             for j in range(len(xs)):
                 text = "stall" if mark[i, j] else ("" if math.isnan(grid[i, j]) else f"{grid[i, j]:.2f}")
                 bright = not math.isnan(grid[i, j]) and im.norm(grid[i, j]) > 0.6
-                color = "red" if mark[i, j] else ("black" if bright else "white")
+                color = "white" if mark[i, j] else ("black" if bright else "white")
                 ax.text(j, i, text, ha="center", va="center", color=color, fontsize=9,
                         fontweight="bold" if mark[i, j] else None)
         ax.set_xticks(range(len(xs)), [str(v) for v in xs])
         ax.set_yticks(range(len(ys)), [str(v) for v in ys])
-        ax.set_xlabel(kx)
-        ax.set_ylabel(ky)
+        ax.set_xlabel(option_label(kx, scenario))
+        ax.set_ylabel(option_label(ky, scenario))
     if failed.any():
         fig.text(0.01, 0.01, f"{failed.sum()} case(s) failed: see sweep.csv", color="red", fontsize=8)
     ax.set_title(f"sweep: {label}", fontsize=10)
@@ -369,11 +375,28 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
 
 
 #: Colours of the outcome classes of `metrics.limit_summary`.
-REGIME_COLORS = {"clear": "#4c9f70", "throttle-saturated": "#e0a030", "smoke-limited": "#e0a030",
+REGIME_COLORS = {"clear": "#4c9f70", "throttle-saturated": "#8e6fbf", "smoke-limited": "#e0a030",
                  "stall": "#c0392b"}
 
 
-def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "outcome of each case"):
+def option_label(key: str, scenario: str | None = None) -> str:
+    """An axis label for a sweep key: the option's own words and unit ("ramp rate [lb-ft/s]"), from the
+    option table of `scenario` (of any scenario when not given); an FMU parameter says so."""
+    from .scenarios import SCENARIOS
+
+    if key.startswith("param."):
+        return f"{key[len('param.'):]} (FMU parameter)"
+    tables = [SCENARIOS[scenario]] if scenario in SCENARIOS else list(SCENARIOS.values())
+    for table in tables:
+        for o in table.all_options():
+            if o.name == key:
+                text = o.help
+                return text[:text.index("]") + 1] if "[" in text and "]" in text else text.split(" (")[0]
+    return key
+
+
+def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "outcome of each case",
+                   scenario: str | None = None):
     """A map of outcomes over two grid dimensions: clear, limit-bound but
     recovered, or stalled, with the speed deviation written in each cell."""
     kx, ky = keys[0], keys[1]
@@ -401,8 +424,8 @@ def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "
     ax.set_ylim(-0.5, len(ys) - 0.5)
     ax.set_xticks(range(len(xs)), [str(v) for v in xs])
     ax.set_yticks(range(len(ys)), [str(v) for v in ys])
-    ax.set_xlabel(kx)
-    ax.set_ylabel(ky)
+    ax.set_xlabel(option_label(kx, scenario))
+    ax.set_ylabel(option_label(ky, scenario))
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in seen.values()]
     ax.legend(handles, list(seen), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"{title} (cell text: max speed deviation)", fontsize=10)

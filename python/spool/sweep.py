@@ -120,9 +120,10 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
     write_table(rows, list(grid), out / "sweep.csv")
     write_json(out / "sweep.json", {"scenario": scenario, "grid": dict(grid), "options": options, "cases": rows})
     from .plots import regimes_figure, sweep_figure
-    sweep_figure(rows, list(grid), out / "sweep.png")
+    sweep_figure(rows, list(grid), out / "sweep.png", scenario=scenario)
     if len(grid) >= 2 and any(r.get("regime") for r in rows):
-        regimes_figure(rows, list(grid), out / "regimes.png", title=f"{scenario}: outcome of each case")
+        regimes_figure(rows, list(grid), out / "regimes.png", title=f"{scenario}: outcome of each case",
+                       scenario=scenario)
     return rows
 
 

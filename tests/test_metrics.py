@@ -97,6 +97,20 @@ def test_frequency_of_a_four_pole_generator():
     assert f["frequency_recovery_time_s"] == pytest.approx(0.5 * math.log(4.0), abs=1e-6)
 
 
+def test_the_class_reports_its_own_band_and_recovery():
+    """'recovery 5.10 s, G2' is no contradiction: the class is judged on its band (G2: +-1.5 %), the
+    recovery time on +-1 %; the summary gives both."""
+    t, speed = dip_trace(depth=0.04)
+    f = metrics.frequency_summary(t, speed, CMD, 2.0)
+    cls = next(c for c in metrics.ISO8528_CLASSES if c.name == f["iso8528_class"])
+    assert f["iso8528_band_pct"] == cls.band_pct
+    assert f["iso8528_recovery_time_s"] == pytest.approx(
+        metrics.recovery_time_s(t, frequency_hz(speed * 30 / math.pi), 60.0, 2.0, band_pct=cls.band_pct))
+    assert f["iso8528_recovery_time_s"] <= cls.recovery_s
+    none = metrics.frequency_summary(t, speed, CMD, 2.0, stalled=True)
+    assert none["iso8528_class"] is None and none["iso8528_band_pct"] is None and none["iso8528_recovery_time_s"] is None
+
+
 @pytest.mark.parametrize("depth, tau, expected", [
     (0.05, 0.3, "G3"),   # 5 % dip, back in 0.5 % after 0.3 ln 10 = 0.69 s
     (0.08, 0.5, "G2"),   # 8 % dip: beyond G3's 7 %

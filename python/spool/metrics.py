@@ -182,6 +182,8 @@ def frequency_summary(t, speed, commanded, t_event: float, stalled: bool = False
     t, speed, commanded = _as_arrays(t, speed, commanded)
     f = frequency_hz(rads_to_rpm(speed), pole_pairs)
     f_rated = frequency_hz(rads_to_rpm(commanded), pole_pairs)
+    cls = iso8528_class(t, f, f_rated, t_event, stalled)
+    band = next((c.band_pct for c in ISO8528_CLASSES if c.name == cls), None)
     return {
         "rated_frequency_hz": float(f_rated[-1]),
         "frequency_nadir_hz": float(np.min(f)),
@@ -189,7 +191,10 @@ def frequency_summary(t, speed, commanded, t_event: float, stalled: bool = False
         "frequency_dip_pct": max_speed_deviation_pct(f, f_rated),
         "frequency_rise_pct": max_overspeed_pct(f, f_rated),
         "frequency_recovery_time_s": None if stalled else recovery_time_s(t, f, f_rated, t_event),
-        "iso8528_class": iso8528_class(t, f, f_rated, t_event, stalled),
+        "iso8528_class": cls,
+        # the class is judged on its own band, not on the +-1 % band of recovery_time_s
+        "iso8528_band_pct": band,
+        "iso8528_recovery_time_s": None if band is None else recovery_time_s(t, f, f_rated, t_event, band_pct=band),
     }
 
 

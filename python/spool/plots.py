@@ -95,7 +95,8 @@ def speed_figure(case, path):
     speed_panel(ax, case)
     s = case.summary
     rec = "never" if s["recovery_time_s"] is None else f"{s['recovery_time_s']:.2f} s"
-    ax.set_title(_title(case, f"max deviation {s['max_speed_deviation_pct']:.2f} %, recovery {rec}"))
+    ax.set_title(_title(case, f"max deviation {s['max_speed_deviation_pct']:.2f} %, "
+                              f"recovery to +-{RECOVERY_BAND_PCT:g} % {rec}"))
     from .scenarios import reference_text
     ref = reference_text(s.get("reference"))
     if ref:

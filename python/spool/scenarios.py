@@ -563,12 +563,13 @@ class GensetLoadStep(Scenario):
 def _frequency_line(scenario: str, case: Case, machine: str) -> str:
     """The one-line result of a load step on a generator: nadir, dip, recovery, ISO class."""
     s = case.summary
-    cls = s["iso8528_class"] or "no ISO 8528-5 class"
+    cls = "no ISO 8528-5 class" if not s["iso8528_class"] else \
+        f"{s['iso8528_class']} (back within +-{s['iso8528_band_pct']:g} % in {_fmt_s(s['iso8528_recovery_time_s'])})"
     stall = "STALLED" if s["stalled"] else "no stall"
     return (f"{scenario} ({case.fmu.model_identifier}, {s['from_kw']:g} -> {s['to_kw']:g} kW at "
             f"{s['rpm']:g} rpm, {machine}): nadir {s['frequency_nadir_hz']:.2f} Hz "
-            f"(dip {_fmt_pct(s['frequency_dip_pct'])}), recovery {_fmt_s(s['recovery_time_s'])}, "
-            f"{cls}; {stall}")
+            f"(dip {_fmt_pct(s['frequency_dip_pct'])}), recovery to +-{metrics.RECOVERY_BAND_PCT:g} % "
+            f"{_fmt_s(s['recovery_time_s'])}, {cls}; {stall}")
 
 
 class Microgrid(Scenario):

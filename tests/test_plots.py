@@ -96,3 +96,10 @@ def test_the_afr_panel_does_not_scale_to_a_fuel_cut():
     case.trace["air_fuel_ratio"][-1] = 1000.0  # the fuel cut's value
     _, panels = plots._extra_panels(case)
     assert max(np.max(y) for _, y in panels[0][1]) <= 100.0
+
+
+def test_class_figure_draws_stalls_and_the_marker_legend(tmp_path):
+    rows = [{"step_pct_of_rated": p, "frequency_dip_pct": d, "iso8528_class": c, "stalled": s, "error": ""}
+            for p, d, c, s in ((10, 3.0, "G3", False), (30, 9.0, "G2", False), (60, 90.0, None, True))]
+    path = plots.class_figure({"engine": rows}, tmp_path / "classes.png")
+    assert path.stat().st_size > 20_000

@@ -511,8 +511,9 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
         color = f"C{i}"
         ax1.plot(x, dip, "-", color=color, lw=1.4, label=label)
         ax1.scatter(x, dip, c=[CLASS_COLORS[c] for c in classes], edgecolors=color, s=45, zorder=3)
-        if stalled.any():
-            ax1.plot(x[stalled], dip[stalled], "x", color="red", ms=11, mew=2)
+        if stalled.any():  # a stall's dip is far off scale: drawn at the top edge
+            ax1.plot(x[stalled], np.minimum(dip[stalled], 2.0 * ISO8528_CLASSES[-1].dip_pct), "x", color="red",
+                     ms=11, mew=2, clip_on=False, zorder=4)
         ax2.plot(x, [class_rank(c) + 0.05 * (i - 1) for c in classes], "-o", color=color, lw=1.4,
                  label=f"{label}: {text}")
     for cls in ISO8528_CLASSES:
@@ -525,9 +526,14 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
                  fontsize=8, color="0.3")
     ax1.set_ylabel("frequency dip [%]")
     ax1.grid(alpha=0.3)
-    ax1.legend(fontsize=8, loc="upper left")
-    ax1.set_title(f"ISO 8528-5 class against load step{': ' + title if title else ''} (red x: stalled)",
-                  fontsize=10)
+    # what the markers mean: their fill is the class reached, a red x a stall
+    from matplotlib.lines import Line2D
+    marks = [Line2D([], [], ls="", marker="o", markerfacecolor=CLASS_COLORS[c], markeredgecolor="0.4",
+                    label=f"marker: {c or 'no class'}") for c in ("G3", "G2", "G1", None)]
+    marks.append(Line2D([], [], ls="", marker="x", color="red", mew=2, label="stalled (at the top edge)"))
+    handles, _ = ax1.get_legend_handles_labels()
+    ax1.legend(handles=handles + marks, fontsize=7, loc="upper left", ncol=2)
+    ax1.set_title(f"ISO 8528-5 class against load step{': ' + title if title else ''}", fontsize=10)
     ax2.set_yticks([0, 1, 2, 3], ["none", "G1", "G2", "G3"])
     ax2.set_ylim(-0.4, 3.4)
     ax2.set_ylabel("class reached")

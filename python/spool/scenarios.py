@@ -43,7 +43,7 @@ REFERENCES = {
     "DieselEngine": ("Table 2-6, experiment", ((5.5, 6.7), (3.6, 4.6), (2.9, 4.5))),
 }
 #: Section 2.1.1's 43 % ramps (700 -> 3700 lb-ft at 1800 rpm), experiment
-#: outcomes by ramp rate in lb-ft/s (shared/data: section_2_1_1_outcomes).
+#: outcomes by ramp rate in lb-ft/s (data/dissertation-tables.json: section_2_1_1_outcomes).
 SMOKE_LIMIT_RAMP_LBFT = (700.0, 3700.0)
 SMOKE_LIMIT_REFERENCES = {
     294.0: {"max_speed_deviation_pct": 2.7, "smoke_limit": False, "stalled": False},

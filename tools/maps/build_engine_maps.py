@@ -39,12 +39,8 @@ RATED_RPM, IDLE_RPM = 1900.0, 600.0
 
 
 def tables():
-    for p in (os.path.join(ROOT, "..", "shared", "data", "dissertation-tables.json"),
-              "/work/shared/data/dissertation-tables.json"):
-        if os.path.exists(p):
-            with open(p) as f:
-                return json.load(f)
-    raise SystemExit("dissertation-tables.json not found")
+    with open(os.path.join(ROOT, "data", "dissertation-tables.json")) as f:
+        return json.load(f)
 
 
 SPEEDS = np.arange(600.0, 2101.0, 100.0)  # rpm, 16 points
@@ -96,7 +92,7 @@ def main():
         "volumetric_efficiency": map2(
             "volumetric_efficiency", "1", "Volumetric efficiency eta_v(N, L) of the speed-density air flow (eqs. 23, 73).",
             "Dissertation Table 8-6 (QSK50 steady-state data), printed corners as in "
-            "shared/data/dissertation-tables.json (0.575 at 600 rpm / 0.3 read as 0.9575). " + fill_note,
+            "data/dissertation-tables.json (0.575 at 600 rpm / 0.3 read as 0.9575). " + fill_note,
             fill(ve["speed_rpm"], ve["load"], ve["eta_v"])),
         "exhaust_temperature": map2(
             "exhaust_temperature", "K", "Exhaust gas temperature leaving the cylinders T_exh(N, L) (eq. 75).",

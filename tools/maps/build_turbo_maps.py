@@ -72,7 +72,7 @@ from scipy.optimize import least_squares
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-TABLES = os.path.join(ROOT, "..", "shared", "data", "dissertation-tables.json")
+TABLES = os.path.join(ROOT, "data", "dissertation-tables.json")
 OUT = os.path.join(ROOT, "fmu-engine", "resources")
 
 G_AIR = 1.396
@@ -81,10 +81,7 @@ N = 60  # the printed axes are 60-point grids (spacings 0.0473 = 2.7902/59, 1/59
 
 
 def load_tables():
-    path = TABLES
-    if not os.path.exists(path):
-        path = "/work/shared/data/dissertation-tables.json"
-    with open(path) as f:
+    with open(TABLES) as f:
         return json.load(f)
 
 
@@ -296,7 +293,7 @@ def main():
     comp = {
         "kind": "compressor_map",
         "description": "Generic non-dimensional, surge-normalized compressor map (dissertation chapter 5; Appendix I eqs. 66-67, Tables 8-1 to 8-3). Scale by wheel diameter D: mdot = N_TC * phi * D^2 * p_in / sqrt(R T_in), c0 = omega D / sqrt(gamma R T_in).",
-        "source": "Fit by tools/maps/build_turbo_maps.py to the printed corners of dissertation Tables 8-1, 8-2, 8-3 (shared/data/dissertation-tables.json, with its corrections); surge line: isentropic Euler-head form; flow: choke-limited linear-in-speed flow at PR = 1 times a speed-line shape and an ellipse (zero-slope-line, Leufven & Eriksson) roll-off to zero at surge; efficiency: 0.2 floor as printed, skewed bowl in speed, rising with P_idx to near surge. Interior of the map (not printed) is the fit.",
+        "source": "Fit by tools/maps/build_turbo_maps.py to the printed corners of dissertation Tables 8-1, 8-2, 8-3 (data/dissertation-tables.json, with its corrections); surge line: isentropic Euler-head form; flow: choke-limited linear-in-speed flow at PR = 1 times a speed-line shape and an ellipse (zero-slope-line, Leufven & Eriksson) roll-off to zero at surge; efficiency: 0.2 floor as printed, skewed bowl in speed, rising with P_idx to near surge. Interior of the map (not printed) is the fit.",
         "fit_max_abs_error_at_printed_corners": {k: round(v, 6) for k, v in res.items() if k.startswith("comp") or k == "surge"},
         "fit_parameters": {"surge": list(map(float, s)), "flow": list(map(float, qf)), "efficiency": {"speed_line": list(map(float, qe[0])), "low_speed_shape": list(map(float, qe[1])), "high_speed_shape": list(map(float, qe[2])), "transition_c0": C_W, "transition_exponent": M_W}},
         "gas": {"gamma": G_AIR, "R_J_per_kgK": 287.0},

@@ -254,7 +254,7 @@ fn scaling_laws_hold_exactly() {
     }
 }
 
-// Printed corners of Tables 8-1 to 8-5 (shared/data/dissertation-tables.json,
+// Printed corners of Tables 8-1 to 8-5 (data/dissertation-tables.json,
 // with its corrections).
 const SURGE_C0: [f64; 6] = [0.0, 0.0473, 0.0946, 2.6956, 2.7429, 2.7902];
 const SURGE_PR: [f64; 6] = [1.0, 1.0007, 1.0029, 3.8143, 3.9181, 4.022];

@@ -1,4 +1,4 @@
-// Printed corners of dissertation Tables 8-1 to 8-5 (shared/data/dissertation-tables.json).
+// Printed corners of dissertation Tables 8-1 to 8-5 (data/dissertation-tables.json).
 pub const SURGE_C0: [f64; 6] = [0.0, 0.0473, 0.0946, 2.6956, 2.7429, 2.7902];
 pub const SURGE_PR: [f64; 6] = [1.0, 1.0007, 1.0029, 3.8143, 3.9181, 4.022];
 pub const C_PIDX: [f64; 6] = [0.0, 0.0169, 0.0339, 0.9661, 0.9831, 1.0];

@@ -81,8 +81,14 @@ fn turbine_csv(m: &TurbineMap, d: f64) -> String {
 }
 
 /// Largest |a - b| / max(|b|, 10 % of max |b|) over b's grid nodes, and the
-/// same over the nodes inside the data's span (c0 >= `c_data`).
-fn compare(a: &Table2D, b: &Table2D, c_data: f64, skip_last_row: bool) -> (f64, f64) {
+/// same over the nodes inside the data's span (x >= `x_data` and
+/// c0 >= `c_data`).
+fn compare(
+    a: &Table2D,
+    b: &Table2D,
+    (x_data, c_data): (f64, f64),
+    skip_last_row: bool,
+) -> (f64, f64) {
     let (xs, cs) = (b.x_axis().points(), b.y_axis().points());
     let scale = b.max_value().abs();
     let (mut all, mut data) = (0.0f64, 0.0f64);
@@ -96,28 +102,12 @@ fn compare(a: &Table2D, b: &Table2D, c_data: f64, skip_last_row: bool) -> (f64, 
             let r = b.node(i, j);
             let e = (a.eval(x, c) - r).abs() / r.abs().max(0.1 * scale);
             all = all.max(e);
-            if c >= c_data - 1e-9 {
+            if x >= x_data && c >= c_data - 1e-9 {
                 data = data.max(e);
             }
         }
     }
     (all, data)
-}
-
-/// `compare`'s measure over b's grid nodes with x >= `x_min`, every speed.
-fn compare_from(a: &Table2D, b: &Table2D, x_min: f64) -> f64 {
-    let scale = b.max_value().abs();
-    let mut worst = 0.0f64;
-    for (i, &x) in b.x_axis().points().iter().enumerate() {
-        if x < x_min {
-            continue;
-        }
-        for (j, &c) in b.y_axis().points().iter().enumerate() {
-            let r = b.node(i, j);
-            worst = worst.max((a.eval(x, c) - r).abs() / r.abs().max(0.1 * scale));
-        }
-    }
-    worst
 }
 
 #[test]
@@ -133,8 +123,8 @@ fn compressor_round_trip_at_189_mm() {
     )
     .unwrap();
     let c_data = norm::tip_mach(lines[0].speed, D_C, &GasProperties::AIR);
-    let (fa, fd) = compare(&n.map.flow, &m.flow, c_data, true);
-    let (ea, ed) = compare(&n.map.efficiency, &m.efficiency, c_data, false);
+    let (fa, fd) = compare(&n.map.flow, &m.flow, (0.0, c_data), true);
+    let (ea, ed) = compare(&n.map.efficiency, &m.efficiency, (0.0, c_data), false);
     let mut se = 0.0f64;
     for &c in m.surge.axis().points() {
         se = se.max((n.map.surge.eval(c) - m.surge.eval(c)).abs() / m.surge.eval(c));
@@ -175,7 +165,7 @@ fn turbine_round_trip_at_177_mm() {
     )
     .unwrap();
     let c_data = norm::tip_mach(lines[0].speed, D_T, &GasProperties::EXHAUST);
-    let (fa, fd) = compare(&n.map.flow, &m.flow, c_data, false);
+    let (fa, fd) = compare(&n.map.flow, &m.flow, (1.0, c_data), false);
     // Below the data's lowest expansion ratio (1.21) the throttling of a
     // slow rotor fades within 0.01 in expansion ratio (its centrifugal head):
     // a feature narrower than either table's grid there, so the two tables
@@ -184,8 +174,8 @@ fn turbine_round_trip_at_177_mm() {
         .iter()
         .flat_map(|l| l.points.iter().map(|p| p.ratio))
         .fold(f64::INFINITY, f64::min);
-    let fe = compare_from(&n.map.flow, &m.flow, er_data);
-    let (ea, ed) = compare(&n.map.efficiency, &m.efficiency, c_data, false);
+    let (_, fe) = compare(&n.map.flow, &m.flow, (er_data, 0.0), false);
+    let (ea, ed) = compare(&n.map.efficiency, &m.efficiency, (1.0, c_data), false);
     println!(
         "turbine round trip (D = 177 mm): flow {:.3} % (data span {:.3} %), efficiency {:.3} % (data span {:.3} %); residuals flow max {:.2e}, efficiency max {:.2e}; grid {}x{}, interpolation {:.3} %",
         100.0 * fa,

@@ -449,9 +449,6 @@ pub struct DieselPlant {
     exhaust_port: CombustorExhaust,
     crankshaft: Crankshaft,
     governor: Governor,
-    /// The governor without its smoke limit, for the steady-state solve (see
-    /// `steady_state`).
-    governor_unlimited: Governor,
 }
 
 impl DieselPlant {
@@ -545,10 +542,6 @@ impl DieselPlant {
                 inertia: params.crank_inertia,
             },
             governor: params.governor(),
-            governor_unlimited: Governor {
-                afr_min: f64::MIN_POSITIVE,
-                ..params.governor()
-            },
             params,
             maps,
         })
@@ -847,8 +840,12 @@ impl DieselPlant {
         // steady state the limit does not cap is one whatever the limit, but
         // a path to it that crosses the limit (the air path lags the fuel on
         // the way from the guess) would stall the solver short of it.
+        let unlimited = Governor {
+            afr_min: f64::MIN_POSITIVE,
+            ..self.governor
+        };
         let rhs = |y: &[f64], dy: &mut [f64]| {
-            self.evaluate(y, inputs, Some(dy), &self.governor_unlimited);
+            self.evaluate(y, inputs, Some(dy), &unlimited);
         };
         let solve = |y0: Vec<f64>| solve_steady(y0, scale, &positive, STEADY_TOL, rhs);
         // Newton with pseudo-transient continuation from the guess; where it

@@ -136,8 +136,8 @@ pub struct GasParams {
     /// 105 % of rated torque wide open at 1800 rpm with it, so rated torque
     /// is reached with the throttle just below wide open (0.158 m did so with
     /// the earlier turbine map, whose throttling at low expansion ratio faded
-    /// over the same expansion ratio at every rotor speed). Rotor inertia 3e-3 kg m^2 [Cal, ramp A of section 3.2]:
-    /// the r^5 scaling of the modeling notes from 2e-4 kg m^2 at 40 mm gives
+    /// over the same expansion ratio at every rotor speed). Rotor inertia
+    /// 3e-3 kg m^2 [Cal, ramp A of section 3.2]: the r^5 scaling of the modeling notes from 2e-4 kg m^2 at 40 mm gives
     /// 2.3e-3 at the 63 mm compressor radius, more with the 79 mm turbine.
     pub single: TurboStageParams,
     /// High-pressure stage (two stages) [E]: hand estimate for about half the

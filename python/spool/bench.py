@@ -99,7 +99,7 @@ class Bench:
 
     def stall(self, f) -> float:
         """Drive a started engine into a stall; the time it latched, s."""
-        t, h = 0.0, 1e-3
+        t = 0.0
         f.setReal([self.vr["load_torque"]], [STALL_LOAD_NM])
         stalled = self.vr["stalled"]
         while not f.getBoolean([stalled])[0]:
@@ -115,8 +115,8 @@ class Bench:
         so that the host does the same work as for the FMU it is compared with).
         With `stalled`, measured after the engine has stalled, its load held."""
         f = self.start()
-        t, h = (self.stall(f), 1e-3) if stalled else (0.0, 1e-3)
-        t0_sim = t
+        t0_sim = t = self.stall(f) if stalled else 0.0
+        h = 1e-3
         outputs = (self.outputs * n_outputs)[:n_outputs]
         t0 = time.perf_counter()
         for k in range(steps):

@@ -94,11 +94,6 @@ def _check_out(out: Path):
         raise ValueError(f"--out {out}: the folder is not writable: choose a writable place")
 
 
-def _grid_keys(grid_items) -> set:
-    """The option names a --grid list sweeps over."""
-    return {item.partition("=")[0].strip() for item in grid_items}
-
-
 def _point(row: dict, keys: set) -> str:
     return ", ".join(f"{k}={v}" for k, v in row.items() if k in keys)
 
@@ -137,8 +132,9 @@ def main(argv=None) -> int:
             from .sweep import parse_grid, run_sweep, summary_line
             out = args.out or Path("out") / f"sweep-{args.scenario}"
             _check_out(out)
-            keys = _grid_keys(args.grid)
-            rows = run_sweep(args.scenario, parse_grid(args.grid), options, out_dir=out,
+            grid = parse_grid(args.grid)
+            keys = set(grid)
+            rows = run_sweep(args.scenario, grid, options, out_dir=out,
                              scheduler=args.scheduler, workers=args.workers, keep_cases=args.keep_cases,
                              progress=_progress_printer(keys))
             print(summary_line(args.scenario, rows, out))

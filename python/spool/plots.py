@@ -137,6 +137,10 @@ def torque_figure(case, path):
     return _finish(fig, path)
 
 
+#: AFR panels stop here: with the fuel cut the FMU reports 1000, which would flatten every other value.
+AFR_SHOWN_MAX = 100.0
+
+
 def _extra_panels(case):
     """(title, [(label, x, y)], ylabel, extra) for every group of outputs the FMU has."""
     tr, fmu = case.trace, case.fmu
@@ -145,8 +149,8 @@ def _extra_panels(case):
     panels = []
     if "air_fuel_ratio" in tr:
         from .scenarios import afr_limit
-        panels.append(("air-fuel ratio", [("AFR (shown up to 100; 1000 with the fuel cut)",
-                                            np.minimum(tr["air_fuel_ratio"], 100.0))], "AFR [1]",
+        panels.append(("air-fuel ratio", [(f"AFR (shown up to {AFR_SHOWN_MAX:g}; 1000 with the fuel cut)",
+                                            np.minimum(tr["air_fuel_ratio"], AFR_SHOWN_MAX))], "AFR [1]",
                        {"hline": afr_limit(fmu, case.parameters), "shade": "smoke_limited"}))
     pressures = [n for n in tr.names if units.get(n) == "Pa" and fmu.variables[n].causality == "output"]
     if pressures:
@@ -232,7 +236,7 @@ def load_acceptance_figure(case, path):
     on = tr["smoke_limited"] > 0.5
     afr_min = afr_limit(case.fmu, case.parameters)
     afr = axes[1]
-    afr.plot(tr.time, np.minimum(tr["air_fuel_ratio"], 100.0), color="C2", lw=1.4, label="air-fuel ratio")
+    afr.plot(tr.time, np.minimum(tr["air_fuel_ratio"], AFR_SHOWN_MAX), color="C2", lw=1.4, label="air-fuel ratio")
     if afr_min is not None:
         afr.axhline(afr_min, color="C3", ls="--", lw=1, label=f"smoke limit afr_min = {afr_min:g}")
     afr.set_ylabel("AFR [1]")
@@ -494,6 +498,8 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
                                    gridspec_kw={"height_ratios": [3, 2]})
     xlabel = {"step_pct_of_rated": "load step [% of the engine's rated power]", "to-kw": "load after the step [kW]",
               "to_kw": "load after the step [kW]", "step_kw": "load step [kW]"}.get(x_field, x_field)
+    # a stall drops the frequency towards zero: keep the scale on the classes' limits
+    top = 2.0 * ISO8528_CLASSES[-1].dip_pct
     for i, (label, rows) in enumerate(series.items()):
         ok = [r for r in rows if not r.get("error")]
         ok.sort(key=lambda r: _num(r.get(x_field)))
@@ -512,14 +518,12 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
         ax1.plot(x, dip, "-", color=color, lw=1.4, label=label)
         ax1.scatter(x, dip, c=[CLASS_COLORS[c] for c in classes], edgecolors=color, s=45, zorder=3)
         if stalled.any():  # a stall's dip is far off scale: drawn at the top edge
-            ax1.plot(x[stalled], np.minimum(dip[stalled], 2.0 * ISO8528_CLASSES[-1].dip_pct), "x", color="red",
-                     ms=11, mew=2, clip_on=False, zorder=4)
+            ax1.plot(x[stalled], np.minimum(dip[stalled], top), "x", color="red", ms=11, mew=2, clip_on=False,
+                     zorder=4)
         ax2.plot(x, [class_rank(c) + 0.05 * (i - 1) for c in classes], "-o", color=color, lw=1.4,
                  label=f"{label}: {text}")
     for cls in ISO8528_CLASSES:
         ax1.axhline(cls.dip_pct, color=CLASS_COLORS[cls.name], ls="--", lw=1, label=f"{cls.name} dip limit")
-    # a stall drops the frequency towards zero: keep the scale on the classes' limits
-    top = 2.0 * ISO8528_CLASSES[-1].dip_pct
     if ax1.get_ylim()[1] > top:
         ax1.set_ylim(0, top)
         ax1.text(0.99, 0.98, f"dips beyond {top:g} % off scale", transform=ax1.transAxes, ha="right", va="top",

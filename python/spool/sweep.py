@@ -109,9 +109,10 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
         index = {f.key: i for i, f in enumerate(futures)}
         rows: list[dict] = [{} for _ in points]
         for done, future in enumerate(as_completed(futures), start=1):
-            rows[index[future.key]] = future.result()
+            i = index[future.key]
+            rows[i] = future.result()
             if progress:
-                progress(done, len(points), rows[index[future.key]])
+                progress(done, len(points), rows[i])
     finally:
         client.close()
         if cluster is not None:

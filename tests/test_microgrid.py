@@ -6,8 +6,9 @@ the nadir is below nominal and deepens with the step, a bigger step never gets
 a better ISO 8528-5 class, a moderate step recovers. The same FMU through fmpy
 with the project's own generator model (genset-load-step, shaft_mode 0) must
 agree with the ANDES route on the frequency dip within 10 % for the 15 % step
-(one every engine takes clear of its limits), with the same rotating inertia and the same electrical load (see
-docs/grid-port.md for what still differs between the two machine models).
+(one every engine takes clear of its limits), with the same rotating inertia
+and the same electrical load (see docs/grid-port.md for what still differs
+between the two machine models).
 
 The runs are 8.5 s long (step at 0.5 s) to keep the suite short: a class
 whose recovery needs longer is not granted, for every step alike.

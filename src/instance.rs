@@ -7,7 +7,7 @@ use crate::logger::{Logger, Status};
 use crate::model::Model;
 use crate::snapshot::Snapshot;
 use crate::state_table::{Call, State, allowed};
-use crate::variables::{SetPhase, Values, VarTable, VarType};
+use crate::variables::{Causality, SetPhase, Values, VarTable, VarType};
 
 /// Tolerance for matching the host's communication point to the FMU's time:
 /// libcosim counts time in integer nanoseconds.
@@ -56,7 +56,9 @@ pub struct Instance<M: Model> {
     time: f64,
     stop: Option<f64>,
     last_status: Status,
-    /// Inputs were set since the outputs were last computed.
+    /// The outputs in `values` are not those of the inputs and parameters
+    /// now set: after a set between steps (refresh them), or in
+    /// initialization mode (solve the steady start for them).
     outputs_stale: bool,
 }
 
@@ -144,6 +146,15 @@ impl<M: Model> Instance<M> {
         )
     }
 
+    /// Whether a get of `vrs` reads an output (only outputs need a refresh).
+    fn reads_an_output(&self, ty: VarType, vrs: &[u32]) -> bool {
+        vrs.iter().any(|vr| {
+            self.table
+                .get(ty, *vr)
+                .is_some_and(|v| v.causality == Causality::Output)
+        })
+    }
+
     fn type_name(ty: VarType) -> &'static str {
         match ty {
             VarType::Real => "Real",
@@ -195,6 +206,7 @@ impl<M: Model> Fmi2Api for Instance<M> {
             return s;
         }
         self.state = State::InitializationMode;
+        self.outputs_stale = true;
         Status::Ok
     }
 
@@ -202,16 +214,18 @@ impl<M: Model> Fmi2Api for Instance<M> {
         if let Err(s) = self.check(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
             return s;
         }
-        match self
-            .model
-            .initialize(self.time, &mut self.values, &self.log)
+        // A steady start already solved for outputs read in initialization
+        // mode, with nothing set since, is the one the FMU starts from.
+        if self.outputs_stale
+            && let Err(e) = self
+                .model
+                .initialize(self.time, &mut self.values, &self.log)
         {
-            Ok(()) => {
-                self.state = State::StepComplete;
-                Status::Ok
-            }
-            Err(e) => self.fail(&format!("fmi2ExitInitializationMode: {e}")),
+            return self.fail(&format!("fmi2ExitInitializationMode: {e}"));
         }
+        self.outputs_stale = false;
+        self.state = State::StepComplete;
+        Status::Ok
     }
 
     fn terminate(&mut self) -> Status {
@@ -250,11 +264,21 @@ impl<M: Model> Fmi2Api for Instance<M> {
         if let Err(s) = self.check(Call::Get, function) {
             return s;
         }
-        if self.outputs_stale {
-            self.outputs_stale = false;
-            if let Err(e) = self.model.refresh_outputs(&mut self.values) {
-                return self.fail(&format!("{function}: {e}"));
+        if self.outputs_stale && self.reads_an_output(ty, vrs) {
+            let result = if self.state == State::InitializationMode {
+                // The value the FMU will start from, given what is set so far.
+                self.model
+                    .initialize(self.time, &mut self.values, &self.log)
+                    .map_err(|e| format!("{function} in initialization mode: {e}"))
+            } else {
+                self.model
+                    .refresh_outputs(&mut self.values)
+                    .map_err(|e| format!("{function}: {e}"))
+            };
+            if let Err(e) = result {
+                return self.fail(&e);
             }
+            self.outputs_stale = false;
         }
         for (vr, o) in vrs.iter().zip(out.iter_mut()) {
             *o = match (ty, self.table.get(ty, *vr)) {
@@ -328,7 +352,8 @@ impl<M: Model> Fmi2Api for Instance<M> {
                 return Status::Error;
             }
         }
-        self.outputs_stale |= phase == SetPhase::Running && !vrs.is_empty();
+        self.outputs_stale |= !vrs.is_empty()
+            && matches!(self.state, State::InitializationMode | State::StepComplete);
         for (vr, x) in vrs.iter().zip(values) {
             let i = *vr as usize;
             match ty {
@@ -391,6 +416,7 @@ impl<M: Model> Fmi2Api for Instance<M> {
                 self.values = s.values.clone();
                 self.time = s.time;
                 self.state = s.state;
+                self.outputs_stale = s.state == State::InitializationMode;
                 Status::Ok
             }
             Err(e) => {
@@ -603,6 +629,46 @@ mod tests {
         assert_eq!(i.do_step(1.0, 1.0), Status::Ok);
         let want = 3.0 - (-1.0f64).exp();
         assert!((x(&mut i) - want).abs() < 1e-6, "{} vs {want}", x(&mut i));
+    }
+
+    #[test]
+    fn outputs_in_initialization_mode_are_the_steady_start() {
+        let (mut i, _) = lag();
+        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.set(VarType::Real, &[U.0, X0.0], &[2.0, 0.5]), Status::Ok);
+        assert_eq!(x(&mut i), 2.5);
+        // A later set is seen by the next get, and the exit starts from it.
+        assert_eq!(i.set(VarType::Real, &[U.0], &[-3.0]), Status::Ok);
+        assert_eq!(x(&mut i), -2.5);
+        assert_eq!(i.exit_initialization_mode(), Status::Ok);
+        assert_eq!(x(&mut i), -2.5);
+        assert_eq!(i.do_step(0.0, 1.0), Status::Ok);
+        // x0 offsets the start only: the lag then runs from -2.5 to u.
+        let want = -3.0 + 0.5 * (-1.0f64).exp();
+        assert!((x(&mut i) - want).abs() < 1e-6, "{} vs {want}", x(&mut i));
+        // No steady start at the inputs set: the get says why, like the exit.
+        let (mut i, log) = lag();
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.set(VarType::Real, &[U.0, X0.0], &[10.0, 1.0]), Status::Ok);
+        let mut out = [0.0];
+        assert_eq!(i.get(VarType::Real, &[X.0], &mut out), Status::Error);
+        assert!(
+            last(&log).contains("fmi2GetReal in initialization mode")
+                && last(&log).contains("u + x0 = 11"),
+            "{}",
+            last(&log)
+        );
+    }
+
+    #[test]
+    fn reading_a_parameter_in_initialization_mode_solves_nothing() {
+        let (mut i, _) = lag();
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.set(VarType::Real, &[U.0, X0.0], &[10.0, 1.0]), Status::Ok);
+        let mut out = [0.0];
+        assert_eq!(i.get(VarType::Real, &[TAU.0], &mut out), Status::Ok);
+        assert_eq!(out[0], 1.0);
     }
 
     #[test]

@@ -86,6 +86,11 @@ impl Model for Lag {
     fn initialize(&mut self, t: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
         *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
         let x = v.real(U) + v.real(X0);
+        if x.abs() > 10.0 {
+            return Err(format!(
+                "no steady start: u + x0 = {x} is outside [-10, 10]"
+            ));
+        }
         let eq = Eq {
             held: self.held.clone(),
         };

@@ -55,6 +55,9 @@ pub struct Var {
     pub max: f64,
     /// Inputs this output depends on directly (no state in between).
     pub depends_on: &'static [&'static str],
+    /// The inputs and parameters this output's value at the steady start
+    /// depends on (`ModelStructure/InitialUnknowns`); `None`: all of them.
+    pub initial_depends_on: Option<&'static [&'static str]>,
 }
 
 const fn base(name: &'static str, vr: u32, ty: VarType, description: &'static str) -> Var {
@@ -71,6 +74,7 @@ const fn base(name: &'static str, vr: u32, ty: VarType, description: &'static st
         min: f64::NEG_INFINITY,
         max: f64::INFINITY,
         depends_on: &[],
+        initial_depends_on: None,
     }
 }
 
@@ -138,6 +142,16 @@ impl Var {
     pub const fn depends_on(self, inputs: &'static [&'static str]) -> Var {
         Var {
             depends_on: inputs,
+            ..self
+        }
+    }
+
+    /// Declares what the output's steady-start value depends on; without
+    /// it, every input and parameter. A loop-solving host reads this to
+    /// see which initial outputs form an algebraic loop with its inputs.
+    pub const fn initially_depends_on(self, knowns: &'static [&'static str]) -> Var {
+        Var {
+            initial_depends_on: Some(knowns),
             ..self
         }
     }
@@ -239,6 +253,18 @@ impl VarTable {
                 {
                     return Err(format!(
                         "variable {}: dependency {dep} is not an input",
+                        v.name
+                    ));
+                }
+            }
+            for dep in v.initial_depends_on.unwrap_or(&[]) {
+                if v.causality != Causality::Output
+                    || !vars
+                        .iter()
+                        .any(|w| w.name == *dep && w.causality != Causality::Output)
+                {
+                    return Err(format!(
+                        "variable {}: initial dependency {dep} is not an input or parameter of an output",
                         v.name
                     ));
                 }
@@ -365,10 +391,19 @@ mod tests {
         static DUP: &[Var] = &[Var::real(A, "a", ""), Var::real(B, "a", "")];
         static START: &[Var] = &[Var::real(A, "a", "").start(5.0).range(0.0, 1.0)];
         static DEP: &[Var] = &[Var::real(A, "a", "").depends_on(&["zz"])];
+        static INIT_DEP: &[Var] = &[
+            Var::real(A, "a", "").input(),
+            Var::real(B, "b", "").initially_depends_on(&["b"]),
+        ];
         assert!(VarTable::new(GAP).unwrap_err().contains("next free"));
         assert!(VarTable::new(DUP).unwrap_err().contains("twice"));
         assert!(VarTable::new(START).unwrap_err().contains("outside"));
         assert!(VarTable::new(DEP).unwrap_err().contains("not an input"));
+        assert!(
+            VarTable::new(INIT_DEP)
+                .unwrap_err()
+                .contains("initial dependency b")
+        );
     }
 
     #[test]

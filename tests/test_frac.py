@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from exercise import DIST
-from spool.frac import GEAR_COMMAND_S, choose_gears, coupled_start, run_frac
-from spool.cosim import Fmu
+from spool.frac import GEAR_COMMAND_S, choose_gears, run_frac, start_coupled
+from spool.cosim import Fmu, TimeGrid, exchange
 from spool.scenarios import run_scenario
 from spool.units import PA_PER_PSI, rads_to_rpm, rpm_to_rads
 
@@ -42,17 +42,52 @@ def test_gear_choice_is_realistic():
 def test_coupled_start_is_consistent():
     eng, drv = Fmu.open(DIST / "DieselEngine.fmu"), Fmu.open(DIST / "FracDriveline.fmu")
     w = rpm_to_rads(1600.0)
-    e, d, rounds = coupled_start(eng, drv, {}, {}, w, {"gear_command": 3, "discharge_pressure": 12000 * PA_PER_PSI,
-                                                        "suction_pressure": 60 * PA_PER_PSI})
+    e, d, _, rounds = start_coupled(eng, drv, {}, {}, w, {"gear_command": 3, "discharge_pressure": 12000 * PA_PER_PSI,
+                                                          "suction_pressure": 60 * PA_PER_PSI})
     try:
         ye, yd = e.get(["engine_speed", "brake_torque"]), d.get(["impeller_torque", "gear", "lockup_engaged"])
     finally:
         e.free()
         d.free()
-    assert rounds <= 3
-    assert ye["engine_speed"] == pytest.approx(w, rel=1e-6)
+    assert rounds == 2  # the isochronous engine's start speed does not depend on its load
+    assert ye["engine_speed"] == pytest.approx(w, rel=1e-12)
     assert ye["brake_torque"] == pytest.approx(yd["impeller_torque"], rel=1e-6)
     assert yd["gear"] == 3 and yd["lockup_engaged"]
+
+
+@pytest.mark.parametrize("psi", [3000.0, 12000.0])
+def test_loop_solving_start_is_steady(psi):
+    """Started as a loop-solving host starts them (outputs read in initialization mode, the loop
+    iterated before the exit), DieselEngine + FracDriveline then hold with the speed setpoint and
+    the gear held: over the first 5 s the engine speed's mean over a pump revolution stays within
+    0.05 % of the start speed. What remains is the pump's torque ripple (about +-8 % at 12000 psi,
+    5 pulses per revolution on the 40 kg.m2 crankshaft: +-0.14 % of speed, bounded here by 0.3 %).
+    Started at the instantaneous torque of an arbitrary crank phase, the mean fell by 0.6 %."""
+    eng_fmu, drv_fmu = Fmu.open(DIST / "DieselEngine.fmu"), Fmu.open(DIST / "FracDriveline.fmu")
+    p_d, p_s = psi * PA_PER_PSI, 60.0 * PA_PER_PSI
+    gear = choose_gears(drv_fmu, p_d - p_s)
+    w0 = rpm_to_rads(1600.0)
+    e, d, links, _ = start_coupled(eng_fmu, drv_fmu, {}, {}, w0, {"gear_command": gear, "discharge_pressure": p_d,
+                                                                  "suction_pressure": p_s})
+    grid = TimeGrid.from_seconds(0.0, 5.0, 0.005)
+    speeds, pump = [float(e.get(["engine_speed"])["engine_speed"])], []
+    try:
+        for k in range(grid.steps):
+            exchange(links)
+            t, h = grid.time(k), grid.time(k + 1) - grid.time(k)
+            e.do_step(t, h)
+            d.do_step(t, h)
+            speeds.append(float(e.get(["engine_speed"])["engine_speed"]))
+            pump.append(float(d.get(["pump_speed"])["pump_speed"]))
+    finally:
+        e.free()
+        d.free()
+    w = np.array(speeds) / speeds[0] - 1.0
+    n = round(2 * np.pi / np.mean(pump) / grid.step)  # samples per pump revolution
+    mean_dev = np.max(np.abs(np.convolve(w, np.ones(n) / n, mode="valid")))
+    assert speeds[0] == pytest.approx(w0, rel=1e-12)
+    assert mean_dev < 5e-4, f"{psi} psi, gear {gear}: mean speed moved {100 * mean_dev:.3f} %"
+    assert np.max(np.abs(w)) < 3e-3, f"{psi} psi: speed moved {100 * np.max(np.abs(w)):.3f} %"
 
 
 @pytest.mark.parametrize("engine", ["diesel", "gas"])

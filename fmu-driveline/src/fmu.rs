@@ -161,8 +161,10 @@ static VARIABLES: &[Var] = &[
         .fixed().unit(SECOND).start(1.0).range(0.0, 100.0),
     Var::integer(GEAR_COMMAND, "gear_command", "commanded gear 1..8: a change unlocks the converter, engages the new ratio after engage_delay and relocks after relock_delay; the value at initialization is the start gear")
         .input().start(3.0).range(1.0, 8.0),
-    Var::integer(GEAR, "gear", "engaged gear").range(1.0, 8.0).start(3.0),
-    Var::boolean(LOCKUP_ENGAGED, "lockup_engaged", "torque converter lock-up clutch engaged"),
+    Var::integer(GEAR, "gear", "engaged gear").range(1.0, 8.0).start(3.0)
+        .initially_depends_on(&["gear_command"]),
+    Var::boolean(LOCKUP_ENGAGED, "lockup_engaged", "torque converter lock-up clutch engaged")
+        .initially_depends_on(&["start_locked"]),
     Var::boolean(START_LOCKED, "start_locked", "lock-up clutch engaged at the start, before any gear command (pumping, section 4.3); false starts slipping through the converter")
         .fixed().start(1.0),
 ];

@@ -953,17 +953,53 @@ impl DrivelinePlant {
                 break;
             }
         }
-        let mut y = integ.state().to_vec();
+        let (mut y, mut chambers) = at_mean_impeller_torque(&mut integ, t, period).map_err(fail)?;
         // back onto the unit circle exactly
         let r = (y[CRANK_COS].powi(2) + y[CRANK_SIN].powi(2)).sqrt();
         if r > 0.0 {
             y[CRANK_COS] /= r;
             y[CRANK_SIN] /= r;
         }
-        let mut chambers = integ.system().chambers();
         self.settle(&y, &settled, &mut chambers);
         Ok((y, chambers))
     }
+}
+
+/// Samples per cylinder period when the start phase is chosen.
+const PHASE_SAMPLES: usize = 512;
+
+/// The state, on the periodic orbit `integ` is on at `t`, where the impeller
+/// torque is nearest its mean over one cylinder `period`. The orbit's phase
+/// at the start is free; starting where the instantaneous torque is the mean
+/// one means an engine started at the torque it reads (a loop-solving host's
+/// start) carries the mean load the pump puts on it, instead of a peak or a
+/// trough of the ripple (at 12000 psi the ripple is +-8 %). Uniform samples
+/// over a whole period give the mean of a periodic signal to high order; the
+/// sample chosen is within half a sample's travel of the mean.
+fn at_mean_impeller_torque(
+    integ: &mut Integrator<DrivelineOde>,
+    t: f64,
+    period: f64,
+) -> Result<(Vec<f64>, Chambers), IntegratorError> {
+    let mut samples = Vec::with_capacity(PHASE_SAMPLES);
+    for k in 1..=PHASE_SAMPLES {
+        advance(
+            integ,
+            t + period * k as f64 / PHASE_SAMPLES as f64,
+            |_, _, _| {},
+        )?;
+        let torque = integ
+            .system()
+            .outputs(integ.time(), integ.state())
+            .impeller_torque;
+        samples.push((torque, integ.state().to_vec(), integ.system().chambers()));
+    }
+    let mean = samples.iter().map(|s| s.0).sum::<f64>() / PHASE_SAMPLES as f64;
+    let nearest = samples
+        .into_iter()
+        .min_by(|a, b| (a.0 - mean).abs().total_cmp(&(b.0 - mean).abs()))
+        .map(|(_, y, c)| (y, c));
+    Ok(nearest.unwrap_or_else(|| (integ.state().to_vec(), integ.system().chambers())))
 }
 
 /// The drivetrain at one state (see `DrivelinePlant::drivetrain`).

@@ -61,7 +61,15 @@ pub const fn engine_speed(v: RealVar) -> Var {
     .unit(RAD_PER_S)
     .display("rpm")
     .depends_on(&["shaft_speed"])
+    .initially_depends_on(STEADY_SPEED)
 }
+
+/// What the steady speed of an isochronous engine depends on: the setpoint
+/// (shaft_mode 0) or the imposed shaft speed (shaft_mode 1), not the load.
+const STEADY_SPEED: &[&str] = &["speed_setpoint", "shaft_speed", "shaft_mode"];
+/// The same with the load (for the power).
+const STEADY_SPEED_AND_LOAD: &[&str] =
+    &["speed_setpoint", "shaft_speed", "shaft_mode", "load_torque"];
 
 pub const fn brake_torque(v: RealVar, description: &'static str) -> Var {
     Var::real(v, "brake_torque", description)
@@ -69,6 +77,8 @@ pub const fn brake_torque(v: RealVar, description: &'static str) -> Var {
         .unit(NEWTON_METRE)
         .display("lbf.ft")
         .depends_on(&["shaft_speed"])
+        // at a steady start the engine carries its load
+        .initially_depends_on(&["load_torque"])
 }
 
 pub const fn mechanical_power(v: RealVar) -> Var {
@@ -77,6 +87,7 @@ pub const fn mechanical_power(v: RealVar) -> Var {
         .unit(WATT)
         .display("kW")
         .depends_on(&["shaft_speed"])
+        .initially_depends_on(STEADY_SPEED_AND_LOAD)
 }
 
 pub const fn shaft_inertia(v: RealVar, start: f64, description: &'static str) -> Var {
@@ -118,6 +129,7 @@ pub const fn stalled(v: BoolVar) -> Var {
         "the engine has shut down (speed fell below stall_speed); latches",
     )
     .output()
+    .initially_depends_on(&[])
 }
 
 /// Which side owns the crankshaft's inertia.

@@ -45,13 +45,24 @@ pub const STALL_SPEED: RealVar = RealVar(20);
 pub const SHAFT_MODE: IntVar = IntVar(0);
 pub const STALLED: BoolVar = BoolVar(0);
 
+/// What the steady speed depends on with droop.
+const DROOPED_SPEED: &[&str] = &[
+    "speed_setpoint",
+    "shaft_speed",
+    "shaft_mode",
+    "load_torque",
+    "droop",
+    "max_torque",
+];
+
 static VARIABLES: &[Var] = &[
     port::speed_setpoint(SPEED_SETPOINT),
     port::load_torque(LOAD_TORQUE),
     port::shaft_speed(SHAFT_SPEED),
-    port::engine_speed(ENGINE_SPEED),
+    // with droop the steady speed falls with the load
+    port::engine_speed(ENGINE_SPEED).initially_depends_on(DROOPED_SPEED),
     port::brake_torque(BRAKE_TORQUE, "engine torque on the crankshaft: governor output after the dead time, times max_torque"),
-    port::mechanical_power(MECHANICAL_POWER),
+    port::mechanical_power(MECHANICAL_POWER).initially_depends_on(DROOPED_SPEED),
     Var::real(GOVERNOR_OUTPUT, "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
         .output().unit(DIMENSIONLESS),
     port::shaft_inertia(SHAFT_INERTIA, 75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),

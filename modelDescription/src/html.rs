@@ -36,7 +36,11 @@ fn row(v: &Var) -> String {
         VarType::Boolean => "Boolean",
     };
     let start = if v.causality == Causality::Output {
-        "calculated".to_string()
+        match v.initial_depends_on {
+            None => "calculated".to_string(),
+            Some([]) => "calculated (the same at every start)".to_string(),
+            Some(d) => format!("calculated from {}", d.join(", ")),
+        }
     } else if v.ty == VarType::Boolean {
         (if v.start != 0.0 { "true" } else { "false" }).to_string()
     } else {
@@ -119,6 +123,6 @@ pub fn documentation_html(info: &ModelInfo, version: &str) -> Result<String, Str
     for (n, d) in CATEGORIES {
         s.push_str(&format!("<li><code>{n}</code>: {}</li>\n", esc(d)));
     }
-    s.push_str("</ul>\n<h2>Behaviour</h2>\n<ul>\n<li>At <code>fmi2ExitInitializationMode</code> the FMU settles to the steady operating point at the current inputs; an infeasible point is an error that says why.</li>\n<li>Any communication step size: the FMU integrates internally with error control (BDF, diffsol).</li>\n<li>FMU state can be saved, restored and serialized; a restored state continues bit for bit.</li>\n<li>Bad input (NaN, out of range, wrong call order, corrupt state) returns fmi2Error with a message naming the variable and the allowed range.</li>\n</ul>\n</body>\n</html>\n");
+    s.push_str("</ul>\n<h2>Behaviour</h2>\n<ul>\n<li>At <code>fmi2ExitInitializationMode</code> the FMU settles to the steady operating point at the current inputs; an infeasible point is an error that says why.</li>\n<li>Outputs read in initialization mode (between <code>fmi2EnterInitializationMode</code> and <code>fmi2ExitInitializationMode</code>) are those of that steady point at the inputs and parameters set so far, solved at the first such read and again after a later set; the exit starts from the same solution. <code>ModelStructure/InitialUnknowns</code> lists what each output's start value depends on (the start column above), so a host that solves algebraic loops at initialization sees which outputs close a loop.</li>\n<li>Any communication step size: the FMU integrates internally with error control (diffsol).</li>\n<li>FMU state can be saved, restored and serialized; a restored state continues bit for bit.</li>\n<li>Bad input (NaN, out of range, wrong call order, corrupt state) returns fmi2Error with a message naming the variable and the allowed range.</li>\n</ul>\n</body>\n</html>\n");
     Ok(s)
 }

@@ -23,12 +23,18 @@ pub(crate) fn units_of(vars: &[Var]) -> Vec<Unit> {
     out
 }
 
-/// The knowns every initial unknown depends on: the steady start is solved
-/// from all inputs and parameters.
-pub(crate) fn knowns(vars: &[Var]) -> Vec<usize> {
+/// The indices of the knowns `output`'s initial value depends on: those it
+/// declares, or every input and parameter (the steady start is solved from
+/// all of them).
+pub(crate) fn knowns(vars: &[Var], output: &Var) -> Vec<usize> {
     vars.iter()
         .enumerate()
-        .filter(|(_, v)| v.causality != Causality::Output)
+        .filter(|(_, v)| {
+            v.causality != Causality::Output
+                && output
+                    .initial_depends_on
+                    .is_none_or(|d| d.contains(&v.name))
+        })
         .map(|(i, _)| i + 1)
         .collect()
 }

@@ -236,11 +236,13 @@ pub fn model_description_xml(info: &ModelInfo, version: &str) -> Result<String, 
     }
     x.close("Outputs")?;
     x.open("InitialUnknowns", &[], false)?;
-    let known = knowns(vars);
-    for (i, _) in &outputs {
+    for (i, v) in &outputs {
         x.open(
             "Unknown",
-            &[("index", i.to_string()), ("dependencies", join(&known))],
+            &[
+                ("index", i.to_string()),
+                ("dependencies", join(&knowns(vars, v))),
+            ],
             true,
         )?;
     }

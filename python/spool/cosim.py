@@ -16,6 +16,9 @@ them instead of copying a loop:
   process;
 * `Instance` -- one FMI instance, with the FMU's log captured (every
   fmi2Error comes back as an `FmuError` that carries the FMU's own message);
+* `Connection`, `coupled_start`, `exchange` -- instances wired output to
+  input: a start that reads outputs in initialization mode and iterates the
+  loop to a fixed point before leaving it, and the exchange before each step;
 * `TimeGrid` -- communication points counted in integer nanoseconds, exactly as
   libcosim counts them, so a trace from this master and one from libcosim hand
   the FMU the same doubles;
@@ -391,12 +394,20 @@ class Instance:
         parameters with initial exact/approx) so that the FMU solves its steady
         state at fmi2ExitInitializationMode with them.
         """
+        self.enter(parameters, inputs, start_time, stop_time, tolerance)
+        self.exit_initialization_mode()
+        return self
+
+    def enter(self, parameters: Mapping[str, object] | None = None,
+              inputs: Mapping[str, object] | None = None, start_time: float = 0.0,
+              stop_time: float | None = None, tolerance: float | None = None) -> "Instance":
+        """`initialize` up to initialization mode: there the FMU's outputs are
+        its steady start at what is set so far (`coupled_start` reads them)."""
         if not self.instantiated:
             self.instantiate()
         self.setup_experiment(start_time, stop_time, tolerance)
         self.set({**(parameters or {}), **(inputs or {})})
         self.enter_initialization_mode()
-        self.exit_initialization_mode()
         return self
 
     def do_step(self, t: float, h: float, no_set_prior: bool = True) -> int:
@@ -517,6 +528,62 @@ class Instance:
         buf = ctypes.create_string_buffer(bytes(data), len(data))
         self._call("fmi2DeSerializeFMUstate", self.slave.component, buf, len(data), ctypes.byref(state))
         return state
+
+
+# --------------------------------------------------------------------------
+# Coupled instances
+# --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Connection:
+    """An output of one instance that feeds an input of another."""
+
+    source: Instance
+    output: str
+    target: Instance
+    input: str
+
+
+def coupled_start(connections: Sequence[Connection], *, max_rounds: int = 50, rtol: float = 1e-9) -> int:
+    """Leave initialization mode with every connection consistent, as a host
+    that solves algebraic loops does (OMSimulator); returns the rounds taken.
+
+    Every instance must be in initialization mode (`Instance.enter`), where a
+    Spool FMU's outputs are its steady start at the inputs set so far. Each
+    round sets every connection's input from its source's output, in the
+    order given (Gauss-Seidel), until no connected value moves by more than
+    `rtol` relative; then each instance exits initialization mode, starting
+    from the solution the last round read. An engine whose steady speed does
+    not depend on its load (isochronous) closes the engine <-> driveline loop
+    in two rounds; with droop the rounds converge geometrically.
+    """
+    last: list[float | None] = [None] * len(connections)
+    for rounds in range(1, max_rounds + 1):
+        moved = 0.0
+        for j, c in enumerate(connections):
+            value = float(c.source.get([c.output])[c.output])
+            c.target.set({c.input: value})
+            if last[j] is None:
+                moved = math.inf
+            else:
+                moved = max(moved, abs(value - last[j]) / max(abs(value), 1e-12))
+            last[j] = value
+        if moved <= rtol:
+            break
+    else:
+        worst = ", ".join(f"{c.source.name}.{c.output} = {v:.9g}" for c, v in zip(connections, last))
+        raise ValueError(f"no consistent coupled start after {max_rounds} rounds (last values: {worst})")
+    for inst in dict.fromkeys(i for c in connections for i in (c.source, c.target)):
+        inst.exit_initialization_mode()
+    return rounds
+
+
+def exchange(connections: Sequence[Connection]):
+    """Set every connection's input from its source's output now (before a
+    step: all outputs are read first, so the order does not matter)."""
+    values = [float(c.source.get([c.output])[c.output]) for c in connections]
+    for c, v in zip(connections, values):
+        c.target.set({c.input: v})
 
 
 # --------------------------------------------------------------------------

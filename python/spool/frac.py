@@ -16,10 +16,12 @@ the same; at 32.0 s the lock-up clutch closes.
 
 Coupled steady start: the engine's steady state depends on its load torque and
 the driveline's on the engine speed (an algebraic loop through the initial
-unknowns). The master initializes the driveline at the engine speed, reads its
-impeller torque, initializes the engine at that load, reads its speed, and
-repeats with fresh instances until speed and torque agree (two rounds for an
-isochronous governor).
+unknowns). The master starts them as a loop-solving host does
+(`spool.cosim.coupled_start`): both in initialization mode, where their
+outputs are their steady starts, it passes the engine speed to the driveline
+and the impeller torque to the engine until neither moves, then both exit
+(two rounds: an isochronous engine's steady speed does not depend on its load,
+as its InitialUnknowns declare).
 
 Gears: the pump load on the engine with the clutch locked is
 (discharge - suction) V_rev / (2 pi n_red G). The upshift is the highest one
@@ -39,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim import ENGINE_FMUS, FmuError, Instance, TimeGrid, Trace
+from .cosim import ENGINE_FMUS, Connection, FmuError, Instance, TimeGrid, Trace, coupled_start, exchange
 from .scenarios import CASE_FIGURES, SCENARIOS, Case, Option, Scenario, _case_summary, open_engine
 from .units import PA_PER_PSI, nm_to_lbft, rads_to_rpm, rpm_to_rads
 
@@ -106,39 +108,29 @@ class ShiftSchedule:
         return self.from_gear + 1 if t >= GEAR_COMMAND_S - 1e-9 else self.from_gear
 
 
-def coupled_start(eng_fmu, drv_fmu, eng_params, drv_params, speed_setpoint, drv_inputs, t0=0.0,
-                  max_rounds=20, rtol=1e-6):
-    """Initialized (engine, driveline) instances at a consistent steady point, and the rounds it took.
+def start_coupled(eng_fmu, drv_fmu, eng_params, drv_params, speed_setpoint, drv_inputs, t0=0.0):
+    """Engine and driveline started together as a loop-solving host starts them.
 
-    Fixed-point iteration over the algebraic loop of the initial unknowns:
-    driveline at engine speed w -> impeller torque T -> engine at load T ->
-    engine speed w', with fresh instances each round, until w' = w (relative
-    `rtol`). The engine then carries exactly the torque the driveline takes at
-    the start, and the driveline turns at the engine's speed. (The impeller
-    torque is the instantaneous one of the periodic pump state: it carries the
-    pump's ripple, so it is the speed, not the torque, that is iterated to a
-    fixed point.)
+    Both enter initialization mode, where their outputs are their steady
+    starts; `cosim.coupled_start` then iterates engine_speed -> driveline ->
+    impeller_torque -> load_torque to a fixed point before both exit, so the
+    engine carries exactly the torque the driveline takes at the start (the
+    instantaneous one of the pump's periodic state). Returns (engine,
+    driveline, connections, rounds).
     """
-    w = speed_setpoint
     eng = drv = None
-    for rounds in range(1, max_rounds + 1):
+    try:
+        eng = Instance(eng_fmu, eng_fmu.model_identifier).enter(eng_params, {"speed_setpoint": speed_setpoint}, t0)
+        drv = Instance(drv_fmu, "FracDriveline").enter(drv_params, drv_inputs, t0)
+        links = [Connection(eng, "engine_speed", drv, "engine_speed"),
+                 Connection(drv, "impeller_torque", eng, "load_torque")]
+        rounds = coupled_start(links)
+    except BaseException:
         for inst in (eng, drv):
             if inst is not None:
                 inst.free()
-        drv = Instance(drv_fmu, "FracDriveline")
-        drv.initialize(parameters=drv_params, inputs={**drv_inputs, "engine_speed": w}, start_time=t0)
-        torque = float(drv.get(["impeller_torque"])["impeller_torque"])
-        eng = Instance(eng_fmu, eng_fmu.model_identifier)
-        eng.initialize(parameters=eng_params, inputs={"speed_setpoint": speed_setpoint, "load_torque": torque},
-                       start_time=t0)
-        w_new = float(eng.get(["engine_speed"])["engine_speed"])
-        if abs(w_new - w) <= rtol * abs(w):
-            return eng, drv, rounds
-        w = w_new
-    eng.free()
-    drv.free()
-    raise ValueError(f"no consistent coupled start after {max_rounds} rounds: engine speed {w_new:.6f} rad/s "
-                     f"at the driveline's {torque:.1f} N.m, driveline started at {w:.6f} rad/s")
+        raise
+    return eng, drv, links, rounds
 
 
 def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=None, from_gear=None,
@@ -161,8 +153,8 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
     grid = TimeGrid.from_seconds(0.0, stop_s, dt)
     t0 = grid.time(0)
     drv_in = {"gear_command": g0, "discharge_pressure": p_d, "suction_pressure": p_s}
-    eng, drv, rounds = coupled_start(eng_fmu, drv_fmu, eng_params, drv_params, rpm_to_rads(sched.rpm(t0)),
-                                     drv_in, t0)
+    eng, drv, links, rounds = start_coupled(eng_fmu, drv_fmu, eng_params, drv_params,
+                                            rpm_to_rads(sched.rpm(t0)), drv_in, t0)
     eng_out = eng_fmu.names("output", ["Real", "Integer", "Boolean"])
     drv_out = drv_fmu.names("output", ["Real", "Integer", "Boolean"])
     inputs = ["speed_setpoint", "load_torque", "gear_command", "discharge_pressure", "suction_pressure"]
@@ -182,8 +174,9 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
             if k == grid.steps:
                 break
             h = grid.time(k + 1) - t
-            eng.set({"speed_setpoint": u["speed_setpoint"], "load_torque": u["load_torque"]})
-            drv.set({"engine_speed": max(0.0, float(ye["engine_speed"])), "gear_command": u["gear_command"]})
+            eng.set({"speed_setpoint": u["speed_setpoint"]})
+            drv.set({"gear_command": u["gear_command"]})
+            exchange(links)
             eng.do_step(t, h)
             drv.do_step(t, h)
             ye, yd = eng.outputs(), drv.outputs()

@@ -40,6 +40,25 @@ pub const LBFFT_PER_NM: f64 = 1.0 / 1.355_817_948_331_400_4;
 /// 1 Pa in psi (1 psi = 6894.757 293 168 Pa).
 pub const PSI_PER_PA: f64 = 1.0 / 6_894.757_293_168_361;
 
+impl Unit {
+    /// `value` given in `unit_name` (this unit or one of its display units)
+    /// in this unit; the error lists the units accepted.
+    pub fn to_si(&self, value: f64, unit_name: &str) -> Result<f64, String> {
+        if unit_name == self.name {
+            return Ok(value);
+        }
+        match self.display.iter().find(|d| d.name == unit_name) {
+            Some(d) => Ok((value - d.offset) / d.factor),
+            None => {
+                let accepted: Vec<&str> = std::iter::once(self.name)
+                    .chain(self.display.iter().map(|d| d.name))
+                    .collect();
+                Err(format!("unit `{unit_name}` is not one of {accepted:?}"))
+            }
+        }
+    }
+}
+
 pub const DIMENSIONLESS: Unit = unit("1", 0, 0, 0, 0, 0);
 pub const SECOND: Unit = unit("s", 0, 0, 1, 0, 0);
 pub const RAD_PER_S: Unit = Unit {
@@ -99,7 +118,16 @@ pub const KELVIN: Unit = Unit {
     ..unit("K", 0, 0, 0, 1, 0)
 };
 pub const METRE: Unit = unit("m", 0, 1, 0, 0, 0);
+pub const METRE2: Unit = Unit {
+    display: &[DisplayUnit {
+        name: "in2",
+        factor: 1.0 / 6.4516e-4,
+        offset: 0.0,
+    }],
+    ..unit("m2", 0, 2, 0, 0, 0)
+};
 pub const METRE3: Unit = unit("m3", 0, 3, 0, 0, 0);
+pub const KILOGRAM_PER_METRE3: Unit = unit("kg/m3", 1, -3, 0, 0, 0);
 pub const METRE3_PER_S: Unit = Unit {
     display: &[DisplayUnit {
         name: "gal/min",
@@ -111,3 +139,17 @@ pub const METRE3_PER_S: Unit = Unit {
 pub const PER_SECOND: Unit = unit("1/s", 0, 0, -1, 0, 0);
 pub const NEWTON_METRE_SECOND_PER_RAD: Unit = unit("N.m.s/rad", 1, 2, -1, 0, -1);
 pub const NEWTON_METRE_PER_RAD: Unit = unit("N.m/rad", 1, 2, -2, 0, -1);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn to_si_reads_the_unit_and_its_display_units() {
+        assert_eq!(PASCAL.to_si(2.0, "Pa"), Ok(2.0));
+        assert!((PASCAL.to_si(1.0, "psi").unwrap() - 6894.757293168361).abs() < 1e-9);
+        assert!((KELVIN.to_si(25.0, "degC").unwrap() - 298.15).abs() < 1e-12);
+        let err = PASCAL.to_si(1.0, "atm").unwrap_err();
+        assert!(err.contains("atm") && err.contains("psi"), "{err}");
+    }
+}

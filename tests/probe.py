@@ -264,6 +264,31 @@ def case_bad_resource_locations(fmu: Fmu, arg):
     return results
 
 
+def case_damaged_maps(fmu: Fmu, arg):
+    """Each JSON map in resources/ missing, cut in half, or not JSON: an error by initialization."""
+    results = []
+    for name in sorted(p.name for p in (fmu.unzip_dir / "resources").glob("*.json")):
+        original = (fmu.unzip_dir / "resources" / name).read_bytes()
+        for damage, content in (("missing", None), ("truncated", original[: len(original) // 2]),
+                                ("corrupt", b"\x00\xffnot json")):
+            target = f"{name}:{damage}"
+            progress(target)
+            copy = Path(arg) / target.replace(":", "-")
+            shutil.copytree(fmu.unzip_dir, copy)
+            if content is None:
+                (copy / "resources" / name).unlink()
+            else:
+                (copy / "resources" / name).write_bytes(content)
+            inst = Instance(fmu, "probe", unzip_dir=copy)
+            try:
+                inst.initialize(inputs=operating_point(fmu))
+                results.append(outcome(target, inst, 0, None, file=name))
+            except FmuError as e:
+                results.append(outcome(target, inst, 0, e, file=name))
+            inst.free()
+    return results
+
+
 def _state_bytes(fmu: Fmu) -> bytes:
     inst = initialized(fmu)
     inst.do_step(0.0, STEP)

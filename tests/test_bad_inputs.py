@@ -128,6 +128,16 @@ def test_bad_resource_locations(any_fmu):
     assert not problems, "\n".join(problems)
 
 
+def test_damaged_maps_are_errors_that_name_the_file(any_fmu, tmp_path):
+    """Every JSON map the FMU reads, missing, truncated or not JSON: fmi2Instantiate (or at the latest
+    the initialization) fails with a message that names the file; the host survives."""
+    results = probe("damaged-maps", any_fmu, tmp_path)
+    if not results:
+        pytest.skip(f"{any_fmu.model_identifier} reads no map")
+    problems = [p for r in results for p in refused([r], words=(r["file"],))]
+    assert not problems, "\n".join(problems)
+
+
 def test_deserialize_refuses_bad_buffers(any_fmu):
     others = [DIST / f"{n}.fmu" for n in ALL_FMUS if n != any_fmu.model_identifier]
     other = next((p for p in others if p.is_file()), None)

@@ -29,6 +29,7 @@ use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 use crate::components::pump_cylinder::Chamber;
 use crate::components::shift_logic::{GEARS, ShiftState};
+use crate::equipment::Equipment;
 use crate::plant::{
     CYLINDERS, Chambers, DIM, DrivelineInputs, DrivelineOde, DrivelineOutputs, DrivelineParams,
     DrivelinePlant, INCH, PSI, advance,
@@ -190,19 +191,29 @@ there, so they are exact on any communication step. A pump that stalls while the
 periodic orbit (speeds, twist and torque ratio repeat from one cylinder period to the next); the outputs at the start are those of the \
 periodic state, so with held inputs the means stay put (the pulsation continues). An unlocked start whose pump load exceeds the \
 converter's stall torque is refused with a message.</p>\n\
+<h2>Equipment data (resources)</h2>\n<p>Two JSON files in <code>resources/</code>, read at instantiation, hold what is not a \
+parameter: <code>torque_converter.json</code>, the converter's characteristic (speed ratio, torque ratio R<sub>t</sub>*, capacity factor K \
+in rpm/sqrt(lbf.ft); Table 4-1 and its sources), and <code>pump_valves.json</code>, the check valves' flow area, discharge coefficient and \
+opening bands and the fluid density, each value with its unit (psi, bar or Pa; m2 or in2) and source. To model another torque converter, \
+unzip the FMU, replace the three lists of <code>torque_converter.json</code> with the data sheet's curves (speed ratios from 0, strictly \
+increasing, below 1; torque ratios in (0.05, 10); K &gt; 0 in rpm/sqrt(lbf.ft), impeller torque in lbf.ft = (impeller rpm / K)<sup>2</sup>; \
+the FMU appends R = 1 with no torque), and zip it again; the turbine inertia and time constants stay parameters. A missing, truncated or \
+inconsistent file makes fmi2Instantiate fail with a message that names the file and the field. The pump's geometry, cracking pressures, \
+bulk modulus, inertias and gear ratios are parameters, set per instance.</p>\n\
 <h2>Sizing</h2>\n<p>2500 hp quintuplex: 4 in plungers, 8 in stroke, 6.353:1 reduction, 8.24 L per crank revolution. Load on the \
 engine when locked: (discharge - suction) x 8.24 L / (2 pi x 6.353 x gear ratio), e.g. 5720 lbf.ft in 4th at 12000 psi, 3150 lbf.ft in \
 8th at 3000 psi. [D] datasheet, [T] dissertation table, [E] estimate, as in each parameter's description.</p>",
     variables: VARIABLES,
-    resources: &[],
+    resources: &Equipment::FILES,
     default_start: 0.0,
     default_stop: 10.0,
     default_step: 0.01,
 };
 
-/// The plant parameters now in `values`.
-fn params_from(values: &Values) -> DrivelineParams {
-    let mut p = DrivelineParams::default();
+/// The plant parameters now in `values`, with the equipment read at
+/// instantiation.
+fn params_from(equipment: &Equipment, values: &Values) -> DrivelineParams {
+    let mut p = DrivelineParams::with_equipment(equipment);
     for (g, r) in p.gear_ratio.iter_mut().enumerate() {
         *r = values.real(RealVar(GEAR_RATIO_1.0 + g as u32));
     }
@@ -227,8 +238,8 @@ fn params_from(values: &Values) -> DrivelineParams {
     p
 }
 
-fn build_plant(values: &Values) -> Result<DrivelinePlant, String> {
-    DrivelinePlant::new(params_from(values)).map_err(|e| e.to_string())
+fn build_plant(equipment: &Equipment, values: &Values) -> Result<DrivelinePlant, String> {
+    DrivelinePlant::new(params_from(equipment, values)).map_err(|e| e.to_string())
 }
 
 /// The inputs in `values` with the shift state `shift`.
@@ -266,6 +277,8 @@ fn write_outputs(out: &DrivelineOutputs, values: &mut Values) {
 
 /// The FracDriveline model.
 pub struct FracDriveline {
+    /// The converter and valves from `resources/`.
+    equipment: Equipment,
     integrator: Option<Integrator<DrivelineOde>>,
     shift: ShiftState,
 }
@@ -399,10 +412,12 @@ impl Model for FracDriveline {
         &INFO
     }
 
-    fn instantiate(_resources: &Path, start: &Values) -> Result<Self, String> {
-        // the defaults must build (a bug otherwise); checked here once
-        build_plant(start)?;
+    fn instantiate(resources: &Path, start: &Values) -> Result<Self, String> {
+        let equipment = Equipment::from_dir(resources)?;
+        // the defaults must build with this equipment; checked here once
+        build_plant(&equipment, start)?;
         Ok(FracDriveline {
+            equipment,
             integrator: None,
             shift: ShiftState::new(
                 i64::from(start.integer(GEAR_COMMAND)),
@@ -412,7 +427,7 @@ impl Model for FracDriveline {
     }
 
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
-        let plant = build_plant(values)?;
+        let plant = build_plant(&self.equipment, values)?;
         let shift = ShiftState::new(
             i64::from(values.integer(GEAR_COMMAND)),
             values.boolean(START_LOCKED),
@@ -529,7 +544,7 @@ impl Model for FracDriveline {
                 int.restore(&snap).map_err(|e| e.to_string())?;
             }
             None => {
-                let plant = build_plant(values)?;
+                let plant = build_plant(&self.equipment, values)?;
                 let mut int =
                     Self::integrator_for(plant, inputs, chambers, snap.time(), snap.state())?;
                 int.restore(&snap).map_err(|e| e.to_string())?;
@@ -567,7 +582,7 @@ mod tests {
         let mut i = Instance::<FracDriveline>::new(
             "FracDriveline",
             &guid,
-            std::env::temp_dir(),
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("resources"),
             Logger::silent(),
         )
         .map_err(|(_, e)| e)

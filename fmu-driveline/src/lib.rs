@@ -7,6 +7,7 @@
 //! is its FMI 2.0 co-simulation wrapper.
 
 pub mod components;
+pub mod equipment;
 pub mod fmu;
 pub mod plant;
 

@@ -44,11 +44,9 @@
 use crate::components::check_valve::CheckValve;
 use crate::components::pump_cylinder::{Chamber, ChamberMode, CylinderFlow, PumpCylinder};
 use crate::components::shift_logic::{GEARS, ShiftLogic, ShiftState};
-use crate::components::torque_converter::{
-    ConverterFlow, DEFAULT_CAPACITY_FACTOR, DEFAULT_SPEED_RATIO, DEFAULT_TORQUE_RATIO,
-    TorqueConverter,
-};
+use crate::components::torque_converter::{ConverterFlow, TorqueConverter};
 use crate::components::transmission::{Transmission, TransmissionFlow};
+use crate::equipment::Equipment;
 use serde::{Deserialize, Serialize};
 use spool_fmi::integrator::{Integrator, IntegratorError, IntegratorOptions, Method, OdeSystem};
 use std::f64::consts::{PI, TAU};
@@ -165,7 +163,8 @@ pub struct DrivelineParams {
     /// Effective bulk modulus of fluid and fluid end, Pa. Default 1.5e9 [E:
     /// modeling notes, water 2.2 GPa, 1-2 GPa with slurry and compliance].
     pub bulk_modulus: f64,
-    /// Fluid density, kg/m^3 (valve flow). Default 1000 (water) [E].
+    /// Fluid density, kg/m^3 (valve flow). Default: `pump_valves.json`, as
+    /// are the valves' opening bands, flow area and discharge coefficient.
     pub fluid_density: f64,
     /// Suction valve cracking pressure, Pa. Default 5 psi [E: modeling notes,
     /// frac valve springs 5-15 psi; suction springs are the lighter].
@@ -173,20 +172,17 @@ pub struct DrivelineParams {
     /// Discharge valve cracking pressure, Pa. Default 10 psi [E: same source].
     pub outlet_cracking_pressure: f64,
     /// Pressure above cracking at which the suction valve is fully open, Pa;
-    /// its area rises linearly over the band. Default 50 psi [E: a
-    /// quasi-static valve opens over its spring travel].
+    /// its area rises linearly over the band.
     pub inlet_opening_band: f64,
-    /// The same for the discharge valve, Pa. Default 50 psi [E].
+    /// The same for the discharge valve, Pa.
     pub outlet_opening_band: f64,
-    /// Valve flow area fully open, m^2. Default 3e-3 [E: a 4 in seat lifting
-    /// 0.4 in].
+    /// Valve flow area fully open, m^2.
     pub valve_area: f64,
     /// Valve leakage area below cracking, m^2: the flow law of a valve barely
     /// open near a dead centre, where the displaced flow passes through it
     /// at less than the cracking pressure. Default 1e-8 [numerical].
     pub valve_leakage_area: f64,
-    /// Valve discharge coefficient. Default 0.7 (the Simscape orifice
-    /// default) [E].
+    /// Valve discharge coefficient.
     pub valve_discharge_coefficient: f64,
     /// Laminar-turbulent transition pressure of the valve orifices, Pa.
     /// Default 1000 [numerical].
@@ -201,11 +197,20 @@ pub struct DrivelineParams {
 }
 
 impl Default for DrivelineParams {
+    /// The shipped equipment (`resources/`) with the default parameters.
     fn default() -> Self {
+        DrivelineParams::with_equipment(&Equipment::shipped())
+    }
+}
+
+impl DrivelineParams {
+    /// The default parameters with the converter and valves of `eq`.
+    pub fn with_equipment(eq: &Equipment) -> Self {
+        let (c, v) = (&eq.converter, &eq.valves);
         DrivelineParams {
-            converter_speed_ratio: DEFAULT_SPEED_RATIO.to_vec(),
-            converter_torque_ratio: DEFAULT_TORQUE_RATIO.to_vec(),
-            converter_capacity_factor: DEFAULT_CAPACITY_FACTOR.to_vec(),
+            converter_speed_ratio: c.speed_ratio.clone(),
+            converter_torque_ratio: c.torque_ratio.clone(),
+            converter_capacity_factor: c.capacity_factor.clone(),
             turbine_inertia: 1.0,
             converter_ratio_time_constant: 0.05,
             converter_clutch_time_constant: 0.2,
@@ -221,14 +226,14 @@ impl Default for DrivelineParams {
             rod_length: 20.0 * INCH,
             clearance_volume: 1.0e-3,
             bulk_modulus: 1.5e9,
-            fluid_density: 1000.0,
+            fluid_density: v.fluid_density,
             inlet_cracking_pressure: 5.0 * PSI,
             outlet_cracking_pressure: 10.0 * PSI,
-            inlet_opening_band: 50.0 * PSI,
-            outlet_opening_band: 50.0 * PSI,
-            valve_area: 3.0e-3,
+            inlet_opening_band: v.inlet_opening_band,
+            outlet_opening_band: v.outlet_opening_band,
+            valve_area: v.flow_area,
             valve_leakage_area: 1.0e-8,
-            valve_discharge_coefficient: 0.7,
+            valve_discharge_coefficient: v.discharge_coefficient,
             valve_transition_pressure: 1000.0,
             start_locked: true,
             engage_delay: 0.5,

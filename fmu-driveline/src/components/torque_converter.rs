@@ -41,31 +41,6 @@ pub fn torque_coefficient_si(k_rpm_per_sqrt_lbft: f64) -> f64 {
     LBFT / (RPM * RPM) / (k_rpm_per_sqrt_lbft * k_rpm_per_sqrt_lbft)
 }
 
-/// Default speed-ratio breakpoints of the converter curves.
-pub const DEFAULT_SPEED_RATIO: [f64; 14] = [
-    0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98, 0.99,
-];
-
-/// Default torque ratio R_t*(R_omega). Table 4-1 prints 1.61, 1.55 (R = 0,
-/// 0.1) and 0.941, 0.917 (R = 0.98, 0.99); the rows between are filled with
-/// R_t* = 1.61 - 0.6 R - 0.1208 R^19.77, which passes through all four printed
-/// rows: a straight fall at the printed initial slope (typical of a
-/// single-stage converter, Figure 4-2's shape) with the steep drop the last
-/// two printed rows show near coupling. Coupling (R_t* = 1) is at R = 0.95.
-pub const DEFAULT_TORQUE_RATIO: [f64; 14] = [
-    1.61, 1.55, 1.49, 1.43, 1.37, 1.31, 1.25, 1.1899, 1.1285, 1.0951, 1.055, 0.9962, 0.941, 0.917,
-];
-
-/// Default capacity factor K(R_omega), rpm / sqrt(lb-ft). Printed: 25.61,
-/// 25.29 (R = 0, 0.1) and 59.16, 92.87 (R = 0.98, 0.99). Between them a curve
-/// of the usual shape (Figure 4-3): nearly flat to R = 0.5, then rising ever
-/// faster towards coupling, where K is infinite (the table appends R = 1 with
-/// no torque). At 1800 rpm the stall torque is (1800 / 25.61)^2 = 4940 lb-ft,
-/// as the modeling notes say.
-pub const DEFAULT_CAPACITY_FACTOR: [f64; 14] = [
-    25.61, 25.29, 25.2, 25.3, 25.6, 26.2, 27.3, 29.3, 33.0, 36.0, 40.5, 49.0, 59.16, 92.87,
-];
-
 /// The converter at one state.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ConverterFlow {
@@ -122,23 +97,20 @@ impl TorqueConverter {
         let n = speed_ratio.len();
         if torque_ratio.len() != n || capacity_factor.len() != n {
             return Err(format!(
-                "converter curves: {n} speed ratios, {} torque ratios, {} capacity factors; \
-                 the lengths must match",
+                "{n} speed ratios, {} torque ratios, {} capacity factors; the lengths must match",
                 torque_ratio.len(),
                 capacity_factor.len()
             ));
         }
         if n < 2 || speed_ratio[0] != 0.0 || speed_ratio[n - 1] >= 1.0 {
-            return Err(
-                "converter_speed_ratio must start at 0, end below 1 and have >= 2 points".into(),
-            );
+            return Err("speed_ratio must start at 0, end below 1 and have >= 2 points".into());
         }
         if let Some(i) = torque_ratio
             .iter()
             .position(|v| !(v.is_finite() && *v > 0.05 && *v < 10.0))
         {
             return Err(format!(
-                "converter_torque_ratio[{i}] = {} must be in (0.05, 10)",
+                "torque_ratio[{i}] = {} must be in (0.05, 10)",
                 torque_ratio[i]
             ));
         }
@@ -147,7 +119,7 @@ impl TorqueConverter {
             .position(|v| !(v.is_finite() && *v > 0.0))
         {
             return Err(format!(
-                "converter_capacity_factor[{i}] = {} must be a finite number > 0",
+                "capacity_factor[{i}] = {} must be a finite number > 0",
                 capacity_factor[i]
             ));
         }
@@ -276,10 +248,11 @@ mod tests {
     use super::*;
 
     fn tc() -> TorqueConverter {
+        let c = crate::equipment::Equipment::shipped().converter;
         TorqueConverter::new(
-            &DEFAULT_SPEED_RATIO,
-            &DEFAULT_TORQUE_RATIO,
-            &DEFAULT_CAPACITY_FACTOR,
+            &c.speed_ratio,
+            &c.torque_ratio,
+            &c.capacity_factor,
             1.0,
             0.05,
             0.2,

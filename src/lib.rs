@@ -6,7 +6,6 @@
 pub mod export;
 pub mod ffi;
 pub mod instance;
-pub mod integrator;
 pub mod logger;
 pub mod model;
 pub mod resources;
@@ -14,5 +13,5 @@ pub mod snapshot;
 pub mod state_table;
 #[cfg(test)]
 mod testing;
-pub mod units;
+pub use spool_units as units;
 pub mod variables;

@@ -1,11 +1,10 @@
-//! The FMU's `resources/` folder: where it is (from the resource-location URI
-//! the host passes) and how a model reads its JSON maps from it.
+//! The FMU's `resources/` folder: where it is, from the resource-location URI
+//! the host passes (the maps in it are read with `spool_numerics::json`).
 
 use std::os::unix::ffi::OsStringExt;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use percent_encoding::percent_decode_str;
-use serde::de::DeserializeOwned;
 
 /// The local folder a `file:` URI names. Accepts `file:///abs`, `file:/abs`,
 /// `file://localhost/abs`, percent-encoded bytes (spaces, non-ASCII), with or
@@ -42,19 +41,6 @@ pub fn dir_from_uri(uri: &str) -> Result<PathBuf, String> {
         dir = dir.components().collect();
     }
     Ok(dir)
-}
-
-/// Reads and parses one JSON resource; every failure names the file.
-pub fn load_json<T: DeserializeOwned>(dir: &Path, file: &str) -> Result<T, String> {
-    let path = dir.join(file);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| format!("cannot read resource {}: {e}", path.display()))?;
-    parse_json(&text, &path.display().to_string())
-}
-
-/// Parses JSON text of a resource named `what` (for the message).
-pub fn parse_json<T: DeserializeOwned>(text: &str, what: &str) -> Result<T, String> {
-    serde_json::from_str(text).map_err(|e| format!("resource {what} is not a valid map: {e}"))
 }
 
 #[cfg(test)]
@@ -95,14 +81,5 @@ mod tests {
                 .contains("absolute")
         );
         assert!(dir_from_uri("").is_err());
-    }
-
-    #[test]
-    fn json_errors_name_the_file() {
-        let dir = std::env::temp_dir();
-        let err = load_json::<serde_json::Value>(&dir, "no-such-map.json").unwrap_err();
-        assert!(err.contains("no-such-map.json"), "{err}");
-        let err = parse_json::<Vec<f64>>("[1, 2,", "m.json").unwrap_err();
-        assert!(err.contains("m.json"), "{err}");
     }
 }

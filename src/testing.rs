@@ -4,11 +4,11 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-use crate::integrator::{Integrator, IntegratorOptions, OdeSystem};
 use crate::logger::Logger;
 use crate::model::{Model, ModelInfo};
 use crate::units::{DIMENSIONLESS, SECOND};
 use crate::variables::{BoolVar, RealVar, Values, Var};
+use spool_numerics::integrator::{Integrator, IntegratorOptions, OdeSystem};
 
 pub const U: RealVar = RealVar(0);
 pub const X: RealVar = RealVar(1);
@@ -114,8 +114,8 @@ impl Model for Lag {
     }
     fn restore(&mut self, data: &[f64], v: &Values) -> Result<(), String> {
         *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
-        let snap =
-            crate::integrator::IntegratorSnapshot::from_f64s(data).map_err(|e| e.to_string())?;
+        let snap = spool_numerics::integrator::IntegratorSnapshot::from_f64s(data)
+            .map_err(|e| e.to_string())?;
         self.int
             .as_mut()
             .ok_or("not initialized")?

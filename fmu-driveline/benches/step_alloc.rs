@@ -8,16 +8,16 @@
 use std::time::Instant;
 
 use fmu_driveline::fmu::{DISCHARGE_PRESSURE, ENGINE_SPEED, FracDriveline, GEAR_COMMAND};
-use fmu_driveline::plant::PSI;
 use spool_fmi::instance::{Fmi2Api, Instance};
 use spool_fmi::logger::{Logger, Status};
 use spool_fmi::model::Model;
 use spool_fmi::variables::VarType;
+use spool_physics::driveline::plant::PSI;
 
 #[global_allocator]
 static A: alloc_count::Counting = alloc_count::Counting;
 
-const RPM: f64 = std::f64::consts::PI / 30.0;
+use spool_units::RAD_S_PER_RPM as RPM;
 
 fn measure(gear: i32, psi: f64) -> (f64, f64) {
     let info = FracDriveline::info();

@@ -1,4 +1,4 @@
-//! The FracDriveline FMU: [`crate::plant::DrivelinePlant`] behind the kit's
+//! The FracDriveline FMU: [`spool_physics::driveline::plant::DrivelinePlant`] behind the kit's
 //! [`Model`] trait, with the variables of SPEC section 3.
 //!
 //! * Steady (periodic) start at `fmi2ExitInitializationMode` from the inputs
@@ -10,14 +10,13 @@
 //!   [`DrivelinePlant::next_event_after`] and restarts it there: the events
 //!   are exact whatever the communication step.
 //! * Valve events: every step also stops and restarts the integrator where a
-//!   pump chamber's valve opens or closes ([`crate::plant::advance`]).
+//!   pump chamber's valve opens or closes ([`spool_physics::driveline::plant::advance`]).
 //! * State: the integrator snapshot plus the [`ShiftState`] and the pump
 //!   chambers, bit for bit.
 //! * Steady stepping allocates nothing (see `benches/step_alloc.rs`).
 
 use std::path::Path;
 
-use spool_fmi::integrator::{Integrator, IntegratorSnapshot};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
 use spool_fmi::units::{
@@ -26,16 +25,16 @@ use spool_fmi::units::{
     WATT,
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+use spool_numerics::integrator::{Integrator, IntegratorSnapshot};
 
-use crate::components::pump_cylinder::Chamber;
-use crate::components::shift_logic::{GEARS, ShiftState};
-use crate::equipment::Equipment;
-use crate::plant::{
+use spool_physics::driveline::components::pump_cylinder::Chamber;
+use spool_physics::driveline::components::shift_logic::{GEARS, ShiftState};
+use spool_physics::driveline::equipment::Equipment;
+use spool_physics::driveline::plant::{
     CYLINDERS, Chambers, DIM, DrivelineInputs, DrivelineOde, DrivelineOutputs, DrivelineParams,
     DrivelinePlant, INCH, PSI, advance,
 };
 
-const RPM: f64 = 1.0 / RPM_PER_RAD_S;
 
 // Value references, Real.
 pub const ENGINE_SPEED: RealVar = RealVar(0);
@@ -91,7 +90,7 @@ const GEAR_NOTE: &str = "transmission ratio (input / output speed); the disserta
 
 static VARIABLES: &[Var] = &[
     Var::real(ENGINE_SPEED, "engine_speed", "impeller (engine crankshaft) speed imposed by the engine")
-        .input().unit(RAD_PER_S).display("rpm").start(1800.0 * RPM).range(0.0, 1000.0),
+        .input().unit(RAD_PER_S).display("rpm").start(1800.0 / RPM_PER_RAD_S).range(0.0, 1000.0),
     Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi; below suction_pressure a step is an fmi2Error")
         .input().unit(PASCAL).display("psi").start(3000.0 * PSI).range(0.0, 3e8),
     Var::real(SUCTION_PRESSURE, "suction_pressure", "pump inlet pressure, gauge (boost from the blender); default 60 psi [E: frac suction manifolds run 50-100 psi]")
@@ -314,7 +313,9 @@ impl FracDriveline {
 pub const FMU_RTOL: f64 = 1e-6;
 
 /// The integrator options of the FMU (see [`FMU_RTOL`]).
-pub fn fmu_integrator_options(plant: &DrivelinePlant) -> spool_fmi::integrator::IntegratorOptions {
+pub fn fmu_integrator_options(
+    plant: &DrivelinePlant,
+) -> spool_numerics::integrator::IntegratorOptions {
     let mut o = plant.integrator_options();
     let scale = FMU_RTOL / o.rtol;
     o.rtol = FMU_RTOL;

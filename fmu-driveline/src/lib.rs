@@ -3,13 +3,10 @@
 //! The engine speed drives a locking torque converter, an eight-speed
 //! transmission, the output shaft and a reduction gear box into a crank-driven
 //! quintuplex plunger pump between a constant suction and a constant discharge
-//! pressure. [`plant::DrivelinePlant`] is the physics; [`fmu::FracDriveline`]
+//! pressure. `spool_physics::driveline` is the physics; [`fmu::FracDriveline`]
 //! is its FMI 2.0 co-simulation wrapper.
 
-pub mod components;
-pub mod equipment;
 pub mod fmu;
-pub mod plant;
 
 use spool_fmi::model::{Model, ModelInfo};
 

@@ -58,7 +58,7 @@ fn measure<M: Model>(load_vr: u32, loads: (f64, f64)) -> (f64, f64) {
 }
 
 fn main() {
-    let lbft = 1.355_817_948_331_400_4;
+    let lbft = spool_units::NM_PER_LBFFT;
     println!(
         "{:<18}{:>20}{:>22}",
         "model", "allocations/doStep", "1 ms doStep (Rust)"

@@ -7,11 +7,13 @@
 use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
 
-use spool_fmi::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, Method, OdeSystem};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
 use spool_fmi::units::{LBFFT_PER_NM, RPM_PER_RAD_S};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values};
+use spool_numerics::integrator::{
+    Integrator, IntegratorOptions, IntegratorSnapshot, Method, OdeSystem,
+};
 
 use crate::engine_port::{self as port, ShaftMode};
 

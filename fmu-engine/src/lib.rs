@@ -2,10 +2,7 @@
 //! exports of the one shared library that carries them (an instance is matched
 //! to its model by the GUID in its modelDescription.xml).
 
-pub mod components;
-pub mod dead_time;
 pub mod diesel_engine;
-pub mod engine_common;
 pub mod engine_fmu;
 pub mod engine_port;
 pub mod gas_engine;

@@ -11,14 +11,14 @@
 use std::path::Path;
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use spool_fmi::integrator::{Integrator, IntegratorOptions, Method, OdeSystem};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
 use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+use spool_numerics::integrator::{Integrator, IntegratorOptions, Method, OdeSystem};
 
-use crate::dead_time::DeadTime;
 use crate::engine_port::{self as port, ShaftMode};
+use spool_physics::engine::components::dead_time::DeadTime;
 
 // Value references (each variable's properties are in VARIABLES below).
 pub const SPEED_SETPOINT: RealVar = RealVar(0);
@@ -408,7 +408,7 @@ impl Model for SimplifiedDiesel {
             s.delay = delay;
         }
         if has_integrator {
-            let snap = spool_fmi::integrator::IntegratorSnapshot::from_f64s(&rest[1..])
+            let snap = spool_numerics::integrator::IntegratorSnapshot::from_f64s(&rest[1..])
                 .map_err(|e| e.to_string())?;
             match self.integrator.as_mut() {
                 Some(int) => int.restore(&snap).map_err(|e| e.to_string())?,

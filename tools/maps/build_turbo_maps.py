@@ -181,7 +181,7 @@ def fit_compressor(t):
 
 # ------------------------------------------------------------------- turbine
 C0T_MAX = 1.7794  # the turbine map's top tip Mach number (Table 8-4)
-K_HEAD = 1.25  # the throttling's decay length in centrifugal heads (docstring); also in turbo_normalize.rs
+K_HEAD = 1.25  # the throttling's decay length in centrifugal heads (docstring); also in turbo-tool/src/normalize.rs
 
 
 def centrifugal_head(c0):

@@ -1,8 +1,10 @@
 //! `spool-turbo`: the chapter 5 turbocharger map toolkit as a command-line
-//! tool (SPEC section 6). The map logic is the engine crate's
-//! (`fmu_engine::components::{compressor, turbine, turbo_normalize,
-//! turbo_sizing}`); this crate reads arguments and files, builds the genset
-//! plants of section 5.3 and prints results.
+//! tool (SPEC section 6). The maps and the sizing are the physics crate's
+//! (`spool_physics::engine::components::{compressor, turbine}`,
+//! `spool_physics::engine::turbo_sizing`); the normalization and fitting of
+//! manufacturer data (`normalize`) live here, with the tool that uses them.
+//! This crate reads arguments and files, builds the genset plants of section
+//! 5.3 and prints results.
 //!
 //! Subcommands (see [`USAGE`]):
 //! - `normalize --compressor DATA.csv --diameter D [--out MAP.json]` and
@@ -13,17 +15,18 @@
 //! - `points ...`: steady operating points of a one-stage DieselPlant on the
 //!   normalized maps (section 5.3, Figures 5-9 to 5-11).
 
-use fmu_engine::components::compressor::CompressorMap;
-use fmu_engine::components::turbine::TurbineMap;
-use fmu_engine::components::turbo_normalize::{self as norm, Device, NormalizeOptions, Referred};
-use fmu_engine::components::turbo_sizing::{self as sizing, SizingInputs, SizingResult};
-use fmu_engine::diesel_engine::{DieselMaps, DieselOutputs, DieselParams, DieselPlant};
+pub mod normalize;
+
+use crate::normalize::{self as norm, Device, NormalizeOptions, Referred};
 use serde_json::{Value, json};
+use spool_physics::engine::components::compressor::CompressorMap;
+use spool_physics::engine::components::turbine::TurbineMap;
+use spool_physics::engine::diesel::{DieselMaps, DieselOutputs, DieselParams, DieselPlant};
+use spool_physics::engine::turbo_sizing::{self as sizing, SizingInputs, SizingResult};
 use std::collections::BTreeMap;
-use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-const RPM: f64 = PI / 30.0;
+use spool_units::RAD_S_PER_RPM as RPM;
 
 /// The command-line help.
 pub const USAGE: &str = "\
@@ -137,7 +140,7 @@ impl Options {
 
 /// The shipped generic maps' folder (`fmu-engine/resources`).
 pub fn resources_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu-engine/resources")
+    spool_physics::engine::shipped_maps_dir()
 }
 
 fn read(path: &Path) -> Result<String, String> {

@@ -3,11 +3,11 @@
 //! the corners of Tables 8-1 to 8-5, the section 5.3 study of the four
 //! gensets of Table 5-1, and errors on malformed data.
 
-use fmu_engine::components::compressor::CompressorMap;
-use fmu_engine::components::gas::GasProperties;
-use fmu_engine::components::table::Table2D;
-use fmu_engine::components::turbine::TurbineMap;
-use fmu_engine::components::turbo_normalize::{self as norm, Device, NormalizeOptions, Referred};
+use spool_numerics::table::Table2D;
+use spool_physics::engine::components::compressor::CompressorMap;
+use spool_physics::engine::components::gas::GasProperties;
+use spool_physics::engine::components::turbine::TurbineMap;
+use spool_turbo::normalize::{self as norm, Device, NormalizeOptions, Referred};
 use spool_turbo::turbo_maps;
 use std::fmt::Write;
 use std::process::Command;

@@ -1,0 +1,357 @@
+//! `DieselEngine`: the two-stage turbocharged state-based diesel of
+//! dissertation chapter 2 as an FMU. `plant` holds the equations (the shared
+//! components wired into a state vector); this module declares the FMU's
+//! variables and runs the plant on the kit's integrator.
+//!
+//! What the FMU adds to the plant:
+//! - the crankshaft port of [`crate::engine_port`] (shaft_mode 0 or 1, the
+//!   tunable `shaft_inertia`, the stall latch);
+//! - the governor's load signal for its gain schedule, a first-order filter of
+//!   the load fraction (an engine controller's load estimate). The gains are
+//!   then a continuous function of the state, so the trajectory does not depend
+//!   on the communication step.
+
+use spool_physics::engine::diesel::*;
+
+use std::path::Path;
+
+use spool_fmi::model::ModelInfo;
+use spool_fmi::units::{
+    DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, METRE, METRE3, RPM_PER_RAD_S, SECOND,
+};
+use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortVars};
+use crate::engine_port as port;
+
+// Value references (each variable's properties are in VARIABLES below).
+pub const SPEED_SETPOINT: RealVar = RealVar(0);
+pub const LOAD_TORQUE: RealVar = RealVar(1);
+pub const SHAFT_SPEED: RealVar = RealVar(2);
+pub const ENGINE_SPEED: RealVar = RealVar(3);
+pub const BRAKE_TORQUE: RealVar = RealVar(4);
+pub const MECHANICAL_POWER: RealVar = RealVar(5);
+pub const FUEL_MASS_FLOW: RealVar = RealVar(6);
+pub const AIR_MASS_FLOW: RealVar = RealVar(7);
+pub const AIR_FUEL_RATIO: RealVar = RealVar(8);
+pub const LOAD_FRACTION: RealVar = RealVar(9);
+pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(10);
+pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(11);
+pub const TURBO_SPEED: RealVar = RealVar(12);
+pub const TURBO_SPEED_LP: RealVar = RealVar(13);
+pub const COMPRESSOR_INTERSTAGE_PRESSURE: RealVar = RealVar(14);
+pub const TURBINE_INTERSTAGE_PRESSURE: RealVar = RealVar(15);
+pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(16);
+pub const FUEL_DEMAND: RealVar = RealVar(17);
+pub const FUEL_LIMIT_SMOKE: RealVar = RealVar(18);
+pub const FUEL_LIMIT_MAX_FUELING: RealVar = RealVar(19);
+pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(20);
+pub const SHAFT_INERTIA: RealVar = RealVar(21);
+pub const STALL_SPEED: RealVar = RealVar(22);
+pub const AFR_MIN: RealVar = RealVar(23);
+pub const LOAD_FILTER_TIME: RealVar = RealVar(24);
+pub const DISPLACEMENT: RealVar = RealVar(25);
+pub const AMBIENT_PRESSURE: RealVar = RealVar(26);
+pub const AMBIENT_TEMPERATURE: RealVar = RealVar(27);
+pub const INTAKE_MANIFOLD_TEMPERATURE: RealVar = RealVar(28);
+pub const HP_COMPRESSOR_DIAMETER: RealVar = RealVar(29);
+pub const HP_TURBINE_DIAMETER: RealVar = RealVar(30);
+pub const LP_COMPRESSOR_DIAMETER: RealVar = RealVar(31);
+pub const LP_TURBINE_DIAMETER: RealVar = RealVar(32);
+pub const HP_ROTOR_INERTIA: RealVar = RealVar(33);
+pub const LP_ROTOR_INERTIA: RealVar = RealVar(34);
+pub const TURBO_STAGES: IntVar = IntVar(0);
+pub const SHAFT_MODE: IntVar = IntVar(1);
+pub const SMOKE_LIMITED: BoolVar = BoolVar(0);
+pub const STALLED: BoolVar = BoolVar(1);
+
+const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .fixed()
+        .unit(METRE)
+        .start(start)
+        .range(0.02, 1.0)
+}
+
+const fn rotor_inertia(
+    v: RealVar,
+    name: &'static str,
+    start: f64,
+    description: &'static str,
+) -> Var {
+    Var::real(v, name, description)
+        .fixed()
+        .unit(KILOGRAM_METRE2)
+        .start(start)
+        .range(1e-5, 10.0)
+}
+
+static VARIABLES: &[Var] = &[
+    port::speed_setpoint(SPEED_SETPOINT),
+    port::load_torque(LOAD_TORQUE),
+    port::shaft_speed(SHAFT_SPEED),
+    port::engine_speed(ENGINE_SPEED),
+    port::brake_torque(
+        BRAKE_TORQUE,
+        "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
+    ),
+    port::mechanical_power(MECHANICAL_POWER),
+    port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
+    port::air_mass_flow(AIR_MASS_FLOW),
+    port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders (1000 with the fuel cut)"),
+    port::load_fraction(LOAD_FRACTION),
+    port::pressure_output(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold (boost) pressure p2"),
+    port::pressure_output(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
+    port::turbo_speed(TURBO_SPEED),
+    port::turbo_speed_lp(TURBO_SPEED_LP),
+    port::pressure_output(
+        COMPRESSOR_INTERSTAGE_PRESSURE,
+        "compressor_interstage_pressure",
+        "pressure between the low- and high-pressure compressors p1 (ambient with one stage)",
+    ),
+    port::pressure_output(
+        TURBINE_INTERSTAGE_PRESSURE,
+        "turbine_interstage_pressure",
+        "pressure between the high- and low-pressure turbines p4 (ambient with one stage)",
+    ),
+    port::exhaust_manifold_temperature(EXHAUST_MANIFOLD_TEMPERATURE),
+    port::mass_flow_output(FUEL_DEMAND, "fuel_demand", "governor PID output before its limits"),
+    port::mass_flow_output(FUEL_LIMIT_SMOKE, "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"),
+    port::mass_flow_output(FUEL_LIMIT_MAX_FUELING, "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"),
+    port::max_torque_at_speed(MAX_TORQUE_AT_SPEED),
+    port::shaft_inertia(
+        SHAFT_INERTIA,
+        40.0,
+        "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
+    ),
+    port::stall_speed(STALL_SPEED, 300.0 / RPM_PER_RAD_S),
+    Var::real(AFR_MIN, "afr_min", "smoke limit R_min (section 2.2.7): the governor holds fuel at most at air mass flow / afr_min. 25.75, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft at 1800 rpm: clear at 294 lb-ft/s, met at 500 and 833); the Table 2-6 ramps stay clear of it and the full-load AFR at 1800 rpm is 26.9. With turbo_stages 1 use about 20: one stage reaches less boost")
+        .fixed()
+        .unit(DIMENSIONLESS)
+        .start(25.75)
+        .range(10.0, 60.0),
+    Var::real(LOAD_FILTER_TIME, "load_filter_time", "time constant of the governor's load estimate that schedules its gains (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")
+        .fixed()
+        .unit(SECOND)
+        .start(0.02)
+        .range(0.001, 10.0),
+    Var::real(DISPLACEMENT, "displacement", "total displacement (QSK50: 50.3 L)")
+        .fixed()
+        .unit(METRE3)
+        .start(0.0503)
+        .range(0.001, 1.0),
+    port::ambient_pressure(AMBIENT_PRESSURE),
+    port::ambient_temperature(AMBIENT_TEMPERATURE),
+    Var::real(INTAKE_MANIFOLD_TEMPERATURE, "intake_manifold_temperature", "intake manifold temperature held by the aftercooler (325 K, an estimate for low-temperature aftercooled Tier 2 engines)")
+        .fixed()
+        .unit(KELVIN)
+        .display("degC")
+        .start(325.0)
+        .range(260.0, 400.0),
+    diameter(HP_COMPRESSOR_DIAMETER, "hp_compressor_diameter", 0.108, "high-pressure compressor wheel diameter, two stages (eq. 59, by hand at the rated air flow); with one stage the engine uses its own match, 130 mm compressor and 160 mm turbine wheels"),
+    diameter(HP_TURBINE_DIAMETER, "hp_turbine_diameter", 0.14, "high-pressure turbine wheel diameter, two stages (with the LP wheel: boost from 1.6 bar at 10 % load to 4.3 bar at full load at 1800 rpm)"),
+    diameter(LP_COMPRESSOR_DIAMETER, "lp_compressor_diameter", 0.144, "low-pressure compressor wheel diameter, two stages (eq. 59, by hand)"),
+    diameter(LP_TURBINE_DIAMETER, "lp_turbine_diameter", 0.18, "low-pressure turbine wheel diameter, two stages"),
+    rotor_inertia(HP_ROTOR_INERTIA, "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"),
+    rotor_inertia(LP_ROTOR_INERTIA, "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"),
+    Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
+        .fixed()
+        .start(2.0)
+        .range(1.0, 2.0),
+    port::shaft_mode(SHAFT_MODE),
+    Var::boolean(SMOKE_LIMITED, "smoke_limited", "fuel is held at the smoke limit now").output(),
+    port::stalled(STALLED),
+];
+
+static INFO: ModelInfo = ModelInfo {
+    identifier: "DieselEngine",
+    description: "State-based mean-value turbocharged diesel (dissertation chapter 2): one or two turbocharger stages, governor PID with smoke limit, maximum fueling and load gain schedule",
+    documentation: "<h2>Model</h2>\n<p>Dissertation section 2.2 and Appendix I, permutations 1 (one stage) and 2 (two stages, the QSK50-class default). \
+States: crankshaft speed, turbocharger rotor speeds, pressures and temperatures of the compressor interstage, intake manifold (isothermal), exhaust \
+manifold and turbine interstage plenums, the governor integrator and its derivative filter, and the governor's load estimate.</p>\n\
+<ul><li>Compressors and turbines read the generic non-dimensional maps of chapter 5 (<code>compressor_map.json</code>, <code>turbine_map.json</code>: \
+mass-flow coefficient and efficiency against the surge-normalized pressure index or expansion ratio and the tip Mach number), scaled by wheel \
+diameter and two turbochargers in parallel per stage (eqs. 9-16, 66-72).</li>\n\
+<li>Rotors (eq. 17), adiabatic plenums (eqs. 18-19), isothermal intake manifold (eq. 20).</li>\n\
+<li>Combustion: speed-density air flow with the volumetric-efficiency map (eqs. 23-24, Table 8-6), exhaust flow (eq. 25), indicated torque from the \
+thermal-efficiency map (eq. 26, Table 8-8), exhaust temperature map (Table 8-7), maximum torque curve (Table 8-9), friction linear in speed.</li>\n\
+<li>Governor (section 2.2.7, Figure 2-6): PID on the speed error with clamping anti-windup; fuel limited to min(air mass flow / afr_min, maximum \
+fueling at the current speed); proportional and integral gains scheduled on load (the low-load set up to 30 % of maximum torque, the high-load \
+set from 40 %, linear between: <code>gain_schedule.json</code>).</li></ul>\n\
+<p>Calibrated (only what the dissertation leaves open): shaft_inertia and the gains on the Table 2-6 experiment ramps; afr_min on the section 2.1.1 \
+ramps (700 -> 3700 lbf.ft at 1800 rpm): at 294 lbf.ft/s the engine stays clear of the smoke limit, at 500 lbf.ft/s it meets it and recovers after a \
+large dip, at 833 lbf.ft/s it meets it and stalls, because the turbocharger rotors (hp_rotor_inertia, lp_rotor_inertia) cannot bring the air up as \
+fast as the fuel. The Table 2-6 ramps stay clear of the limit. Rated 2500 hp at 1900 rpm and 7081 lbf.ft at 1500 rpm are reproduced within 1 %. \
+Below 1500 rpm the part-load boost is too low for afr_min: there the engine carries only up to 40-55 % of its maximum torque (the lug region).</p>\n\
+<p>A stall (speed below stall_speed) latches <code>stalled</code> and cuts the fuel; the engine then coasts down against its load and friction.</p>\n\
+<p>shaft_mode 1 (grid port): the crankshaft speed is the imposed shaft_speed (its state is held inert); brake_torque is the output the machine \
+model takes; everything else behaves as in shaft_mode 0.</p>",
+    variables: VARIABLES,
+    resources: &DieselMaps::FILES,
+    default_start: 0.0,
+    default_stop: 30.0,
+    default_step: 0.01,
+};
+
+/// The diesel plant plus the governor's load estimate (the last state), as
+/// the engine FMU's plant.
+pub struct Diesel {
+    plant: DieselPlant,
+    load_filter_time: f64,
+}
+
+/// The FMU: the shared engine port around the diesel plant.
+pub type DieselEngine = EngineFmu<Diesel>;
+
+impl Diesel {
+    fn inputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> DieselInputs {
+        DieselInputs {
+            speed_setpoint,
+            load_torque,
+            gains: self.plant.governor_gains(y[self.plant.dim()]),
+        }
+    }
+}
+
+impl EnginePlant for Diesel {
+    type Maps = DieselMaps;
+    type Outputs = DieselOutputs;
+
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+
+    fn port() -> PortVars {
+        PortVars {
+            speed_setpoint: SPEED_SETPOINT,
+            load_torque: LOAD_TORQUE,
+            shaft_speed: SHAFT_SPEED,
+            engine_speed: ENGINE_SPEED,
+            brake_torque: BRAKE_TORQUE,
+            mechanical_power: MECHANICAL_POWER,
+            shaft_inertia: SHAFT_INERTIA,
+            stall_speed: STALL_SPEED,
+            shaft_mode: SHAFT_MODE,
+            stalled: STALLED,
+        }
+    }
+
+    fn load_maps(resources: &Path) -> Result<DieselMaps, String> {
+        DieselMaps::from_dir(resources).map_err(|e| e.to_string())
+    }
+
+    fn build(maps: &DieselMaps, v: &Values) -> Result<Diesel, String> {
+        let mut p = DieselParams {
+            turbo_stages: v.integer(TURBO_STAGES) as u32,
+            displacement: v.real(DISPLACEMENT),
+            intake_manifold_temperature: v.real(INTAKE_MANIFOLD_TEMPERATURE),
+            afr_min: v.real(AFR_MIN),
+            crank_inertia: v.real(SHAFT_INERTIA),
+            stall_speed: v.real(STALL_SPEED).max(1e-3),
+            ..DieselParams::default()
+        };
+        p.ambient.pressure = v.real(AMBIENT_PRESSURE);
+        p.ambient.temperature = v.real(AMBIENT_TEMPERATURE);
+        if p.turbo_stages == 2 {
+            p.hp.compressor_diameter = v.real(HP_COMPRESSOR_DIAMETER);
+            p.hp.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
+            p.hp.inertia = v.real(HP_ROTOR_INERTIA);
+            p.lp.compressor_diameter = v.real(LP_COMPRESSOR_DIAMETER);
+            p.lp.turbine_diameter = v.real(LP_TURBINE_DIAMETER);
+            p.lp.inertia = v.real(LP_ROTOR_INERTIA);
+        }
+        Ok(Diesel {
+            plant: DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())?,
+            load_filter_time: v.real(LOAD_FILTER_TIME),
+        })
+    }
+
+    fn dim(&self) -> usize {
+        self.plant.dim() + 1
+    }
+
+    fn omega_index(&self) -> usize {
+        self.plant.layout().omega_e
+    }
+
+    fn atol(&self) -> Vec<f64> {
+        let mut atol: Vec<f64> = self
+            .plant
+            .state_nominal()
+            .iter()
+            .map(|n| n * 1e-6)
+            .collect();
+        atol.push(1e-6);
+        atol
+    }
+
+    fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
+        let inputs = self.plant.inputs(speed, load_torque);
+        let mut y = self
+            .plant
+            .steady_state(&inputs)
+            .map_err(|e| e.to_string())?;
+        let load = self.plant.outputs(&y, &inputs).load_fraction;
+        y.push(load);
+        Ok(y)
+    }
+
+    fn rhs(
+        &self,
+        y: &[f64],
+        speed_setpoint: f64,
+        load_torque: f64,
+        dy: &mut [f64],
+    ) -> DieselOutputs {
+        let n = self.plant.dim();
+        let inputs = self.inputs(y, speed_setpoint, load_torque);
+        let out = self.plant.rhs_outputs(&y[..n], &inputs, &mut dy[..n]);
+        dy[n] = (out.load_fraction - y[n]) / self.load_filter_time;
+        out
+    }
+
+    fn outputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> DieselOutputs {
+        let inputs = self.inputs(y, speed_setpoint, load_torque);
+        self.plant.outputs(&y[..self.plant.dim()], &inputs)
+    }
+
+    fn brake_torque(out: &DieselOutputs) -> f64 {
+        out.brake_torque
+    }
+
+    fn write_outputs(o: &DieselOutputs, stalled: bool, values: &mut Values) {
+        for (v, x) in [
+            (FUEL_MASS_FLOW, o.fuel_mass_flow),
+            (AIR_MASS_FLOW, o.air_mass_flow),
+            (AIR_FUEL_RATIO, o.air_fuel_ratio),
+            (LOAD_FRACTION, o.load_fraction),
+            (INTAKE_MANIFOLD_PRESSURE, o.intake_manifold_pressure),
+            (EXHAUST_MANIFOLD_PRESSURE, o.exhaust_manifold_pressure),
+            (TURBO_SPEED, o.turbo_speed),
+            (TURBO_SPEED_LP, o.turbo_speed_lp),
+            (
+                COMPRESSOR_INTERSTAGE_PRESSURE,
+                o.compressor_interstage_pressure,
+            ),
+            (TURBINE_INTERSTAGE_PRESSURE, o.turbine_interstage_pressure),
+            (EXHAUST_MANIFOLD_TEMPERATURE, o.exhaust_manifold_temperature),
+            (FUEL_DEMAND, o.fuel_demand),
+            (FUEL_LIMIT_SMOKE, o.fuel_limit_smoke),
+            (FUEL_LIMIT_MAX_FUELING, o.fuel_limit_max_fueling),
+            (MAX_TORQUE_AT_SPEED, o.max_torque),
+        ] {
+            values.set_real(v, x);
+        }
+        values.set_boolean(SMOKE_LIMITED, o.smoke_limited && !stalled);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variable_table_is_valid() {
+        INFO.table().unwrap();
+    }
+}

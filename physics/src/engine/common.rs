@@ -1,0 +1,752 @@
+//! Wiring the engine plants share (dissertation chapters 2, 3 and 5), written
+//! once: the parameter and steady-state error types, the turbocharger train
+//! (one stage, or two in series with interstage plenums: Appendix II
+//! permutations 1-4), the steady-state solver, and the chapter-5 matching of
+//! the generic non-dimensional maps to an engine (equations 56-65).
+//!
+//! Nothing here knows which engine uses it: the diesel feeds the
+//! high-pressure compressor into its intake manifold, the gas engine into its
+//! intercooler volume upstream of the throttle.
+
+use crate::engine::components::ambient::Ambient;
+use crate::engine::components::compressor::{Compressor, CompressorFlow, CompressorMap};
+use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
+use crate::engine::components::plenum::AdiabaticPlenum;
+use crate::engine::components::rotor::Rotor;
+use crate::engine::components::turbine::{Turbine, TurbineFlow, TurbineMap};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+pub use spool_units::{NM_PER_LBFFT as LBFT, RAD_S_PER_RPM as RPM};
+
+/// Bounds applied to states inside right-hand sides (never reached in
+/// operation) so no product overflows for any finite state: engine speed,
+/// rad/s; rotor speed, rad/s; pressure, Pa; temperature, K; controller
+/// integrator (output units).
+pub const W_CEIL: f64 = 1e4;
+pub const WTC_CEIL: f64 = 1e6;
+pub const P_CEIL: f64 = 1e9;
+pub const T_CEIL: f64 = 1e5;
+pub const X_CEIL: f64 = 1e3;
+
+/// A parameter that is out of range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError {
+    pub name: String,
+    pub message: String,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "parameter {}: {}", self.name, self.message)
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+impl ParamError {
+    pub fn new(name: &str, message: impl Into<String>) -> Self {
+        ParamError {
+            name: name.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// `Ok` if `v` is finite and > 0, else an error naming the parameter.
+pub fn positive(name: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            name,
+            format!("is {v}, must be a finite number > 0"),
+        ))
+    }
+}
+
+/// Why no steady state was found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SteadyStateError {
+    /// An input is NaN, infinite or out of range.
+    InvalidInput { name: &'static str, value: f64 },
+    /// The load exceeds what the engine can deliver at the commanded speed.
+    InfeasibleLoad {
+        load_torque: f64,
+        max_torque: f64,
+        speed: f64,
+        reason: String,
+    },
+    /// The solver did not converge.
+    NotConverged {
+        load_torque: f64,
+        max_torque: f64,
+        speed: f64,
+        residual: f64,
+    },
+}
+
+impl fmt::Display for SteadyStateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SteadyStateError::InvalidInput { name, value } => {
+                write!(
+                    f,
+                    "no steady state: input {name} = {value} is not a usable value"
+                )
+            }
+            SteadyStateError::InfeasibleLoad {
+                load_torque,
+                max_torque,
+                speed,
+                reason,
+            } => write!(
+                f,
+                "no steady state: load torque {:.0} N.m ({:.0} lb-ft) at {:.0} rpm {}; the maximum torque at that speed is {:.0} N.m ({:.0} lb-ft)",
+                load_torque,
+                load_torque / LBFT,
+                speed / RPM,
+                reason,
+                max_torque,
+                max_torque / LBFT
+            ),
+            SteadyStateError::NotConverged {
+                load_torque,
+                max_torque,
+                speed,
+                residual,
+            } => write!(
+                f,
+                "no steady state found for load torque {:.0} N.m at {:.0} rpm (maximum torque there {:.0} N.m): solver stopped at scaled residual {:.2e}",
+                load_torque,
+                speed / RPM,
+                max_torque,
+                residual
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SteadyStateError {}
+
+/// One turbocharger stage: wheel diameters, units in parallel, rotor inertia.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurboStageParams {
+    /// Compressor wheel diameter D_C, m.
+    pub compressor_diameter: f64,
+    /// Turbine wheel diameter D_T, m.
+    pub turbine_diameter: f64,
+    /// Identical turbochargers in parallel N_TC.
+    pub parallel: f64,
+    /// Rotor inertia of one turbocharger, kg m^2.
+    pub inertia: f64,
+}
+
+impl TurboStageParams {
+    /// Check every field is positive; errors name `prefix.field`.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        positive(
+            &format!("{prefix}.compressor_diameter"),
+            self.compressor_diameter,
+        )?;
+        positive(&format!("{prefix}.turbine_diameter"), self.turbine_diameter)?;
+        positive(&format!("{prefix}.parallel"), self.parallel)?;
+        positive(&format!("{prefix}.inertia"), self.inertia)
+    }
+}
+
+// ------------------------------------------------------------ turbo train
+
+/// The low-pressure stage of a two-stage train.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LpStage {
+    pub compressor: Compressor,
+    pub turbine: Turbine,
+    pub rotor: Rotor,
+    /// Compressor interstage plenum (LP compressor -> HP compressor), eqs.
+    /// 18-19, Table 2-4.
+    pub compressor_interstage: AdiabaticPlenum,
+    /// Turbine interstage plenum (HP turbine -> LP turbine).
+    pub turbine_interstage: AdiabaticPlenum,
+}
+
+/// Turbocharging from ambient to a boost volume and from the exhaust manifold
+/// to ambient: one stage (permutations 1 and 3) or two in series
+/// (permutations 2 and 4; Figure 2-5, Figure 10-5).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TurboTrain {
+    pub ambient: Ambient,
+    /// The high-pressure (or only) stage.
+    pub hp_compressor: Compressor,
+    pub hp_turbine: Turbine,
+    pub hp_rotor: Rotor,
+    pub lp: Option<LpStage>,
+}
+
+/// Where the train's states live in a plant's state vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurboIndices {
+    pub omega_hp: usize,
+    pub omega_lp: Option<usize>,
+    /// Compressor interstage pressure and temperature.
+    pub p_ci: Option<usize>,
+    pub t_ci: Option<usize>,
+    /// Turbine interstage pressure and temperature.
+    pub p_ti: Option<usize>,
+    pub t_ti: Option<usize>,
+}
+
+/// The train's states, read with the bounds applied (ambient and zero for an
+/// absent stage).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TurboState {
+    pub omega_hp: f64,
+    pub omega_lp: f64,
+    pub p_ci: f64,
+    pub t_ci: f64,
+    pub p_ti: f64,
+    pub t_ti: f64,
+}
+
+/// What every machine of the train does at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TurboFlows {
+    pub state: TurboState,
+    pub lp_compressor: CompressorFlow,
+    pub hp_compressor: CompressorFlow,
+    pub hp_turbine: TurbineFlow,
+    pub lp_turbine: TurbineFlow,
+}
+
+impl TurboTrain {
+    /// Build the train: `hp` is the only stage when `lp` is `None`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        ambient: Ambient,
+        compressor_map: &CompressorMap,
+        turbine_map: &TurbineMap,
+        hp: &TurboStageParams,
+        lp: Option<(&TurboStageParams, f64, f64)>,
+        air: GasProperties,
+        exhaust: GasProperties,
+        compressor_restriction: f64,
+    ) -> Self {
+        let compressor = |s: &TurboStageParams| Compressor {
+            map: compressor_map.clone(),
+            diameter: s.compressor_diameter,
+            parallel: s.parallel,
+            gas: air,
+            restriction_coefficient: compressor_restriction,
+        };
+        let turbine = |s: &TurboStageParams| Turbine {
+            map: turbine_map.clone(),
+            diameter: s.turbine_diameter,
+            parallel: s.parallel,
+            gas: exhaust,
+        };
+        TurboTrain {
+            ambient,
+            hp_compressor: compressor(hp),
+            hp_turbine: turbine(hp),
+            hp_rotor: Rotor {
+                inertia: hp.inertia,
+            },
+            lp: lp.map(|(s, v_ci, v_ti)| LpStage {
+                compressor: compressor(s),
+                turbine: turbine(s),
+                rotor: Rotor { inertia: s.inertia },
+                compressor_interstage: AdiabaticPlenum {
+                    volume: v_ci,
+                    gas: air,
+                },
+                turbine_interstage: AdiabaticPlenum {
+                    volume: v_ti,
+                    gas: exhaust,
+                },
+            }),
+        }
+    }
+
+    /// Read the train's states from `y` through the bounds.
+    #[inline]
+    pub fn state(&self, y: &[f64], ix: &TurboIndices) -> TurboState {
+        let amb = self.ambient;
+        let get = |i: Option<usize>, lo: f64, hi: f64, absent: f64| match i {
+            Some(i) => y[i].clamp(lo, hi),
+            None => absent,
+        };
+        TurboState {
+            omega_hp: y[ix.omega_hp].clamp(-WTC_CEIL, WTC_CEIL),
+            omega_lp: get(ix.omega_lp, -WTC_CEIL, WTC_CEIL, 0.0),
+            p_ci: get(ix.p_ci, P_FLOOR, P_CEIL, amb.pressure),
+            t_ci: get(ix.t_ci, T_FLOOR, T_CEIL, amb.temperature),
+            p_ti: get(ix.p_ti, P_FLOOR, P_CEIL, amb.pressure),
+            t_ti: get(ix.t_ti, T_FLOOR, T_CEIL, amb.temperature),
+        }
+    }
+
+    /// Compressors delivering into a boost volume at `p_boost` and turbines
+    /// fed from the exhaust manifold at (`p_exh`, `t_exh`) (eqs. 9-16).
+    #[inline]
+    pub fn evaluate(&self, s: &TurboState, p_boost: f64, p_exh: f64, t_exh: f64) -> TurboFlows {
+        let amb = self.ambient;
+        let (lpc, lpt, hp_out) = match &self.lp {
+            Some(lp) => (
+                lp.compressor
+                    .evaluate(amb.pressure, amb.temperature, s.p_ci, s.omega_lp),
+                lp.turbine
+                    .evaluate(s.p_ti, s.t_ti, amb.pressure, s.omega_lp),
+                s.p_ti,
+            ),
+            None => (
+                CompressorFlow::default(),
+                TurbineFlow::default(),
+                amb.pressure,
+            ),
+        };
+        let hpc = self
+            .hp_compressor
+            .evaluate(s.p_ci, s.t_ci, p_boost, s.omega_hp);
+        let hpt = self.hp_turbine.evaluate(p_exh, t_exh, hp_out, s.omega_hp);
+        TurboFlows {
+            state: *s,
+            lp_compressor: lpc,
+            hp_compressor: hpc,
+            hp_turbine: hpt,
+            lp_turbine: lpt,
+        }
+    }
+
+    /// Write the rotor accelerations (eq. 17) and the interstage plenum rates
+    /// (eqs. 18-19) into `dy`.
+    #[inline]
+    pub fn write_rates(&self, f: &TurboFlows, ix: &TurboIndices, dy: &mut [f64]) {
+        dy[ix.omega_hp] = self
+            .hp_rotor
+            .acceleration(f.hp_turbine.torque, f.hp_compressor.torque);
+        let Some(lp) = &self.lp else { return };
+        let s = &f.state;
+        if let Some(i) = ix.omega_lp {
+            dy[i] = lp
+                .rotor
+                .acceleration(f.lp_turbine.torque, f.lp_compressor.torque);
+        }
+        if let (Some(ip), Some(it)) = (ix.p_ci, ix.t_ci) {
+            let (dp, dt) = lp.compressor_interstage.derivatives(
+                s.p_ci,
+                s.t_ci,
+                f.lp_compressor.mass_flow,
+                f.lp_compressor.outlet_temperature,
+                f.hp_compressor.mass_flow,
+            );
+            dy[ip] = dp;
+            dy[it] = dt;
+        }
+        if let (Some(ip), Some(it)) = (ix.p_ti, ix.t_ti) {
+            let (dp, dt) = lp.turbine_interstage.derivatives(
+                s.p_ti,
+                s.t_ti,
+                f.hp_turbine.mass_flow,
+                f.hp_turbine.outlet_temperature,
+                f.lp_turbine.mass_flow,
+            );
+            dy[ip] = dp;
+            dy[it] = dt;
+        }
+    }
+
+    /// A starting guess for the train's states at a boost pressure `p_boost`
+    /// and exhaust manifold (`p_exh`, `t_exh`): equal stage pressure ratios,
+    /// rotor speeds where the surge ratio is 25 % above the stage's ratio,
+    /// 70 % efficient machines.
+    pub fn guess(&self, p_boost: f64, p_exh: f64, t_exh: f64, ix: &TurboIndices, y: &mut [f64]) {
+        let amb = self.ambient;
+        let k = self.hp_compressor.gas.kappa();
+        let ke = self.hp_turbine.gas.kappa();
+        let surge_for = |pr: f64| 1.0 + (pr - 1.0) / 0.8;
+        match (&self.lp, ix.omega_lp, ix.p_ci, ix.t_ci, ix.p_ti, ix.t_ti) {
+            (Some(lp), Some(iwl), Some(ip1), Some(it1), Some(ip4), Some(it4)) => {
+                let p1 = (amb.pressure * p_boost).sqrt();
+                let t1 = amb.temperature * (1.0 + ((p1 / amb.pressure).powf(k) - 1.0) / 0.7);
+                let p4 = (p_exh * amb.pressure).sqrt();
+                y[ip1] = p1;
+                y[it1] = t1;
+                y[ip4] = p4;
+                y[it4] = t_exh * (1.0 - 0.7 * (1.0 - (p4 / p_exh).powf(ke)));
+                y[iwl] = lp
+                    .compressor
+                    .speed_for_surge_ratio(surge_for(p1 / amb.pressure), amb.temperature);
+                y[ix.omega_hp] = self
+                    .hp_compressor
+                    .speed_for_surge_ratio(surge_for(p_boost / p1), t1);
+            }
+            _ => {
+                y[ix.omega_hp] = self
+                    .hp_compressor
+                    .speed_for_surge_ratio(surge_for(p_boost / amb.pressure), amb.temperature);
+            }
+        }
+    }
+}
+
+// ------------------------------------------------------------ load loop
+
+/// The fixed point `l = g(l)` by secant steps on `g(l) - l` from `l0`, with a
+/// fixed number of evaluations of `g` so that the right-hand side stays a
+/// smooth, deterministic function of the state. Both plants solve their load
+/// loop with it (the load L = tau_B / tau_max indexes the volumetric- and
+/// thermal-efficiency maps that determine tau_B, eqs. 21-26; the maps are
+/// piecewise bilinear, so a few secant steps converge).
+pub fn secant_fixed_point(g: impl Fn(f64) -> f64, l0: f64, evaluations: usize) -> f64 {
+    let (mut a, mut fa) = (l0, g(l0) - l0);
+    let mut b = a + fa;
+    for _ in 1..evaluations {
+        let fb = g(b) - b;
+        let slope = (fb - fa) / (b - a);
+        let next = if slope.is_finite() && slope.abs() > 1e-12 {
+            b - fb / slope
+        } else {
+            b + fb
+        };
+        (a, fa, b) = (b, fb, next);
+    }
+    b
+}
+
+// ------------------------------------------------------------ steady state
+
+/// Solve rhs(y) = 0 from `y0`: pseudo-transient continuation (implicit Euler
+/// with a growing pseudo time step) ending in plain Newton iterations, with a
+/// finite-difference Jacobian and nalgebra's LU, in variables scaled by
+/// `scale`. States flagged in `positive` are kept positive (steps are cut so
+/// none loses more than half its value). Returns the state, or the scaled
+/// residual reached when it does not converge to `tol`.
+pub fn solve_steady(
+    y0: Vec<f64>,
+    scale: &[f64],
+    positive: &[bool],
+    tol: f64,
+    mut rhs: impl FnMut(&[f64], &mut [f64]),
+) -> Result<Vec<f64>, f64> {
+    let n = y0.len();
+    let mut y = y0;
+    let mut f = vec![0.0; n];
+    let mut f_new = vec![0.0; n];
+    let mut jac = DMatrix::<f64>::zeros(n, n);
+    let norm = |f: &[f64]| -> f64 {
+        f.iter()
+            .zip(scale.iter())
+            .map(|(a, s)| (a / s).abs())
+            .fold(0.0, f64::max)
+    };
+    rhs(&y, &mut f);
+    let mut r = norm(&f);
+    let mut dt = 1e-3;
+    for _iter in 0..400 {
+        if !r.is_finite() || r < tol {
+            break;
+        }
+        let mut yp = y.clone();
+        let mut fp = vec![0.0; n];
+        for j in 0..n {
+            let h = 1e-7 * y[j].abs().max(scale[j]);
+            yp[j] = y[j] + h;
+            rhs(&yp, &mut fp);
+            for i in 0..n {
+                jac[(i, j)] = (fp[i] - f[i]) / h;
+            }
+            yp[j] = y[j];
+        }
+        // (I/dt - J) delta = f, in scaled variables
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            for j in 0..n {
+                a[(i, j)] = -jac[(i, j)] * scale[j] / scale[i];
+            }
+            a[(i, i)] += 1.0 / dt;
+        }
+        let b = DVector::from_iterator(n, (0..n).map(|i| f[i] / scale[i]));
+        let Some(dz) = a.lu().solve(&b) else {
+            dt *= 0.1;
+            continue;
+        };
+        let mut lambda: f64 = 1.0;
+        for i in (0..n).filter(|&i| positive[i]) {
+            let d = dz[i] * scale[i];
+            if d < -0.5 * y[i].abs() {
+                lambda = lambda.min(0.5 * y[i].abs() / -d);
+            }
+        }
+        let y_new: Vec<f64> = (0..n).map(|i| y[i] + lambda * dz[i] * scale[i]).collect();
+        rhs(&y_new, &mut f_new);
+        let r_new = norm(&f_new);
+        if r_new.is_finite() && (r_new < r || dt < 1e3 && r_new < 10.0 * r) {
+            let growth = (r / r_new.max(1e-300)).clamp(0.5, 10.0);
+            y = y_new;
+            std::mem::swap(&mut f, &mut f_new);
+            r = r_new;
+            dt = (dt * growth).min(1e12);
+        } else {
+            dt *= 0.2;
+            if dt < 1e-12 {
+                break;
+            }
+        }
+    }
+    if r.is_finite() && r < tol {
+        Ok(y)
+    } else {
+        Err(r)
+    }
+}
+
+/// Solve rhs(y) = 0 by following the physical transient: implicit Euler in
+/// time, each step solved by Newton iterations (finite-difference Jacobian,
+/// nalgebra's LU), the step growing while Newton converges quickly and
+/// shrinking when it does not, until the scaled residual is below `tol` or
+/// `t_max` seconds of model time have passed. Slower than [`solve_steady`]
+/// but it goes wherever the dynamics go (through kinks of the maps where a
+/// Newton iteration on rhs = 0 alone can cycle). Returns the state, or the
+/// scaled residual reached.
+pub fn settle_steady(
+    y0: Vec<f64>,
+    scale: &[f64],
+    tol: f64,
+    t_max: f64,
+    rhs: impl FnMut(&[f64], &mut [f64]),
+) -> Result<Vec<f64>, f64> {
+    let (y, r) = settle_transient(y0, scale, tol, t_max, rhs);
+    if r.is_finite() && r < tol {
+        Ok(y)
+    } else {
+        Err(r)
+    }
+}
+
+/// [`settle_steady`]'s transient: the state reached and its scaled residual,
+/// converged or not (a caller can then tell why the transient did not come
+/// to rest, e.g. a saturated controller holding the speed off its setpoint).
+pub fn settle_transient(
+    y0: Vec<f64>,
+    scale: &[f64],
+    tol: f64,
+    t_max: f64,
+    mut rhs: impl FnMut(&[f64], &mut [f64]),
+) -> (Vec<f64>, f64) {
+    let n = y0.len();
+    let norm = |f: &[f64]| -> f64 {
+        f.iter()
+            .zip(scale.iter())
+            .map(|(a, s)| (a / s).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut y = y0;
+    let mut f = vec![0.0; n];
+    let mut fz = vec![0.0; n];
+    let mut fp = vec![0.0; n];
+    rhs(&y, &mut f);
+    let mut r = norm(&f);
+    let mut t = 0.0;
+    let mut dt = 1e-3;
+    let mut jac = DMatrix::<f64>::zeros(n, n);
+    while t < t_max && r.is_finite() && r >= tol {
+        // Newton on z - y - dt f(z) = 0, in scaled variables
+        let mut z = y.clone();
+        let mut ok = false;
+        for _ in 0..8 {
+            rhs(&z, &mut fz);
+            let g: Vec<f64> = (0..n)
+                .map(|i| (z[i] - y[i] - dt * fz[i]) / scale[i])
+                .collect();
+            if g.iter().all(|v| v.abs() < 1e-10) {
+                ok = true;
+                break;
+            }
+            let mut zp = z.clone();
+            for j in 0..n {
+                let h = 1e-7 * z[j].abs().max(scale[j]);
+                zp[j] = z[j] + h;
+                rhs(&zp, &mut fp);
+                for i in 0..n {
+                    jac[(i, j)] = (fp[i] - fz[i]) / h;
+                }
+                zp[j] = z[j];
+            }
+            let mut a = DMatrix::<f64>::zeros(n, n);
+            for i in 0..n {
+                for j in 0..n {
+                    a[(i, j)] = -dt * jac[(i, j)] * scale[j] / scale[i];
+                }
+                a[(i, i)] += 1.0;
+            }
+            let b = DVector::from_iterator(n, g.iter().map(|v| -v));
+            let Some(dz) = a.lu().solve(&b) else { break };
+            for i in 0..n {
+                z[i] += dz[i] * scale[i];
+            }
+            if !z.iter().all(|v| v.is_finite()) {
+                break;
+            }
+        }
+        if ok {
+            t += dt;
+            y = z;
+            std::mem::swap(&mut f, &mut fz);
+            r = norm(&f);
+            dt = (dt * 1.5).min(10.0);
+        } else {
+            dt *= 0.3;
+            if dt < 1e-9 {
+                break;
+            }
+        }
+    }
+    (y, r)
+}
+
+// ------------------------------------------------------- chapter 5 matching
+
+/// What a single-stage turbocharger is matched to (section 5.2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatchTarget {
+    /// Target brake power W, W.
+    pub brake_power: f64,
+    /// Engine speed at the target, rad/s.
+    pub speed: f64,
+    /// Displacement V_d, m^3.
+    pub displacement: f64,
+    /// Air-fuel ratio R_A-F at the target.
+    pub air_fuel_ratio: f64,
+    /// Approximate (brake) thermal efficiency eta_Th of eq. 56.
+    pub efficiency: f64,
+    /// Fuel lower heating value E_LHV, J/kg.
+    pub lhv: f64,
+    /// Volumetric efficiency eta_V at the target.
+    pub volumetric_efficiency: f64,
+    /// Intake manifold temperature T_m, K.
+    pub manifold_temperature: f64,
+    /// Pressure loss between compressor outlet and intake manifold (P_loss2
+    /// of eq. 58: aftercooler, and for the gas engine the throttle's reserve),
+    /// as a fraction of P_m.
+    pub boost_loss_fraction: f64,
+    /// Gas temperature upstream of the turbine T_u, K.
+    pub turbine_inlet_temperature: f64,
+    /// Surge-normalized pressure index at which the compressor should run
+    /// (high efficiency with a surge margin, Figure 5-8).
+    pub pressure_index: f64,
+    /// Turbochargers in parallel N_TC.
+    pub parallel: f64,
+    pub ambient: Ambient,
+}
+
+/// The matched stage and its design point (eqs. 56-65).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatchResult {
+    /// Air flow, kg/s (eq. 56).
+    pub air_mass_flow: f64,
+    /// Intake manifold pressure P_m, Pa (eq. 57).
+    pub manifold_pressure: f64,
+    /// Compressor pressure ratio (eq. 58).
+    pub pressure_ratio: f64,
+    /// Compressor tip Mach number and flow coefficient read from the map.
+    pub compressor_c0: f64,
+    pub compressor_flow_coefficient: f64,
+    pub compressor_efficiency: f64,
+    /// Compressor diameter D_C, m (eq. 59).
+    pub compressor_diameter: f64,
+    /// Rotor speed, rad/s.
+    pub rotor_speed: f64,
+    /// Compressor torque per rotor, N.m (eq. 60).
+    pub compressor_torque: f64,
+    /// Turbine diameter D_T, m, and its design point (eqs. 61-65).
+    pub turbine_diameter: f64,
+    pub turbine_inlet_pressure: f64,
+    pub turbine_efficiency: f64,
+    pub turbine_c0: f64,
+}
+
+fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> Option<f64> {
+    let (flo, fhi) = (f(lo), f(hi));
+    if !(flo.is_finite() && fhi.is_finite()) || flo.signum() == fhi.signum() {
+        return None;
+    }
+    let s = flo.signum();
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid).signum() == s {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// Match the generic compressor and turbine maps to an engine by wheel
+/// diameters (section 5.2): eq. 56 the air flow, eq. 57 the manifold
+/// pressure, eq. 58 the pressure ratio, the map read at `pressure_index` for
+/// the flow coefficient (Figure 5-8), eq. 59 the compressor diameter, eq. 60
+/// its torque; then eqs. 61-65 solved for the turbine diameter whose torque
+/// balances the compressor's with the outlet at ambient pressure.
+pub fn match_single_stage(
+    t: &MatchTarget,
+    compressor: &CompressorMap,
+    turbine: &TurbineMap,
+    air: GasProperties,
+    exhaust: GasProperties,
+) -> Result<MatchResult, String> {
+    let amb = t.ambient;
+    let m_air = t.brake_power * t.air_fuel_ratio / (t.efficiency * t.lhv); // eq. 56
+    // eq. 57 with N in rpm: P_m = 120 m R T_m / (eta_V N V_d)
+    let n_rpm = t.speed / RPM;
+    let p_m = 120.0 * m_air * air.r * t.manifold_temperature
+        / (t.volumetric_efficiency * n_rpm * t.displacement);
+    let pr = p_m * (1.0 + t.boost_loss_fraction) / amb.pressure; // eq. 58
+    let pr_surge = 1.0 + (pr - 1.0) / t.pressure_index;
+    let ax = compressor.surge.axis();
+    let c0 = bisect(ax.first(), ax.last(), |c| {
+        compressor.surge.eval(c) - pr_surge
+    })
+    .ok_or_else(|| format!("pressure ratio {pr:.2} is beyond the compressor map's surge line"))?;
+    let phi = compressor.flow.eval(t.pressure_index, c0);
+    let eta_c = compressor.efficiency.eval(t.pressure_index, c0);
+    let d_c = (m_air * (air.r * amb.temperature).sqrt() / (t.parallel * phi * amb.pressure)).sqrt(); // eq. 59
+    let w_tc = c0 * air.sound_speed(amb.temperature) / d_c;
+    let rise = pr.powf(air.kappa()) - 1.0;
+    let tau_c = m_air * air.cp * amb.temperature / (t.parallel * eta_c * w_tc) * rise; // eq. 60
+    // turbine: for a diameter, the expansion ratio that passes the flow (eqs. 62, 64, 65)
+    let m_t = m_air * (1.0 + 1.0 / t.air_fuel_ratio) / t.parallel;
+    let tu = t.turbine_inlet_temperature;
+    let er_ax = turbine.flow.x_axis();
+    let point = |d: f64| -> Option<(f64, f64, f64, f64)> {
+        let c0t = w_tc * d / exhaust.sound_speed(tu); // eq. 65
+        let er = bisect(1.0 + 1e-9, er_ax.last(), |er| {
+            turbine.flow.eval(er, c0t) * d * d * amb.pressure * er / (exhaust.r * tu).sqrt() - m_t
+        })?; // eqs. 62, 64
+        let eta = turbine.efficiency.eval(er, c0t); // eq. 63
+        let tau = eta * m_t * exhaust.cp * tu / w_tc * (1.0 - er.powf(-exhaust.kappa())); // eq. 61
+        Some((tau, er, eta, c0t))
+    };
+    let d_t = bisect(0.2 * d_c, 5.0 * d_c, |d| {
+        point(d).map_or(if d < d_c { 1.0 } else { -1.0 }, |p| p.0 - tau_c)
+    })
+    .ok_or("no turbine diameter balances the compressor torque")?;
+    let (_, er, eta_t, c0t) = point(d_t).ok_or("turbine design point lost")?;
+    Ok(MatchResult {
+        air_mass_flow: m_air,
+        manifold_pressure: p_m,
+        pressure_ratio: pr,
+        compressor_c0: c0,
+        compressor_flow_coefficient: phi,
+        compressor_efficiency: eta_c,
+        compressor_diameter: d_c,
+        rotor_speed: w_tc,
+        compressor_torque: tau_c,
+        turbine_diameter: d_t,
+        turbine_inlet_pressure: er * amb.pressure,
+        turbine_efficiency: eta_t,
+        turbine_c0: c0t,
+    })
+}

@@ -1,0 +1,1244 @@
+//! The state-based mean-value lean-burn natural gas engine of dissertation
+//! chapter 3 (section 3.1, Figure 3-1; Appendix II permutations 3 and 4): the
+//! shared components of `crate::engine::components` wired into a state vector and a
+//! right-hand side. No FMI code here.
+//!
+//! What differs from the diesel (section 3.1): the intercooler and the intake
+//! manifold are two volumes separated by the throttle (the intercooler
+//! isothermal, eq. 20; the intake manifold adiabatic, eqs. 18-19, Appendix II
+//! section 9.2), the governor moves the throttle (a PID on the speed error,
+//! output saturated to [0, 1], clamping anti-windup; section 3.1.1), and the
+//! fuel follows the measured air flow at a constant commanded air-fuel ratio
+//! (section 3.1.2). Fuel therefore cannot run ahead of air: load acceptance
+//! waits on the turbocharger, which is what limits this engine.
+//!
+//! Boost control (not in the dissertation, which does not say how its
+//! engine's boost is limited; a modelling choice): a wastegate
+//! (`components::wastegate`) bypasses exhaust from the exhaust manifold
+//! around the turbine(s) to the stack, opened by a PI on the throttle
+//! pressure ratio p2 / p1 that holds the compressor outlet a little above the
+//! intake manifold (`GasParams::boost_pressure_ratio_setpoint`). A turbine
+//! bypass rather than a compressor recirculation valve because (1) it is what
+//! takes the boost reserve away at part load: the rotor runs slower and has
+//! to spool up on a load step (the mechanism of section 3.2), whereas a
+//! recirculation valve keeps the rotor spinning fast on the full exhaust flow
+//! and answers a load step at once by closing; (2) it needs no model of the
+//! recirculated hot air mixing at the compressor inlet. With two stages the
+//! same valve bypasses both turbines (exhaust manifold to stack).
+//! Without it the throttled compressor ran at its surge line with about
+//! 2 bar in the intercooler at 40 % load, enough for 65 % load the moment
+//! the throttle opened, and ramp B recovered.
+//!
+//! State vector (`GasPlant::state_names` gives the names in order):
+//!
+//! | one stage (`turbo_stages` = 1, permutation 3, 10 states) | two stages (permutation 4, 15 states) |
+//! |---|---|
+//! | 0 `omega_e` crankshaft speed, rad/s (eq. 28) | 0 `omega_e` |
+//! | 1 `omega_hp` the only rotor, rad/s (eq. 17) | 1 `omega_hp` high-pressure rotor |
+//! | 2 `p1` intercooler (compressor outlet) pressure, Pa (eq. 20) | 2 `omega_lp` low-pressure rotor |
+//! | 3 `p2` intake manifold pressure, Pa (eqs. 18-19) | 3 `p_ci` compressor interstage pressure, Pa |
+//! | 4 `t2` intake manifold temperature, K | 4 `t_ci` compressor interstage temperature, K |
+//! | 5 `p3` exhaust manifold pressure, Pa (eqs. 18-19) | 5 `p1` intercooler |
+//! | 6 `t3` exhaust manifold temperature, K | 6 `p2`, 7 `t2` intake manifold |
+//! | 7 `x_i` throttle PID integrator, 1 | 8 `p3`, 9 `t3` exhaust manifold |
+//! | 8 `x_d` PID derivative filter (filtered speed), rad/s | 10 `p4`, 11 `t4` turbine interstage; 12 `x_i`; 13 `x_d` |
+//! | 9 `x_wg` boost controller (wastegate) integrator, 1 | 14 `x_wg` |
+//!
+//! Inputs: speed setpoint (rad/s) and load torque (N.m, positive opposes
+//! rotation). The governor gains are parameters (constant, hence continuous
+//! in the state): the right-hand side has no sampled or held values and
+//! needs no governor period.
+//!
+//! Algebraic loop: the load L = tau_B / tau_max indexes the volumetric- and
+//! thermal-efficiency maps that determine tau_B; solved by the diesel's
+//! fixed-evaluation secant iteration (`common::secant_fixed_point`).
+//!
+//! Stalls: the plant keeps answering at any finite state (speeds near zero or
+//! negative included); latching `stalled` below `stall_speed` is the caller's.
+
+use crate::engine::common::{
+    MatchResult, MatchTarget, P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL,
+    match_single_stage, positive, secant_fixed_point, settle_steady, solve_steady,
+};
+pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
+use crate::engine::components::ambient::Ambient;
+use crate::engine::components::combustion::{
+    CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction,
+};
+use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
+use crate::engine::components::crankshaft::Crankshaft;
+use crate::engine::components::friction::LinearFriction;
+use crate::engine::components::fuel_valve::FuelValve;
+use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
+use crate::engine::components::governor::{GovernorGains, Pid, ThrottleGovernor};
+use crate::engine::components::intercooler::IsothermalPlenum;
+use crate::engine::components::plenum::AdiabaticPlenum;
+use crate::engine::components::throttle::{OrificeRegime, Throttle, ThrottleAreaTable};
+use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
+use crate::engine::components::wastegate::{BoostController, Wastegate};
+use serde::{Deserialize, Serialize};
+use spool_numerics::table::MapError;
+use spool_units::NEWTON_METRE;
+use std::f64::consts::PI;
+
+/// Parameters of the gas plant. Every default says where it comes from:
+/// [D] a QSK60G data sheet figure (modeling notes), [Diss] the dissertation,
+/// [E] an estimate, [Cal] calibrated (on what is said).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GasParams {
+    /// 1 (permutation 3, default: the QSK60G has one stage of two parallel
+    /// turbochargers [D]) or 2 (permutation 4).
+    pub turbo_stages: u32,
+    /// Total displacement, m^3. Default 0.0603 (QSK60G 60.3 L [D]).
+    pub displacement: f64,
+    /// Fuel lower heating value, J/kg. Default 46.3e6: the data sheet gives
+    /// the intake air (2.39 kg/s) and the fuel energy (4021 kW LHV) at
+    /// 1456 kWm but not the gas; at the dissertation's AFR 27.5 the two are
+    /// consistent only with LHV = 4021 kW x 27.5 / 2.39 kg/s = 46.3 MJ/kg, a
+    /// pipeline natural gas with some inerts (pure methane 50.0 MJ/kg,
+    /// pipeline gas 45-49 MJ/kg) [D + E]. With 50 MJ/kg the fuel mass would be
+    /// 8 % off one of the two data.
+    pub lhv: f64,
+    /// Commanded air-fuel ratio of the fuel valve. Default 27.5 [Diss 3.1.2].
+    pub air_fuel_ratio: f64,
+    /// Maximum fueling limit of the fuel valve, kg/s. Default 0.10: 115 % of
+    /// the rated fuel flow (2.39 kg/s / 27.5 = 0.087 kg/s) [E]; it never binds
+    /// at the default AFR below the WOT air flow.
+    pub fuel_max: f64,
+    /// Ambient (compressor inlet, turbine outlet). Default 100 kPa, 298 K
+    /// (ISO 3046).
+    pub ambient: Ambient,
+    /// Intercooler gas temperature held by the aftercooler, K. Default 323 K
+    /// (50 degC: lean-burn gas engines run cool charge air against knock,
+    /// 45-55 degC) [E].
+    pub intercooler_temperature: f64,
+    /// Intercooler volume V_1 (compressor outlets, cooler core and piping up
+    /// to the throttle), m^3. Default 0.06 (1 V_d; the diesel's intercooler +
+    /// manifold are 2 V_d, modeling notes 1.5-2 V_d, split here in two) [E].
+    pub volume_intercooler: f64,
+    /// Intake manifold volume V_2 (throttle to intake valves), m^3. Default
+    /// 0.06 (1 V_d) [E].
+    pub volume_intake_manifold: f64,
+    /// Exhaust manifold volume V_3, m^3. Default 0.09 (1.5 V_d, as the
+    /// diesel) [E].
+    pub volume_exhaust: f64,
+    /// Compressor interstage volume (two stages), m^3. Default 0.045
+    /// (0.75 V_d, as the diesel) [E].
+    pub volume_compressor_interstage: f64,
+    /// Turbine interstage volume (two stages), m^3. Default 0.045 [E].
+    pub volume_turbine_interstage: f64,
+    /// The only stage (one stage): two turbochargers in parallel [D].
+    /// Compressor wheel 0.1269 m: eq. 59 of the chapter-5 match
+    /// (`GasPlant::match_turbocharger`: 1456 kWm, 1800 rpm, AFR 27.5, brake
+    /// efficiency 0.362, eta_v 0.90, T_m 323 K, compressor at P_idx 0.75,
+    /// pressure ratio 2.99). Turbine wheel 0.149 m [Cal]: the plant makes
+    /// 105 % of rated torque wide open at 1800 rpm with it, so rated torque
+    /// is reached with the throttle just below wide open (0.158 m did so with
+    /// the earlier turbine map, whose throttling at low expansion ratio faded
+    /// over the same expansion ratio at every rotor speed). Rotor inertia
+    /// 3e-3 kg m^2 [Cal, ramp A of section 3.2]: the r^5 scaling of the modeling notes from 2e-4 kg m^2 at 40 mm gives
+    /// 2.3e-3 at the 63 mm compressor radius, more with the 79 mm turbine.
+    pub single: TurboStageParams,
+    /// High-pressure stage (two stages) [E]: hand estimate for about half the
+    /// pressure ratio per stage (not matched by eqs. 56-65, not calibrated).
+    pub hp: TurboStageParams,
+    /// Low-pressure stage (two stages) [E].
+    pub lp: TurboStageParams,
+    /// Throttle bore diameter D (wide-open area pi D^2 / 4), m. Default 0.14
+    /// [Cal]: with the wastegate holding p2 / p1 at 0.96 the throttle is
+    /// 90 % open from 50 % load to rated at 1800 rpm; the former 0.13 m
+    /// (sized for p1 / p2 = 1.08 at rated without boost control) cannot pass
+    /// the 1900 rpm rated flow of `frac_2500hp` with a 4 % drop.
+    pub throttle_diameter: f64,
+    /// Throttle discharge coefficient C_D, constant (section 3.1.1). Default
+    /// 0.7 (butterfly valves 0.6-0.8) [E]; only C_D A matters, so the
+    /// calibration is carried by `throttle_diameter`.
+    pub throttle_discharge_coefficient: f64,
+    /// Laminar limit B_lam of the orifice pressure ratio. Default 0.999 (the
+    /// Simscape pneumatic orifice default, the dissertation's [36]).
+    pub throttle_laminar_ratio: f64,
+    /// Throttle PID proportional gain, 1 per rad/s. Default 0.1 [Cal]: with
+    /// `governor_ki` and the boost controller on ramp A of section 3.2
+    /// (15 -> 40 % at 833 lb-ft/s, 1800 rpm: minimum 1731 rpm against the
+    /// dissertation's 1711 rpm; recovered within 1 % after 5.5 s). The
+    /// dissertation's gains are "a guess" and not printed.
+    pub governor_kp: f64,
+    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.04 [Cal],
+    /// with `governor_kp`.
+    pub governor_ki: f64,
+    /// Throttle PID derivative gain, 1 per rad/s^2. Default 0 (the
+    /// dissertation's "guess at the throttle controller gains" is a PI).
+    pub governor_kd: f64,
+    /// PID derivative filter N_f, 1/s. Default 50 (20 ms; inert with kd 0).
+    pub derivative_filter: f64,
+    /// Linear friction. Default 100 kW at 1800 rpm (FMEP 1.1 bar on 60.3 L;
+    /// large gas engines 1-1.3 bar at rated) and 20 kW at 600 rpm (FMEP
+    /// 0.66 bar) [E]; with the thermal-efficiency map it reproduces the data
+    /// sheet's brake efficiency (the map was derived with it).
+    pub friction: LinearFriction,
+    /// Crankshaft inertia J of engine, flywheel and driven machine, kg m^2.
+    /// Default 40: the diesel's test-cell value (calibrated there on Table
+    /// 2-6), kept so the two engines' ramps compare on the same rig; the
+    /// gas ramp-A dip was then calibrated with the governor gains [Cal].
+    pub crank_inertia: f64,
+    /// Speed floor in the indicated-torque division, rad/s. Default 5.
+    pub speed_floor: f64,
+    /// Compressor flow coefficient per unit pressure deficit below PR = 1.
+    /// Default 1.0 (as the diesel).
+    pub compressor_restriction: f64,
+    /// Stall speed, rad/s: the engine has shut down below it (the caller
+    /// latches `stalled`). Default 600 rpm (a third of rated speed: a
+    /// lean-burn engine whose speed has fallen this far is misfiring and its
+    /// controller shuts the gas off) [E].
+    pub stall_speed: f64,
+    /// Multiplier on the `gas_max_torque.json` curve (an engine scaled in
+    /// displacement at the same BMEP, see `GasParams::frac_2500hp`). Default 1.
+    pub max_torque_scale: f64,
+    /// Wastegate (turbine bypass, `components::wastegate`) equivalent bore
+    /// diameter, all parallel turbochargers together, m. Default 0.06 [Cal]: sized so the
+    /// boost controller holds its setpoint from about 20 % load up to rated at
+    /// 1800 rpm (92 % open at 40 %, 5 % open at rated); below about 20 % the
+    /// engine is throttled below ambient and the valve is wide open, which is
+    /// physical (the compressor cannot deliver less than ambient). Rough
+    /// check: 0.44 kg/s bypassed at 40 % load, nearly choked from 1.5 bar and
+    /// 760 K, needs C_D A of about 2e-3 m^2 (eq. 30).
+    pub wastegate_diameter: f64,
+    /// Wastegate discharge coefficient. Default 0.8 (poppet valves 0.7-0.9)
+    /// [E]; only C_D A matters, the calibration is `wastegate_diameter`.
+    pub wastegate_discharge_coefficient: f64,
+    /// Boost controller setpoint r_set of the throttle pressure ratio
+    /// p2 / p1. Default 0.96 [Cal, ramp B of section 3.2]:
+    /// the compressor outlet held 4 % above the intake manifold, the small
+    /// throttle pressure drop of wastegated lean-burn gensets (2-5 %) [E]. The
+    /// ramp-B stall depends on it: at 0.95 (5 % reserve) ramp B still dips
+    /// to about 780 rpm but recovers; at 0.96 it stalls. Above 0.96 the
+    /// throttle and boost loops oscillate at 40 % load (a 3 % drop leaves the
+    /// throttle little authority).
+    pub boost_pressure_ratio_setpoint: f64,
+    /// Boost controller proportional gain, wastegate position per unit
+    /// pressure ratio. Default 5 [Cal, with `boost_ki` on both
+    /// ramps]: a 4 % pressure-ratio error moves the valve 0.2.
+    pub boost_kp: f64,
+    /// Boost controller integral gain, wastegate position per unit pressure
+    /// ratio per s. Default 5 [Cal]. Wide open, the error cannot
+    /// exceed the margin 1 - r_set, so the valve closes at no more than
+    /// k_i (1 - r_set) = 0.2 per s: a boost controller slower than the speed
+    /// governor, as such loops are tuned so they do not fight the throttle.
+    /// With 4x faster gains ramp B recovers (minimum about 1500 rpm).
+    pub boost_ki: f64,
+}
+
+/// Eq. 58's P_loss2 fraction used to match the default turbocharger: the
+/// aftercooler loss (about 1 %) plus the throttle's pressure reserve at
+/// rated [Cal].
+pub const MATCH_BOOST_LOSS: f64 = 0.10;
+/// Surge-normalized pressure index the compressor is matched at (Figure 5-8:
+/// high efficiency with a surge margin) [E].
+pub const MATCH_PRESSURE_INDEX: f64 = 0.75;
+
+impl Default for GasParams {
+    fn default() -> Self {
+        GasParams {
+            turbo_stages: 1,
+            displacement: 0.0603,
+            lhv: 46.3e6,
+            air_fuel_ratio: 27.5,
+            fuel_max: 0.10,
+            ambient: Ambient::default(),
+            intercooler_temperature: 323.0,
+            volume_intercooler: 0.06,
+            volume_intake_manifold: 0.06,
+            volume_exhaust: 0.09,
+            volume_compressor_interstage: 0.045,
+            volume_turbine_interstage: 0.045,
+            single: TurboStageParams {
+                compressor_diameter: 0.1269,
+                turbine_diameter: 0.149,
+                parallel: 2.0,
+                inertia: 3.0e-3,
+            },
+            hp: TurboStageParams {
+                compressor_diameter: 0.11,
+                turbine_diameter: 0.14,
+                parallel: 2.0,
+                inertia: 6.0e-4,
+            },
+            lp: TurboStageParams {
+                compressor_diameter: 0.15,
+                turbine_diameter: 0.18,
+                parallel: 2.0,
+                inertia: 1.2e-3,
+            },
+            throttle_diameter: 0.14,
+            throttle_discharge_coefficient: 0.7,
+            throttle_laminar_ratio: 0.999,
+            governor_kp: 0.1,
+            governor_ki: 0.04,
+            governor_kd: 0.0,
+            derivative_filter: 50.0,
+            friction: LinearFriction {
+                power_idle: 20.0e3,
+                speed_idle: 600.0 * RPM,
+                power_rated: 100.0e3,
+                speed_rated: 1800.0 * RPM,
+            },
+            crank_inertia: 40.0,
+            speed_floor: 5.0,
+            compressor_restriction: 1.0,
+            stall_speed: 600.0 * RPM,
+            max_torque_scale: 1.0,
+            wastegate_diameter: 0.06,
+            wastegate_discharge_coefficient: 0.8,
+            boost_pressure_ratio_setpoint: 0.96,
+            boost_kp: 5.0,
+            boost_ki: 5.0,
+        }
+    }
+}
+
+/// Brake power of the frac study's gas engine, W: the diesel's 2500 hp
+/// (Table 2-1).
+pub const FRAC_POWER: f64 = 2500.0 * spool_units::W_PER_HP;
+
+impl GasParams {
+    /// A gas engine of the diesel's power for the frac study (section 4.3:
+    /// "a natural gas engine of similar power"): 2500 hp (1864 kW) at
+    /// 1900 rpm, scaled from the QSK60G-class default by the power ratio
+    /// k = 1864 / 1456 = 1.281 with the chapter-5 method: the same BMEP, so
+    /// displacement x k (77.2 L; Table 5-1's 2515 kW engine has 77.6 L), the
+    /// same operating points on the non-dimensional maps, so air flow x k and
+    /// by eqs. 59 and 64 (m proportional to D^2 at equal phi, P_idx and
+    /// expansion ratio) both wheel diameters x sqrt(k) (0.1436 / 0.1788 m),
+    /// rotor inertia x sqrt(k)^5 (r^5, modeling notes), volumes x k, throttle
+    /// bore x sqrt(k) (area with the flow), friction and the fuel limit x k,
+    /// crankshaft inertia x k^(5/3) (mass x radius^2 of a geometrically
+    /// similar engine), the maximum-torque curve x k (`max_torque_scale`).
+    /// The same constant-power curve then gives 1864 kW at 1900 rpm. Gains,
+    /// AFR, temperatures and the maps are the default's.
+    pub fn frac_2500hp() -> Self {
+        let d = GasParams::default();
+        let k = FRAC_POWER / 1456.0e3;
+        let s = k.sqrt();
+        let stage = |t: TurboStageParams| TurboStageParams {
+            compressor_diameter: t.compressor_diameter * s,
+            turbine_diameter: t.turbine_diameter * s,
+            parallel: t.parallel,
+            inertia: t.inertia * s.powi(5),
+        };
+        GasParams {
+            displacement: d.displacement * k,
+            fuel_max: d.fuel_max * k,
+            volume_intercooler: d.volume_intercooler * k,
+            volume_intake_manifold: d.volume_intake_manifold * k,
+            volume_exhaust: d.volume_exhaust * k,
+            volume_compressor_interstage: d.volume_compressor_interstage * k,
+            volume_turbine_interstage: d.volume_turbine_interstage * k,
+            single: stage(d.single),
+            hp: stage(d.hp),
+            lp: stage(d.lp),
+            throttle_diameter: d.throttle_diameter * s,
+            wastegate_diameter: d.wastegate_diameter * s,
+            friction: LinearFriction {
+                power_idle: d.friction.power_idle * k,
+                power_rated: d.friction.power_rated * k,
+                ..d.friction
+            },
+            crank_inertia: d.crank_inertia * k.powf(5.0 / 3.0),
+            max_torque_scale: k,
+            ..d
+        }
+    }
+
+    /// Check every parameter is in range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.turbo_stages != 1 && self.turbo_stages != 2 {
+            return Err(ParamError::new(
+                "turbo_stages",
+                format!("is {}, must be 1 or 2", self.turbo_stages),
+            ));
+        }
+        positive("displacement", self.displacement)?;
+        positive("lhv", self.lhv)?;
+        positive("ambient.pressure", self.ambient.pressure)?;
+        positive("ambient.temperature", self.ambient.temperature)?;
+        positive("intercooler_temperature", self.intercooler_temperature)?;
+        positive("volume_intercooler", self.volume_intercooler)?;
+        positive("volume_intake_manifold", self.volume_intake_manifold)?;
+        positive("volume_exhaust", self.volume_exhaust)?;
+        positive(
+            "volume_compressor_interstage",
+            self.volume_compressor_interstage,
+        )?;
+        positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
+        self.single.validate("single")?;
+        self.hp.validate("hp")?;
+        self.lp.validate("lp")?;
+        positive("throttle_diameter", self.throttle_diameter)?;
+        positive("crank_inertia", self.crank_inertia)?;
+        positive("speed_floor", self.speed_floor)?;
+        positive("stall_speed", self.stall_speed)?;
+        positive("max_torque_scale", self.max_torque_scale)?;
+        if !(self.compressor_restriction.is_finite() && self.compressor_restriction >= 0.0) {
+            return Err(ParamError::new(
+                "compressor_restriction",
+                "must be finite and >= 0",
+            ));
+        }
+        self.friction
+            .validate()
+            .map_err(|m| ParamError::new("friction", m))?;
+        self.fuel_valve()
+            .validate()
+            .map_err(|m| ParamError::new("fuel_valve", m))?;
+        self.governor()
+            .validate()
+            .map_err(|m| ParamError::new("governor", m))?;
+        positive("wastegate_diameter", self.wastegate_diameter)?;
+        let cd = self.wastegate_discharge_coefficient;
+        if !(cd.is_finite() && cd > 0.0 && cd <= 1.0) {
+            return Err(ParamError::new(
+                "wastegate_discharge_coefficient",
+                format!("is {cd}, must lie in (0, 1]"),
+            ));
+        }
+        self.boost_controller()
+            .validate()
+            .map_err(|m| ParamError::new("boost_controller", m))?;
+        Ok(())
+    }
+
+    fn fuel_valve(&self) -> FuelValve {
+        FuelValve {
+            air_fuel_ratio: self.air_fuel_ratio,
+            fuel_max: self.fuel_max,
+        }
+    }
+
+    fn boost_controller(&self) -> BoostController {
+        BoostController {
+            pressure_ratio_setpoint: self.boost_pressure_ratio_setpoint,
+            kp: self.boost_kp,
+            ki: self.boost_ki,
+        }
+    }
+
+    fn governor(&self) -> ThrottleGovernor {
+        ThrottleGovernor {
+            pid: Pid {
+                derivative_filter: self.derivative_filter,
+            },
+            gains: GovernorGains {
+                kp: self.governor_kp,
+                ki: self.governor_ki,
+                kd: self.governor_kd,
+            },
+        }
+    }
+}
+
+/// Every map the gas plant reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GasMaps {
+    pub compressor: CompressorMap,
+    pub turbine: TurbineMap,
+    pub volumetric_efficiency: SpeedLoadMap,
+    pub thermal_efficiency: SpeedLoadMap,
+    pub exhaust_temperature: SpeedLoadMap,
+    pub max_torque: SpeedCurve,
+    pub throttle_area: ThrottleAreaTable,
+}
+
+impl GasMaps {
+    /// File names of the maps, in `resources/`: the generic turbocharger maps
+    /// are shared with the diesel (scaled by wheel diameter).
+    pub const FILES: [&'static str; 7] = [
+        "compressor_map.json",
+        "turbine_map.json",
+        "gas_volumetric_efficiency.json",
+        "gas_thermal_efficiency.json",
+        "gas_exhaust_temperature.json",
+        "gas_max_torque.json",
+        "gas_throttle_area.json",
+    ];
+
+    /// Load every map through `read(file_name)`, which returns the file's
+    /// text or a message saying why it could not be read. Errors name the file
+    /// and the field.
+    pub fn load(mut read: impl FnMut(&str) -> Result<String, String>) -> Result<Self, MapError> {
+        let mut text = |name: &str| read(name).map_err(|m| MapError::new(name, "(file)", m));
+        let [cm, tm, ve, th, tx, mt, ta] = Self::FILES;
+        Ok(GasMaps {
+            compressor: CompressorMap::from_json(cm, &text(cm)?)?,
+            turbine: TurbineMap::from_json(tm, &text(tm)?)?,
+            volumetric_efficiency: SpeedLoadMap::from_json(ve, &text(ve)?, &["1"], 0.05, 1.5)?,
+            thermal_efficiency: SpeedLoadMap::from_json(th, &text(th)?, &["1"], 0.01, 0.7)?,
+            exhaust_temperature: SpeedLoadMap::from_json(tx, &text(tx)?, &["K"], 200.0, 2000.0)?,
+            max_torque: SpeedCurve::from_json(mt, &text(mt)?, NEWTON_METRE, 1.0, 1e7)?,
+            throttle_area: ThrottleAreaTable::from_json(ta, &text(ta)?)?,
+        })
+    }
+
+    /// Load every map from a folder (an FMU's `resources/`).
+    pub fn from_dir(dir: &std::path::Path) -> Result<Self, MapError> {
+        Self::load(|name| {
+            let path = dir.join(name);
+            std::fs::read_to_string(&path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))
+        })
+    }
+
+    /// The maps as shipped in the repository's `fmu-engine/resources/`.
+    pub fn shipped() -> Result<Self, MapError> {
+        Self::from_dir(&super::shipped_maps_dir())
+    }
+}
+
+/// Inputs of the right-hand side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GasInputs {
+    /// Commanded engine speed, rad/s.
+    pub speed_setpoint: f64,
+    /// Torque the driven machine applies, N.m (positive opposes rotation).
+    pub load_torque: f64,
+}
+
+/// Everything the plant reports at one state.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GasOutputs {
+    /// Crankshaft speed, rad/s.
+    pub engine_speed: f64,
+    /// Brake torque tau_B, N.m (eq. 27).
+    pub brake_torque: f64,
+    /// Indicated torque tau_S, N.m (eq. 26).
+    pub indicated_torque: f64,
+    /// Friction torque tau_F, N.m.
+    pub friction_torque: f64,
+    /// Fuel mass flow, kg/s.
+    pub fuel_mass_flow: f64,
+    /// Air mass flow into the cylinders, kg/s (eq. 23).
+    pub air_mass_flow: f64,
+    /// Exhaust mass flow out of the cylinders, kg/s (eq. 25).
+    pub exhaust_mass_flow: f64,
+    /// Air-fuel ratio (capped at 1000 when the fuel is cut).
+    pub air_fuel_ratio: f64,
+    /// Brake torque over the maximum torque at the current speed.
+    pub load_fraction: f64,
+    /// Maximum torque at the current speed, N.m (eq. 21).
+    pub max_torque: f64,
+    /// Throttle position x_T, 1 (0 closed .. 1 wide open).
+    pub throttle_position: f64,
+    /// Unsaturated PID output, 1.
+    pub throttle_demand: f64,
+    /// The throttle is held wide open by the saturation.
+    pub throttle_wide_open: bool,
+    /// Mass flow through the throttle, kg/s (negative: backwards).
+    pub throttle_mass_flow: f64,
+    /// Throttle downstream / upstream pressure ratio.
+    pub throttle_pressure_ratio: f64,
+    /// Which orifice equation gave the throttle flow (eqs. 30-32).
+    pub throttle_regime: OrificeRegime,
+    /// Intercooler (compressor outlet) pressure p1, Pa (P_1 of Figure 3-7).
+    pub compressor_outlet_pressure: f64,
+    /// Intercooler temperature, K.
+    pub intercooler_temperature: f64,
+    /// Intake manifold pressure p2, Pa (P_2 of Figure 3-7).
+    pub intake_manifold_pressure: f64,
+    /// Intake manifold temperature T2, K.
+    pub intake_manifold_temperature: f64,
+    /// Exhaust manifold pressure p3, Pa.
+    pub exhaust_manifold_pressure: f64,
+    /// Exhaust manifold temperature T3, K.
+    pub exhaust_manifold_temperature: f64,
+    /// Compressor interstage pressure, Pa (ambient with one stage).
+    pub compressor_interstage_pressure: f64,
+    /// Compressor interstage temperature, K.
+    pub compressor_interstage_temperature: f64,
+    /// Turbine interstage pressure, Pa (ambient with one stage).
+    pub turbine_interstage_pressure: f64,
+    /// Turbine interstage temperature, K.
+    pub turbine_interstage_temperature: f64,
+    /// Gas temperature leaving the cylinders, K.
+    pub cylinder_exhaust_temperature: f64,
+    /// High-pressure (or only) rotor speed, rad/s.
+    pub turbo_speed: f64,
+    /// Low-pressure rotor speed, rad/s; 0 with one stage.
+    pub turbo_speed_lp: f64,
+    /// Brake torque times speed, W.
+    pub mechanical_power: f64,
+    /// Fuel held at the fuel valve's maximum fueling limit.
+    pub fuel_limited: bool,
+    /// Wastegate position, 1 (0 shut .. 1 wide open).
+    pub wastegate_position: f64,
+    /// Unsaturated boost controller output, 1.
+    pub wastegate_demand: f64,
+    /// Exhaust mass flow bypassing the turbine(s), kg/s.
+    pub wastegate_mass_flow: f64,
+    pub hp_compressor: CompressorFlow,
+    pub lp_compressor: CompressorFlow,
+    pub hp_turbine: TurbineFlow,
+    pub lp_turbine: TurbineFlow,
+}
+
+/// Indices of the states (None where a stage is absent).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GasStateLayout {
+    pub omega_e: usize,
+    pub turbo: TurboIndices,
+    pub p1: usize,
+    pub p2: usize,
+    pub t2: usize,
+    pub p3: usize,
+    pub t3: usize,
+    pub x_i: usize,
+    pub x_d: usize,
+    /// Boost controller (wastegate) integrator.
+    pub x_wg: usize,
+    pub dim: usize,
+}
+
+const NAMES_1: [&str; 10] = [
+    "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg",
+];
+const NAMES_2: [&str; 15] = [
+    "omega_e", "omega_hp", "omega_lp", "p_ci", "t_ci", "p1", "p2", "t2", "p3", "t3", "p4", "t4",
+    "x_i", "x_d", "x_wg",
+];
+const NOMINAL_1: [f64; 10] = [100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1];
+const NOMINAL_2: [f64; 15] = [
+    100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1,
+];
+
+/// Evaluations of the load loop inside the right-hand side (secant steps on
+/// the fixed point, as the diesel).
+const LOAD_PASSES: usize = 4;
+
+/// The turbocharged lean-burn gas plant.
+#[derive(Debug, Clone)]
+pub struct GasPlant {
+    params: GasParams,
+    maps: GasMaps,
+    layout: GasStateLayout,
+    turbo: TurboTrain,
+    intercooler: IsothermalPlenum,
+    throttle: Throttle,
+    intake_manifold: AdiabaticPlenum,
+    exhaust_manifold: AdiabaticPlenum,
+    intake_port: CombustorIntake,
+    exhaust_port: CombustorExhaust,
+    crankshaft: Crankshaft,
+    governor: ThrottleGovernor,
+    fuel_valve: FuelValve,
+    wastegate: Wastegate,
+}
+
+impl GasPlant {
+    /// Build the plant from validated parameters and loaded maps.
+    pub fn new(params: GasParams, maps: GasMaps) -> Result<Self, ParamError> {
+        params.validate()?;
+        let air = GasProperties::AIR;
+        let exh = GasProperties::EXHAUST;
+        let two = params.turbo_stages == 2;
+        let layout = if two {
+            GasStateLayout {
+                omega_e: 0,
+                turbo: TurboIndices {
+                    omega_hp: 1,
+                    omega_lp: Some(2),
+                    p_ci: Some(3),
+                    t_ci: Some(4),
+                    p_ti: Some(10),
+                    t_ti: Some(11),
+                },
+                p1: 5,
+                p2: 6,
+                t2: 7,
+                p3: 8,
+                t3: 9,
+                x_i: 12,
+                x_d: 13,
+                x_wg: 14,
+                dim: 15,
+            }
+        } else {
+            GasStateLayout {
+                omega_e: 0,
+                turbo: TurboIndices {
+                    omega_hp: 1,
+                    omega_lp: None,
+                    p_ci: None,
+                    t_ci: None,
+                    p_ti: None,
+                    t_ti: None,
+                },
+                p1: 2,
+                p2: 3,
+                t2: 4,
+                p3: 5,
+                t3: 6,
+                x_i: 7,
+                x_d: 8,
+                x_wg: 9,
+                dim: 10,
+            }
+        };
+        let hp = if two { &params.hp } else { &params.single };
+        let turbo = TurboTrain::new(
+            params.ambient,
+            &maps.compressor,
+            &maps.turbine,
+            hp,
+            two.then_some((
+                &params.lp,
+                params.volume_compressor_interstage,
+                params.volume_turbine_interstage,
+            )),
+            air,
+            exh,
+            params.compressor_restriction,
+        );
+        let throttle = Throttle {
+            area: maps.throttle_area.clone(),
+            max_area: PI / 4.0 * params.throttle_diameter * params.throttle_diameter,
+            discharge_coefficient: params.throttle_discharge_coefficient,
+            laminar_ratio: params.throttle_laminar_ratio,
+            gas: air,
+        };
+        throttle
+            .validate()
+            .map_err(|m| ParamError::new("throttle", m))?;
+        let wastegate = Wastegate::new(
+            params.wastegate_diameter,
+            params.wastegate_discharge_coefficient,
+            exh,
+            params.boost_controller(),
+        )
+        .map_err(|m| ParamError::new("wastegate", m))?;
+        Ok(GasPlant {
+            layout,
+            turbo,
+            intercooler: IsothermalPlenum {
+                volume: params.volume_intercooler,
+                temperature: params.intercooler_temperature,
+                gas: air,
+            },
+            throttle,
+            intake_manifold: AdiabaticPlenum {
+                volume: params.volume_intake_manifold,
+                gas: air,
+            },
+            exhaust_manifold: AdiabaticPlenum {
+                volume: params.volume_exhaust,
+                gas: exh,
+            },
+            intake_port: CombustorIntake {
+                displacement: params.displacement,
+                revolutions_per_cycle: 2.0,
+                volumetric_efficiency: maps.volumetric_efficiency.clone(),
+            },
+            exhaust_port: CombustorExhaust {
+                lhv: params.lhv,
+                thermal_efficiency: maps.thermal_efficiency.clone(),
+                exhaust_temperature: maps.exhaust_temperature.clone(),
+                speed_floor: params.speed_floor,
+            },
+            crankshaft: Crankshaft {
+                inertia: params.crank_inertia,
+            },
+            governor: params.governor(),
+            fuel_valve: params.fuel_valve(),
+            wastegate,
+            params,
+            maps,
+        })
+    }
+
+    /// The default QSK60G-class one-stage plant with the shipped maps.
+    pub fn qsk60g() -> Result<Self, String> {
+        let maps = GasMaps::shipped().map_err(|e| e.to_string())?;
+        GasPlant::new(GasParams::default(), maps).map_err(|e| e.to_string())
+    }
+
+    pub fn params(&self) -> &GasParams {
+        &self.params
+    }
+
+    pub fn maps(&self) -> &GasMaps {
+        &self.maps
+    }
+
+    /// Number of states.
+    pub fn dim(&self) -> usize {
+        self.layout.dim
+    }
+
+    pub fn layout(&self) -> &GasStateLayout {
+        &self.layout
+    }
+
+    /// State names, in state-vector order.
+    pub fn state_names(&self) -> &'static [&'static str] {
+        if self.layout.dim == 15 {
+            &NAMES_2
+        } else {
+            &NAMES_1
+        }
+    }
+
+    /// A typical magnitude of each state (for error-control tolerances).
+    pub fn state_nominal(&self) -> &'static [f64] {
+        if self.layout.dim == 15 {
+            &NOMINAL_2
+        } else {
+            &NOMINAL_1
+        }
+    }
+
+    /// Maximum brake torque at engine speed `omega`, N.m (eq. 21).
+    pub fn max_torque(&self, omega: f64) -> f64 {
+        self.params.max_torque_scale * self.maps.max_torque.eval(omega.abs())
+    }
+
+    /// Inputs at a speed setpoint and load torque.
+    pub fn inputs(&self, speed_setpoint: f64, load_torque: f64) -> GasInputs {
+        GasInputs {
+            speed_setpoint,
+            load_torque,
+        }
+    }
+
+    /// Right-hand side dy/dt = f(y, inputs). Allocation-free; finite for any
+    /// finite state. `y` and `dy` must have `dim()` elements (shorter slices
+    /// leave `dy` untouched).
+    pub fn rhs(&self, y: &[f64], inputs: &GasInputs, dy: &mut [f64]) {
+        let n = self.layout.dim;
+        if y.len() < n || dy.len() < n {
+            return;
+        }
+        self.evaluate(y, inputs, Some(dy));
+    }
+
+    /// The right-hand side and the outputs at the same state in one pass.
+    pub fn rhs_outputs(&self, y: &[f64], inputs: &GasInputs, dy: &mut [f64]) -> GasOutputs {
+        let n = self.layout.dim;
+        if y.len() < n || dy.len() < n {
+            return GasOutputs::default();
+        }
+        self.evaluate(y, inputs, Some(dy))
+    }
+
+    /// Outputs at a state.
+    pub fn outputs(&self, y: &[f64], inputs: &GasInputs) -> GasOutputs {
+        if y.len() < self.layout.dim {
+            return GasOutputs::default();
+        }
+        self.evaluate(y, inputs, None)
+    }
+
+    fn evaluate(&self, y: &[f64], inputs: &GasInputs, dy: Option<&mut [f64]>) -> GasOutputs {
+        let l = &self.layout;
+        let w = y[l.omega_e].clamp(-W_CEIL, W_CEIL);
+        let p1 = y[l.p1].clamp(P_FLOOR, P_CEIL);
+        let p2 = y[l.p2].clamp(P_FLOOR, P_CEIL);
+        let t2 = y[l.t2].clamp(T_FLOOR, T_CEIL);
+        let p3 = y[l.p3].clamp(P_FLOOR, P_CEIL);
+        let t3 = y[l.t3].clamp(T_FLOOR, T_CEIL);
+        let x_i = y[l.x_i].clamp(-X_CEIL, X_CEIL);
+        let x_d = y[l.x_d].clamp(-W_CEIL, W_CEIL);
+        let x_wg = y[l.x_wg].clamp(-X_CEIL, X_CEIL);
+        let setpoint = if inputs.speed_setpoint.is_finite() {
+            inputs.speed_setpoint.clamp(-W_CEIL, W_CEIL)
+        } else {
+            0.0
+        };
+        let load_torque = if inputs.load_torque.is_finite() {
+            inputs.load_torque
+        } else {
+            0.0
+        };
+
+        // --- throttle governor and throttle (section 3.1.1, eqs. 29-33) ---
+        let error = setpoint - w;
+        let gov = self.governor.output(error, x_i, w, x_d);
+        let t1 = self.intercooler.temperature;
+        let thr = self.throttle.evaluate(gov.output, p1, t1, p2, t2);
+
+        // --- turbocharging into the intercooler ---
+        let ts = self.turbo.state(y, &l.turbo);
+
+        // --- cylinders: speed-density air, fuel valve, torque (load loop) ---
+        let wa = w.abs();
+        let tau_max = self.params.max_torque_scale * self.maps.max_torque.eval(wa);
+        let tau_f = self.params.friction.torque(w);
+        let rho2 = p2 / (GasProperties::AIR.r * t2);
+        // One pass of the loop: the load the maps are read at -> the load
+        // that results.
+        let pass = |load: f64| {
+            let air = self.intake_port.air_mass_flow(rho2, w, load);
+            let valve = self.fuel_valve.fuel(air);
+            let tau_i = self.exhaust_port.indicated_torque(valve.fuel, w, load);
+            (load_fraction(tau_i - tau_f, tau_max), air, valve, tau_i)
+        };
+        let load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
+        let (load, air, valve, tau_i) = pass(load);
+        let fuel = valve.fuel;
+        let tau_b = tau_i - tau_f;
+        let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);
+        let t_exh = self.exhaust_port.exhaust_temperature(w, load);
+
+        let tf = self.turbo.evaluate(&ts, p1, p3, t3);
+        // --- wastegate: exhaust manifold to the stack, around the turbine(s) ---
+        let amb = self.params.ambient;
+        let wg = self
+            .wastegate
+            .evaluate(p1, p2, x_wg, p3, t3, amb.pressure, amb.temperature);
+
+        if let Some(dy) = dy {
+            dy[l.omega_e] = self.crankshaft.acceleration(tau_b, load_torque);
+            self.turbo.write_rates(&tf, &l.turbo, dy);
+            // intercooler: compressor in, throttle out (eq. 20)
+            dy[l.p1] = self
+                .intercooler
+                .pressure_rate(tf.hp_compressor.mass_flow, thr.mass_flow);
+            // intake manifold: throttle in at the upstream temperature (eq. 33),
+            // cylinders out (eqs. 18-19); a backward throttle flow leaves it
+            let (m_in, m_out) = if thr.mass_flow >= 0.0 {
+                (thr.mass_flow, air)
+            } else {
+                (0.0, air - thr.mass_flow)
+            };
+            let (dp2, dt2) = self.intake_manifold.derivatives(p2, t2, m_in, t1, m_out);
+            dy[l.p2] = dp2;
+            dy[l.t2] = dt2;
+            // exhaust manifold: cylinders in, turbine and wastegate out (a
+            // backward wastegate flow enters at the stack temperature)
+            let m_wg = wg.flow.mass_flow;
+            let (m_in, t_in, m_out) = if m_wg >= 0.0 {
+                (m_exh, t_exh, tf.hp_turbine.mass_flow + m_wg)
+            } else {
+                let m_in = m_exh - m_wg;
+                let t_in = if m_in > 0.0 {
+                    (m_exh * t_exh - m_wg * amb.temperature) / m_in
+                } else {
+                    t_exh
+                };
+                (m_in, t_in, tf.hp_turbine.mass_flow)
+            };
+            let (dp3, dt3) = self.exhaust_manifold.derivatives(p3, t3, m_in, t_in, m_out);
+            dy[l.p3] = dp3;
+            dy[l.t3] = dt3;
+            dy[l.x_i] = self.governor.integrator_rate(error, &gov);
+            dy[l.x_d] = self.governor.filter_rate(w, x_d);
+            dy[l.x_wg] = self.wastegate.integrator_rate(&wg);
+        }
+
+        GasOutputs {
+            engine_speed: w,
+            brake_torque: tau_b,
+            indicated_torque: tau_i,
+            friction_torque: tau_f,
+            fuel_mass_flow: fuel,
+            air_mass_flow: air,
+            exhaust_mass_flow: m_exh,
+            air_fuel_ratio: if fuel > 1e-9 {
+                (air / fuel).min(1000.0)
+            } else {
+                1000.0
+            },
+            load_fraction: load,
+            max_torque: tau_max,
+            throttle_position: gov.output,
+            throttle_demand: gov.demand,
+            throttle_wide_open: gov.saturated_high,
+            throttle_mass_flow: thr.mass_flow,
+            throttle_pressure_ratio: thr.pressure_ratio,
+            throttle_regime: thr.regime,
+            compressor_outlet_pressure: p1,
+            intercooler_temperature: t1,
+            intake_manifold_pressure: p2,
+            intake_manifold_temperature: t2,
+            exhaust_manifold_pressure: p3,
+            exhaust_manifold_temperature: t3,
+            compressor_interstage_pressure: ts.p_ci,
+            compressor_interstage_temperature: ts.t_ci,
+            turbine_interstage_pressure: ts.p_ti,
+            turbine_interstage_temperature: ts.t_ti,
+            cylinder_exhaust_temperature: t_exh,
+            turbo_speed: ts.omega_hp,
+            turbo_speed_lp: ts.omega_lp,
+            mechanical_power: tau_b * w,
+            fuel_limited: valve.limited,
+            wastegate_position: wg.command.output,
+            wastegate_demand: wg.command.demand,
+            wastegate_mass_flow: wg.flow.mass_flow,
+            hp_compressor: tf.hp_compressor,
+            lp_compressor: tf.lp_compressor,
+            hp_turbine: tf.hp_turbine,
+            lp_turbine: tf.lp_turbine,
+        }
+    }
+
+    /// A physically reasonable starting point for the steady-state solve.
+    pub fn initial_guess(&self, inputs: &GasInputs) -> Vec<f64> {
+        let l = &self.layout;
+        let amb = self.params.ambient;
+        let w = inputs.speed_setpoint;
+        let tau_max = self.max_torque(w);
+        let load = (inputs.load_torque / tau_max).clamp(0.02, 1.0);
+        let tau_f = self.params.friction.torque(w);
+        let eta = self.maps.thermal_efficiency.eval(w, load);
+        let fuel = ((inputs.load_torque + tau_f) * w / (eta * self.params.lhv)).max(1e-4);
+        let air = self.params.air_fuel_ratio * fuel;
+        let ev = self.maps.volumetric_efficiency.eval(w, load);
+        let t2 = self.params.intercooler_temperature;
+        let cyl = ev * self.params.displacement * w / (4.0 * PI) / (GasProperties::AIR.r * t2);
+        let p2 = (air / cyl.max(1e-9)).max(0.2 * amb.pressure);
+        let p1 = (1.05 * p2).max(1.02 * amb.pressure);
+        let t_exh = self.maps.exhaust_temperature.eval(w, load);
+        let p3 = (0.9 * p1).max(1.1 * amb.pressure);
+        let mut y = vec![0.0; l.dim];
+        y[l.omega_e] = w;
+        y[l.p1] = p1;
+        y[l.p2] = p2;
+        y[l.t2] = t2;
+        y[l.p3] = p3;
+        y[l.t3] = t_exh;
+        y[l.x_i] = 0.5;
+        y[l.x_d] = w;
+        y[l.x_wg] = 0.3;
+        self.turbo.guess(p1, p3, t_exh, &l.turbo, &mut y);
+        y
+    }
+
+    /// Steady operating point at `inputs` for every state, the throttle PID
+    /// integrator included (`common::solve_steady`).
+    ///
+    /// Errors when an input is not finite, when the load exceeds the maximum
+    /// torque at the commanded speed (or needs the engine to be motored), when
+    /// it would need the throttle to open beyond wide open (the turbocharger
+    /// cannot supply the air at that speed: the message gives the wide-open
+    /// torque), when it needs more fuel than the fuel valve's limit, and when
+    /// the solver does not converge; the message names the load and the
+    /// maximum torque at that speed.
+    pub fn steady_state(&self, inputs: &GasInputs) -> Result<Vec<f64>, SteadyStateError> {
+        let w = inputs.speed_setpoint;
+        let load = inputs.load_torque;
+        if !(w.is_finite() && w > 0.0) {
+            return Err(SteadyStateError::InvalidInput {
+                name: "speed_setpoint",
+                value: w,
+            });
+        }
+        if !load.is_finite() {
+            return Err(SteadyStateError::InvalidInput {
+                name: "load_torque",
+                value: load,
+            });
+        }
+        let tau_max = self.max_torque(w);
+        let infeasible = |reason: String| SteadyStateError::InfeasibleLoad {
+            load_torque: load,
+            max_torque: tau_max,
+            speed: w,
+            reason,
+        };
+        if load > tau_max {
+            return Err(infeasible("exceeds the maximum torque".into()));
+        }
+        let tau_f = self.params.friction.torque(w);
+        if load < -tau_f {
+            return Err(infeasible(
+                "would drive the engine faster than its friction holds it with the throttle closed"
+                    .into(),
+            ));
+        }
+        let l = self.layout;
+        let n = l.dim;
+        let scale = self.state_nominal();
+        let positive: Vec<bool> = (0..n).map(|i| i != l.x_i && i != l.x_wg).collect();
+        let solve = |y0: Vec<f64>, inp: &GasInputs, tol: f64| {
+            solve_steady(y0, scale, &positive, tol, |y, dy| self.rhs(y, inp, dy))
+        };
+        // Directly from the initial guess; failing that (Newton can cycle on
+        // the kinks of the tabulated compressor map near surge, where a
+        // throttled engine's compressor runs), by following the implicit
+        // transient from the guess.
+        // From the wide-open point (when it exists and makes more than the
+        // load) the transient only has to close the throttle, so it is tried
+        // first at heavy load.
+        let settle = |y0: Vec<f64>, tol: f64| {
+            settle_steady(y0, scale, tol, 600.0, |y, dy| self.rhs(y, inputs, dy))
+        };
+        let mut wot_cache: Option<Option<(Vec<f64>, GasOutputs)>> = None;
+        let mut wot = || {
+            wot_cache
+                .get_or_insert_with(|| self.wide_open_point(w))
+                .clone()
+        };
+        let mut attempt = |tol: f64| {
+            solve(self.initial_guess(inputs), inputs, tol).or_else(|r| {
+                let from_wot = wot().filter(|(_, o)| o.brake_torque > load);
+                let first = match &from_wot {
+                    Some((y, _)) => {
+                        solve(y.clone(), inputs, tol).or_else(|_| settle(y.clone(), tol))
+                    }
+                    None => Err(r),
+                };
+                first
+                    .or_else(|_| settle(self.initial_guess(inputs), tol))
+                    .map_err(|s| s.min(r))
+            })
+        };
+        // A scaled residual of 1e-9 is the target; near the maximum torque at
+        // low speed the finite-difference Newton can stall just above it, and
+        // 1e-8 (rates of 1e-8 of each state's scale per second) is still a
+        // steady start.
+        let solved = attempt(1e-9).or_else(|r| {
+            if r < 1e-7 {
+                attempt(1e-8).map_err(|s| s.min(r))
+            } else {
+                Err(r)
+            }
+        });
+        let beyond_wot = |wot: Option<f64>| {
+            infeasible(match wot {
+                Some(t) => format!(
+                    "would need the throttle to open beyond wide open (wide open, the turbocharger supplies air for {t:.0} N.m at that speed)"
+                ),
+                None => "would need the throttle to open beyond wide open".into(),
+            })
+        };
+        match solved {
+            Ok(mut y) => {
+                self.settle_wastegate_integrator(&mut y);
+                let out = self.outputs(&y, inputs);
+                if out.throttle_demand > 1.0 + 1e-6 || (out.engine_speed - w).abs() > 1e-6 * w {
+                    return Err(beyond_wot(wot().map(|(_, o)| o.brake_torque)));
+                }
+                if out.fuel_limited {
+                    return Err(infeasible(
+                        "needs more fuel than the fuel valve's maximum fueling limit".into(),
+                    ));
+                }
+                Ok(y)
+            }
+            Err(residual) => match wot().map(|(_, o)| o.brake_torque) {
+                Some(t) if load > t => Err(beyond_wot(Some(t))),
+                _ => Err(SteadyStateError::NotConverged {
+                    load_torque: load,
+                    max_torque: tau_max,
+                    speed: w,
+                    residual,
+                }),
+            },
+        }
+    }
+
+    /// At a steady state where the wastegate is saturated (wide open at light
+    /// load, where the engine is throttled below ambient and the compressor
+    /// cannot deliver less; shut near the wide-open torque), the clamped
+    /// integrator has no rate at any value beyond the limit: put it on the
+    /// limit (the value at which the clamping engaged), so a transient from
+    /// this point leaves the saturation as soon as the error reverses.
+    fn settle_wastegate_integrator(&self, y: &mut [f64]) {
+        let l = &self.layout;
+        let c = &self.wastegate.controller;
+        let p1 = y[l.p1].clamp(P_FLOOR, P_CEIL);
+        let p2 = y[l.p2].clamp(P_FLOOR, P_CEIL);
+        let e = c.error(p1, p2);
+        let demand = c.kp * e + y[l.x_wg];
+        if demand > 1.0 {
+            y[l.x_wg] = 1.0 - c.kp * e;
+        } else if demand < 0.0 {
+            y[l.x_wg] = -c.kp * e;
+        }
+    }
+
+    /// Brake torque at steady state with the throttle wide open and the
+    /// crankshaft held at `omega` (the turbocharger in equilibrium), N.m;
+    /// `None` if that operating point cannot be found.
+    pub fn wide_open_torque(&self, omega: f64) -> Option<f64> {
+        self.wide_open_point(omega).map(|(_, o)| o.brake_torque)
+    }
+
+    /// The wide-open steady point at crankshaft speed `omega`: the full
+    /// state (throttle integrator at 1, speed at `omega`) and its outputs.
+    pub fn wide_open_point(&self, omega: f64) -> Option<(Vec<f64>, GasOutputs)> {
+        let l = self.layout;
+        let n = l.dim;
+        let fixed = [l.omega_e, l.x_i, l.x_d, l.x_wg];
+        let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
+        let inputs = GasInputs {
+            speed_setpoint: omega,
+            load_torque: 0.0,
+        };
+        let full0 = self.initial_guess(&GasInputs {
+            speed_setpoint: omega,
+            load_torque: self.max_torque(omega),
+        });
+        let y0: Vec<f64> = free.iter().map(|&i| full0[i]).collect();
+        let scale: Vec<f64> = free.iter().map(|&i| self.state_nominal()[i]).collect();
+        let positive = vec![true; free.len()];
+        let mut full = full0.clone();
+        full[l.omega_e] = omega;
+        full[l.x_i] = 1.0;
+        full[l.x_d] = omega;
+        // shut whatever the error (e = r_set - p2 / p1 < 1): the point of
+        // maximum boost
+        full[l.x_wg] = -self.params.boost_kp;
+        let mut dfull = vec![0.0; n];
+        let expand = |z: &[f64], full: &mut Vec<f64>| {
+            for (k, &i) in free.iter().enumerate() {
+                full[i] = z[k];
+            }
+        };
+        let z = solve_steady(y0, &scale, &positive, 1e-9, |z, dz| {
+            let mut f = full.clone();
+            expand(z, &mut f);
+            self.rhs(&f, &inputs, &mut dfull);
+            for (k, &i) in free.iter().enumerate() {
+                dz[k] = dfull[i];
+            }
+        })
+        .ok()?;
+        expand(&z, &mut full);
+        let o = self.outputs(&full, &inputs);
+        Some((full, o))
+    }
+
+    /// The chapter-5 match (eqs. 56-65) of the generic maps to this plant's
+    /// engine at brake power `power` (W) and speed `omega` (rad/s), with the
+    /// maps' volumetric efficiency and exhaust temperature at full load, the
+    /// data sheet's brake efficiency `efficiency`, `MATCH_BOOST_LOSS` and
+    /// `MATCH_PRESSURE_INDEX`: the wheel diameters of `GasParams::single`.
+    pub fn match_turbocharger(
+        &self,
+        power: f64,
+        omega: f64,
+        efficiency: f64,
+    ) -> Result<MatchResult, String> {
+        let p = &self.params;
+        let target = MatchTarget {
+            brake_power: power,
+            speed: omega,
+            displacement: p.displacement,
+            air_fuel_ratio: p.air_fuel_ratio,
+            efficiency,
+            lhv: p.lhv,
+            volumetric_efficiency: self.maps.volumetric_efficiency.eval(omega, 1.0),
+            manifold_temperature: p.intercooler_temperature,
+            boost_loss_fraction: MATCH_BOOST_LOSS,
+            turbine_inlet_temperature: self.maps.exhaust_temperature.eval(omega, 1.0),
+            pressure_index: MATCH_PRESSURE_INDEX,
+            parallel: p.single.parallel,
+            ambient: p.ambient,
+        };
+        match_single_stage(
+            &target,
+            &self.maps.compressor,
+            &self.maps.turbine,
+            GasProperties::AIR,
+            GasProperties::EXHAUST,
+        )
+    }
+}

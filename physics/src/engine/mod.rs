@@ -1,0 +1,15 @@
+//! The engines: their components, what both state-based plants wire the same
+//! way (`common`), the two-stage diesel (`diesel`, chapter 2), the lean-burn
+//! gas engine (`gas`, chapter 3) and the turbocharger sizing of chapter 5.
+
+pub mod common;
+pub mod components;
+pub mod diesel;
+pub mod gas;
+pub mod turbo_sizing;
+
+/// The repository's folder of the engine maps, `fmu-engine/resources/`, that
+/// the engine FMUs pack (for tests and tools; an FMU reads its own copy).
+pub fn shipped_maps_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fmu-engine/resources")
+}

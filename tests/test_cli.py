@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from exercise import DIST
+from spool.scenarios import SCENARIOS
 
 SPOOL = Path(sys.executable).with_name("spool")
 
@@ -71,8 +72,6 @@ def test_unknown_option_is_a_usage_error(tmp_path):
 
 
 def _help_commands():
-    from spool.scenarios import SCENARIOS
-
     yield ("--help",)
     for command in ("run", "sweep", "demo", "turbo"):
         yield (command, "--help")

@@ -21,7 +21,8 @@ import pytest
 from exercise import DIST
 from spool.metrics import class_rank
 from spool.microgrid import GridError
-from spool.scenarios import run_scenario, write_result
+from spool.results import write_result
+from spool.scenarios import run_scenario
 
 STEPS_PCT = (15.0, 35.0, 60.0)
 MODERATE_PCT = 35.0

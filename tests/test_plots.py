@@ -12,7 +12,7 @@ import numpy as np
 
 from spool import metrics, plots
 from spool.cosim import Trace, Variable
-from spool.scenarios import Case
+from spool.scenarios import SCENARIOS, Case
 from spool.units import rpm_to_rads
 
 OUTPUTS = {  # name: (unit, type)
@@ -82,8 +82,8 @@ def test_sweep_figure_one_and_two_dimensions(tmp_path):
 
 
 def test_sweep_axes_are_labelled_with_the_options_words_and_units():
-    assert plots.option_label("rate-lbft-s", "diesel-ramp") == "ramp rate [lb-ft/s]"
-    assert plots.option_label("to-kw", "microgrid") == "electrical load after the step [kW]"
+    assert plots.option_label("rate-lbft-s", SCENARIOS["diesel-ramp"].all_options()) == "ramp rate [lb-ft/s]"
+    assert plots.option_label("to-kw", SCENARIOS["microgrid"].all_options()) == "electrical load after the step [kW]"
     assert plots.option_label("param.shaft_inertia") == "shaft_inertia (FMU parameter)"
 
 

@@ -16,7 +16,10 @@ import sys
 from pathlib import Path
 
 from .cosim import FmuError
-from .scenarios import SCENARIOS, Scenario, write_result
+from .demo import run_demo
+from .results import write_result
+from .scenarios import SCENARIOS, Scenario, run_scenario
+from .sweep import parse_grid, run_sweep, summary_line
 from .turbo import add_turbo_parser, run_turbo
 
 
@@ -118,10 +121,8 @@ def main(argv=None) -> int:
         if args.command == "turbo":
             return run_turbo(args)
         if args.command == "demo":
-            from .demo import run_demo
             return run_demo(args.out, args.fmu)
         if args.command == "run":
-            from .scenarios import run_scenario
             out = args.out or Path("out") / args.scenario
             SCENARIOS[args.scenario].normalize(options)  # the options' own errors first
             _check_out(out)
@@ -129,7 +130,6 @@ def main(argv=None) -> int:
             write_result(result, out, plots=not args.no_plots)
             print(f"{result.line()} -> {out}")
         else:
-            from .sweep import parse_grid, run_sweep, summary_line
             out = args.out or Path("out") / f"sweep-{args.scenario}"
             _check_out(out)
             grid = parse_grid(args.grid)

@@ -12,7 +12,11 @@ import shutil
 from pathlib import Path
 
 from .cosim import FmuError, dist_dir
-from .scenarios import reference_text, run_scenario, write_result
+from .metrics import largest_step_per_class, steps_worse_than_bigger
+from .plots import class_figure
+from .results import write_json, write_result
+from .scenarios import reference_text, run_scenario
+from .sweep import run_sweep, summary_line
 
 #: (output folder, scenario, options, FMU it needs)
 DEMO_RUNS = (
@@ -55,8 +59,6 @@ DEMO_SWEEPS = (
 
 def run_demo_sweeps(out: Path, dist: Path, skipped: list, failed: list) -> list[str]:
     """Each demo sweep on a local Dask cluster; its regimes.png goes beside the scenario's results."""
-    from .sweep import run_sweep, summary_line
-
     lines = []
     for folder, scenario, options, grid, needs in DEMO_SWEEPS:
         if not (dist / f"{needs}.fmu").is_file():
@@ -77,11 +79,6 @@ def run_class_sweep(out: Path, dist: Path, skipped: list, failed: list) -> list[
     chart of step size against class for all engines (classes.png) and the
     largest step per class and engine (classes.json).
     """
-    from .metrics import largest_step_per_class, steps_worse_than_bigger
-    from .plots import class_figure
-    from .scenarios import write_json
-    from .sweep import run_sweep
-
     engines = [(e, name) for e, name in CLASS_SWEEP_ENGINES if (dist / f"{name}.fmu").is_file()]
     skipped.extend(f"{CLASS_SWEEP_FOLDER} {e} ({name}.fmu not built)" for e, name in CLASS_SWEEP_ENGINES
                    if (e, name) not in engines)

@@ -1,4 +1,5 @@
-"""`spool run frac-shift`: an engine FMU driving FracDriveline through an upshift (dissertation section 4.3).
+"""The frac master: an engine FMU driving FracDriveline through an upshift (dissertation section 4.3);
+`spool.scenarios.frac` turns its run into `spool run frac-shift`.
 
 The master couples two FMUs with the pieces of `spool.cosim` (`Fmu`,
 `Instance`, `TimeGrid`): every communication step it hands the engine's
@@ -35,15 +36,12 @@ shift: the pump runs at its top rate, 16 bbl/min) and 3rd -> 4th at 12000 psi
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 
-from .cosim import ENGINE_FMUS, Connection, FmuError, Instance, TimeGrid, Trace, coupled_start, exchange
-from .scenarios import CASE_FIGURES, SCENARIOS, Case, Option, Scenario, _case_summary, open_engine
-from .units import PA_PER_PSI, nm_to_lbft, rads_to_rpm, rpm_to_rads
+from .cosim import ENGINE_FMUS, Connection, Fmu, FmuError, Instance, TimeGrid, Trace, coupled_start, exchange, find_fmu
+from .units import PA_PER_PSI, W_PER_HP, rpm_to_rads
 
 #: Section 4.3 (``frac_section_4_3`` in the dissertation's data tables).
 MAX_RPM = 1950.0
@@ -52,12 +50,11 @@ GEAR_ENGAGED_S = 31.5
 CLUTCH_CLOSED_S = 32.0
 
 #: The 2500 hp diesel's rated torque (2500 hp at 1900 rpm), N.m: the yardstick of the gear choice.
-RATED_TORQUE_NM = 2500 * 745.6998715822702 / rpm_to_rads(1900.0)
-RATED_POWER_W = 2500 * 745.6998715822702
+RATED_POWER_W = 2500 * W_PER_HP
+RATED_TORQUE_NM = RATED_POWER_W / rpm_to_rads(1900.0)
 LOAD_LIMIT = 0.85
 #: Pump speed held: the mean after the shift within this much of the mean before it.
 PUMP_HOLD_PCT = 3.0
-GPM_PER_M3S = 60.0 / 3.785411784e-3
 
 
 def _param(fmu, name, parameters):
@@ -137,8 +134,8 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
              start_rpm=1600.0, ramp_start_s=5.0, ramp_rate_rpm_s=15.0, stop_s=45.0, suction_psi=60.0,
              eng_params=None, drv_params=None):
     """One coupled upshift; returns (trace, info dict, engine Fmu, driveline Fmu)."""
-    eng_fmu = open_engine(ENGINE_FMUS[engine], fmu_option)
-    drv_fmu = open_engine("FracDriveline", fmu_option)
+    eng_fmu = Fmu.open(find_fmu(ENGINE_FMUS[engine], fmu_option))
+    drv_fmu = Fmu.open(find_fmu("FracDriveline", fmu_option))
     eng_params = dict(eng_params or {})
     if engine == "gas":
         eng_params.setdefault("engine_size", 1)  # the 2500 hp gas engine of the frac study
@@ -193,158 +190,3 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
             "speed_cut_rpm": MAX_RPM * sched.cut, "start_rounds": rounds, "schedule": sched,
             "engine_parameters": eng_params, "driveline_parameters": drv_params}
     return trace, info, eng_fmu, drv_fmu
-
-
-def frac_summary(eng_fmu, trace: Trace, info: dict, pressure_psi: float, dt: float) -> dict:
-    """SPEC summary fields (from the gear command on) plus the frac outcome."""
-    s = _case_summary(eng_fmu, trace, GEAR_COMMAND_S)
-    t = trace.time
-    w = trace["engine_speed"]
-    before = (t >= GEAR_COMMAND_S - 1.0) & (t < GEAR_COMMAND_S)
-    after = t >= t[-1] - 3.0
-    pump_before = float(np.mean(trace["pump_speed"][before]))
-    pump_after = float(np.mean(trace["pump_speed"][after]))
-    change = 100.0 * (pump_after - pump_before) / pump_before
-    shift = t >= GEAR_COMMAND_S
-    stalled = bool(s["stalled"])
-    throttle = trace["throttle_position"] if "throttle_position" in trace else None
-    s.update(
-        pressure_psi=pressure_psi, dt_s=dt,
-        from_gear=info["from_gear"], to_gear=info["to_gear"],
-        gear_ratio_from=info["gear_ratio_from"], gear_ratio_to=info["gear_ratio_to"],
-        commanded_rpm_before_shift=MAX_RPM, commanded_rpm_after_shift=info["speed_cut_rpm"],
-        gear_command_s=GEAR_COMMAND_S, gear_engaged_s=GEAR_ENGAGED_S, clutch_closed_s=CLUTCH_CLOSED_S,
-        min_engine_speed_rpm=float(rads_to_rpm(np.min(w))),
-        min_engine_speed_after_shift_rpm=float(rads_to_rpm(np.min(w[shift]))),
-        stalled=stalled,
-        pump_speed_before_rpm=float(rads_to_rpm(pump_before)),
-        pump_speed_after_rpm=float(rads_to_rpm(pump_after)),
-        pump_speed_change_pct=change,
-        pump_speed_held=bool(not stalled and abs(change) <= PUMP_HOLD_PCT),
-        peak_impeller_torque_lbft=float(nm_to_lbft(np.max(trace["impeller_torque"]))),
-        impeller_torque_before_shift_lbft=float(nm_to_lbft(np.mean(trace["impeller_torque"][before]))),
-        pump_flow_before_gpm=float(np.mean(trace["pump_flow_rate"][before]) * GPM_PER_M3S),
-        max_throttle_after_shift=None if throttle is None else float(np.max(throttle[shift])),
-        wide_open_throttle_s=None if throttle is None else
-        float(np.sum(throttle[shift] >= 0.999) * dt),
-        coupled_start_rounds=info["start_rounds"],
-        engine_parameters=info["engine_parameters"],
-    )
-    return s
-
-
-class FracShift(Scenario):
-    name = "frac-shift"
-    help = "engine FMU + FracDriveline: an upshift while pumping (section 4.3)"
-    description = (
-        "The engine FMU (DieselEngine, or GasEngine with engine_size 1: the 2500 hp gas engine) drives "
-        "FracDriveline: engine_speed -> driveline engine_speed, impeller_torque -> engine load_torque. Both start "
-        "at a consistent steady point; the commanded speed ramps to 1950 rpm; the next gear is commanded at 31.0 s "
-        "(converter unlocked), engages at 31.5 s with the commanded speed cut by the gear step so the pump speed "
-        "holds, and the clutch relocks at 32.0 s. Gears: the highest upshift whose new gear carries the pump "
-        "within 85 % of the diesel's rated torque (7->8 at 3000 psi, 3->4 at 12000 psi). Reports min engine "
-        "speed, stall, whether the pump speed holds, and the peak impeller torque."
-    )
-    options = (
-        Option("engine", str, "diesel", "engine FMU", ("diesel", "gas")),
-        Option("pressure-psi", float, 3000.0, "pump discharge pressure [psi]", above=0.0),
-        Option("from-gear", int, None, "gear to shift up from (default: chosen from the pressure)"),
-        Option("start-rpm", float, 1600.0, "commanded engine speed at the start [rpm]", above=0.0),
-        Option("ramp-rate-rpm-s", float, 15.0, "rate of the commanded speed ramp to 1950 rpm [rpm/s]", above=0.0),
-        Option("stop-s", float, 60.0, "end of the run [s] (the gear command is at "
-               f"{GEAR_COMMAND_S:g} s; the pump speed after the shift is the mean of the last 3 s)", above=0.0),
-        Option("suction-psi", float, 60.0, "pump suction pressure [psi]", at_least=0.0),
-    )
-
-    def all_options(self):
-        # the coupling step: 5 ms (halving it moves the minimum engine speed by < 0.5 %, tests/test_frac.py)
-        return self.options + tuple(dataclasses.replace(o, default=0.005) if o.name == "dt-s" else o
-                                    for o in super().all_options() if o not in self.options)
-
-    def cases(self, opts):
-        trace, info, eng_fmu, drv_fmu = run_frac(
-            opts["engine"], opts["pressure_psi"], opts["dt_s"], opts["fmu"], opts["from_gear"],
-            start_rpm=opts["start_rpm"], ramp_rate_rpm_s=opts["ramp_rate_rpm_s"], stop_s=opts["stop_s"],
-            suction_psi=opts["suction_psi"], eng_params=opts["param"])
-        summary = frac_summary(eng_fmu, trace, info, opts["pressure_psi"], opts["dt_s"])
-        summary["driveline_fmu"] = str(drv_fmu.path)
-        name = f"{opts['engine']}-{opts['pressure_psi']:g}psi"
-        summary["case"] = name
-        return [Case(name, eng_fmu, trace, summary, GEAR_COMMAND_S, CLUTCH_CLOSED_S, info["engine_parameters"],
-                     "frac")]
-
-    def line(self, cases, summary):
-        s = cases[0].summary
-        out = "STALLED" if s["stalled"] else ("pump speed held" if s["pump_speed_held"] else "pump speed NOT held")
-        return (f"{self.name} ({s['engine']}, {s['pressure_psi']:g} psi, gear {s['from_gear']} -> {s['to_gear']}): "
-                f"min {s['min_engine_speed_rpm']:.0f} rpm, peak impeller torque "
-                f"{s['peak_impeller_torque_lbft']:.0f} lb-ft, pump {s['pump_speed_before_rpm']:.1f} -> "
-                f"{s['pump_speed_after_rpm']:.1f} rpm; {out}")
-
-
-def frac_figure(case, out_dir: Path):
-    """Figures 4-16 to 4-18 as one PNG: speeds, gear and throttle, pump flow, impeller torque."""
-    from .plots import _finish, plt
-
-    tr, s = case.trace, case.summary
-    t = tr.time
-    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
-    ax = axes[0]
-    ax.plot(t, rads_to_rpm(tr["speed_setpoint"]), color="0.3", ls="--", lw=1, label="commanded engine speed")
-    ax.plot(t, rads_to_rpm(tr["engine_speed"]), color="C0", lw=1.4, label="engine speed")
-    ax.plot(t, rads_to_rpm(tr["turbine_speed"]), color="C1", lw=1, label="turbine speed")
-    ax.set_ylabel("speed [rpm]")
-    ax.legend(loc="lower left", fontsize=8)
-    ax.set_title(f"{case.fmu.model_identifier} + FracDriveline at {s['pressure_psi']:g} psi, gear "
-                 f"{s['from_gear']} -> {s['to_gear']}: min {s['min_engine_speed_rpm']:.0f} rpm"
-                 + (", STALLED" if s["stalled"] else ""))
-    ax = axes[1]
-    ax.step(t, tr["gear_command"], where="post", color="0.3", ls="--", label="commanded gear")
-    ax.step(t, tr["gear"], where="post", color="C0", label="engaged gear")
-    ax.plot(t, tr["lockup_engaged"] * 0.4 + tr["gear"].min() - 0.7, color="C4", lw=1, label="lock-up (high = locked)")
-    ax.set_ylabel("gear")
-    if "throttle_position" in tr:
-        ax3 = ax.twinx()
-        ax3.plot(t, 100 * tr["throttle_position"], color="C3", lw=1.2, label="throttle (right)")
-        ax3.set_ylabel("throttle open [%]", color="C3")
-        ax3.set_ylim(-5, 105)
-        ax3.legend(loc="lower right", fontsize=8)
-    ax.legend(loc="upper left", fontsize=8)
-    ax = axes[2]
-    ax.plot(t, tr["pump_flow_rate"] * GPM_PER_M3S, color="C2", lw=0.8, label="pump net discharge")
-    ax.set_ylabel("pump flow [gal/min]")
-    ax.legend(loc="lower left", fontsize=8)
-    ax2 = ax.twinx()
-    ax2.plot(t, rads_to_rpm(tr["pump_speed"]), color="C5", lw=1, label="pump crank speed (right)")
-    ax2.set_ylabel("pump speed [rpm]", color="C5")
-    ax2.legend(loc="lower right", fontsize=8)
-    ax = axes[3]
-    ax.plot(t, nm_to_lbft(tr["impeller_torque"]), color="C1", lw=0.8, label="impeller torque (engine load)")
-    ax.plot(t, nm_to_lbft(tr["brake_torque"]), color="C0", lw=0.8, label="engine brake torque")
-    ax.set_ylabel("torque [lb-ft]")
-    ax.set_xlabel("time [s]")
-    ax.legend(fontsize=8)
-    for ax in axes:
-        for x in (GEAR_COMMAND_S, GEAR_ENGAGED_S, CLUTCH_CLOSED_S):
-            ax.axvline(x, color="0.6", lw=0.7, ls=":")
-        ax.grid(alpha=0.3)
-    paths = [_finish(fig, Path(out_dir) / "frac.png")]
-    # the shift in detail (Figure 4-17)
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    win = (t >= GEAR_COMMAND_S - 1.0) & (t <= CLUTCH_CLOSED_S + 4.0)
-    ax.plot(t[win], rads_to_rpm(tr["speed_setpoint"][win]), color="0.3", ls="--", lw=1, label="commanded")
-    ax.plot(t[win], rads_to_rpm(tr["engine_speed"][win]), color="C0", lw=1.4, label="engine speed")
-    for x, what in ((GEAR_COMMAND_S, "gear command"), (GEAR_ENGAGED_S, "new gear"), (CLUTCH_CLOSED_S, "clutch closed")):
-        ax.axvline(x, color="0.6", lw=0.7, ls=":")
-        ax.text(x, ax.get_ylim()[1], " " + what, fontsize=7, va="top", rotation=90)
-    ax.set_ylabel("engine speed [rpm]")
-    ax.set_xlabel("time [s]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f"{case.fmu.model_identifier} at {s['pressure_psi']:g} psi: the shift (Figure 4-17)")
-    paths.append(_finish(fig, Path(out_dir) / "shift.png"))
-    return paths
-
-
-SCENARIOS[FracShift.name] = FracShift()
-CASE_FIGURES["frac"] = frac_figure

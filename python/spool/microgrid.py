@@ -320,6 +320,13 @@ class _Capture(logging.Handler):
             self.messages.append(text)
 
 
+def andes_version() -> str:
+    """The version of ANDES the islands are built with (imported here only when asked, as in `build`)."""
+    import andes
+
+    return andes.__version__
+
+
 @contextlib.contextmanager
 def _andes_codegen_lock():
     """ANDES generates its model code into ~/.andes/pycode on first use (about 20 s).
@@ -378,7 +385,7 @@ class AndesIsland:
     # -- building ---------------------------------------------------------
     def build(self):
         """The ANDES System of the island, set up (not yet solved)."""
-        import andes
+        import andes  # seconds to import: only when an island is built, not for every `spool` command
 
         s = self.spec
         with _andes_codegen_lock():

@@ -13,16 +13,19 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Sequence
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .metrics import (ISO8528_CLASSES, RECOVERY_BAND_PCT, class_rank, largest_step_per_class,  # noqa: E402
                       steps_worse_than_bigger)
-from .units import PA_PER_BAR, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
+from .scenarios.base import Option, afr_limit, reference_text  # noqa: E402
+from .units import GPM_PER_M3S, PA_PER_BAR, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
 
 BAND_COLOR = "#d9e8f5"
 METRIC_LABELS = {
@@ -97,7 +100,6 @@ def speed_figure(case, path):
     rec = "never" if s["recovery_time_s"] is None else f"{s['recovery_time_s']:.2f} s"
     ax.set_title(_title(case, f"max deviation {s['max_speed_deviation_pct']:.2f} %, "
                               f"recovery to +-{RECOVERY_BAND_PCT:g} % {rec}"))
-    from .scenarios import reference_text
     ref = reference_text(s.get("reference"))
     if ref:
         ax.text(0.99, 0.97, "dissertation: " + ref, transform=ax.transAxes, fontsize=8, color="0.3",
@@ -148,7 +150,6 @@ def _extra_panels(case):
     t = tr.time
     panels = []
     if "air_fuel_ratio" in tr:
-        from .scenarios import afr_limit
         panels.append(("air-fuel ratio", [(f"AFR (shown up to {AFR_SHOWN_MAX:g}; 1000 with the fuel cut)",
                                             np.minimum(tr["air_fuel_ratio"], AFR_SHOWN_MAX))], "AFR [1]",
                        {"hline": afr_limit(fmu, case.parameters), "shade": "smoke_limited"}))
@@ -217,7 +218,6 @@ def load_acceptance_figure(case, path):
     against time, then what decides whether the engine takes the load: the
     air-fuel ratio against the smoke limit, the fuel against its smoke limit
     and the turbocharger rotor speeds. For engines with a smoke limit."""
-    from .scenarios import afr_limit
 
     tr = case.trace
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True,
@@ -263,6 +263,70 @@ def load_acceptance_figure(case, path):
     return _finish(fig, path)
 
 
+def frac_figure(case, out_dir: Path):
+    """Figures 4-16 to 4-18 as one PNG: speeds, gear and throttle, pump flow, impeller torque; and the
+    shift in detail (Figure 4-17)."""
+    tr, s = case.trace, case.summary
+    shift_times = (s["gear_command_s"], s["gear_engaged_s"], s["clutch_closed_s"])
+    t = tr.time
+    fig, axes = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    ax = axes[0]
+    ax.plot(t, rads_to_rpm(tr["speed_setpoint"]), color="0.3", ls="--", lw=1, label="commanded engine speed")
+    ax.plot(t, rads_to_rpm(tr["engine_speed"]), color="C0", lw=1.4, label="engine speed")
+    ax.plot(t, rads_to_rpm(tr["turbine_speed"]), color="C1", lw=1, label="turbine speed")
+    ax.set_ylabel("speed [rpm]")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.set_title(f"{case.fmu.model_identifier} + FracDriveline at {s['pressure_psi']:g} psi, gear "
+                 f"{s['from_gear']} -> {s['to_gear']}: min {s['min_engine_speed_rpm']:.0f} rpm"
+                 + (", STALLED" if s["stalled"] else ""))
+    ax = axes[1]
+    ax.step(t, tr["gear_command"], where="post", color="0.3", ls="--", label="commanded gear")
+    ax.step(t, tr["gear"], where="post", color="C0", label="engaged gear")
+    ax.plot(t, tr["lockup_engaged"] * 0.4 + tr["gear"].min() - 0.7, color="C4", lw=1, label="lock-up (high = locked)")
+    ax.set_ylabel("gear")
+    if "throttle_position" in tr:
+        ax3 = ax.twinx()
+        ax3.plot(t, 100 * tr["throttle_position"], color="C3", lw=1.2, label="throttle (right)")
+        ax3.set_ylabel("throttle open [%]", color="C3")
+        ax3.set_ylim(-5, 105)
+        ax3.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
+    ax = axes[2]
+    ax.plot(t, tr["pump_flow_rate"] * GPM_PER_M3S, color="C2", lw=0.8, label="pump net discharge")
+    ax.set_ylabel("pump flow [gal/min]")
+    ax.legend(loc="lower left", fontsize=8)
+    ax2 = ax.twinx()
+    ax2.plot(t, rads_to_rpm(tr["pump_speed"]), color="C5", lw=1, label="pump crank speed (right)")
+    ax2.set_ylabel("pump speed [rpm]", color="C5")
+    ax2.legend(loc="lower right", fontsize=8)
+    ax = axes[3]
+    ax.plot(t, nm_to_lbft(tr["impeller_torque"]), color="C1", lw=0.8, label="impeller torque (engine load)")
+    ax.plot(t, nm_to_lbft(tr["brake_torque"]), color="C0", lw=0.8, label="engine brake torque")
+    ax.set_ylabel("torque [lb-ft]")
+    ax.set_xlabel("time [s]")
+    ax.legend(fontsize=8)
+    for ax in axes:
+        for x in shift_times:
+            ax.axvline(x, color="0.6", lw=0.7, ls=":")
+        ax.grid(alpha=0.3)
+    paths = [_finish(fig, Path(out_dir) / "frac.png")]
+    # the shift in detail (Figure 4-17)
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    win = (t >= shift_times[0] - 1.0) & (t <= shift_times[2] + 4.0)
+    ax.plot(t[win], rads_to_rpm(tr["speed_setpoint"][win]), color="0.3", ls="--", lw=1, label="commanded")
+    ax.plot(t[win], rads_to_rpm(tr["engine_speed"][win]), color="C0", lw=1.4, label="engine speed")
+    for x, what in zip(shift_times, ("gear command", "new gear", "clutch closed")):
+        ax.axvline(x, color="0.6", lw=0.7, ls=":")
+        ax.text(x, ax.get_ylim()[1], " " + what, fontsize=7, va="top", rotation=90)
+    ax.set_ylabel("engine speed [rpm]")
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{case.fmu.model_identifier} at {s['pressure_psi']:g} psi: the shift (Figure 4-17)")
+    paths.append(_finish(fig, Path(out_dir) / "shift.png"))
+    return paths
+
+
 def case_figures(case, out_dir: Path) -> list[Path]:
     """Every PNG of one case: speed (or frequency), torque, engine states."""
     out_dir = Path(out_dir)
@@ -273,6 +337,8 @@ def case_figures(case, out_dir: Path) -> list[Path]:
         paths.append(frequency_figure(case, out_dir / "frequency.png"))
     if case.kind == "microgrid":
         paths.append(grid_figure(case, out_dir / "grid.png"))
+    if case.kind == "frac":
+        paths.extend(frac_figure(case, out_dir))
     extra = engine_figure(case, out_dir / "engine.png")
     if extra:
         paths.append(extra)
@@ -303,7 +369,7 @@ def overlay_figure(cases, path: Path, title: str):
 
 
 def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "max_speed_deviation_pct",
-                 scenario: str | None = None):
+                 options: Sequence[Option] = ()):
     """One grid dimension: metric against it; two: a map of the metric with stalls marked.
 
     More dimensions: one map per value of the third and further ones would
@@ -340,7 +406,7 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
             ax.plot(x[stalled], vals[stalled], "x", color="red", ms=12, mew=2, label="stalled")
         if not numeric:
             ax.set_xticks(x, xs)
-        ax.set_xlabel(option_label(keys[0], scenario))
+        ax.set_xlabel(option_label(keys[0], options))
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper left")
@@ -371,8 +437,8 @@ def sweep_figure(rows: list[dict], keys: list[str], path: Path, metric: str = "m
                         fontweight="bold" if mark[i, j] else None)
         ax.set_xticks(range(len(xs)), [str(v) for v in xs])
         ax.set_yticks(range(len(ys)), [str(v) for v in ys])
-        ax.set_xlabel(option_label(kx, scenario))
-        ax.set_ylabel(option_label(ky, scenario))
+        ax.set_xlabel(option_label(kx, options))
+        ax.set_ylabel(option_label(ky, options))
     if failed.any():
         fig.text(0.01, 0.01, f"{failed.sum()} case(s) failed: see sweep.csv", color="red", fontsize=8)
     ax.set_title(f"sweep: {label}", fontsize=10)
@@ -384,24 +450,20 @@ REGIME_COLORS = {"clear": "#4c9f70", "throttle-saturated": "#8e6fbf", "smoke-lim
                  "stall": "#c0392b"}
 
 
-def option_label(key: str, scenario: str | None = None) -> str:
-    """An axis label for a sweep key: the option's own words and unit ("ramp rate [lb-ft/s]"), from the
-    option table of `scenario` (of any scenario when not given); an FMU parameter says so."""
-    from .scenarios import SCENARIOS
-
+def option_label(key: str, options: Sequence[Option] = ()) -> str:
+    """An axis label for a sweep key: the option's own words and unit ("ramp rate [lb-ft/s]") from the
+    scenario's option table `options`; an FMU parameter says so; otherwise the key itself."""
     if key.startswith("param."):
         return f"{key[len('param.'):]} (FMU parameter)"
-    tables = [SCENARIOS[scenario]] if scenario in SCENARIOS else list(SCENARIOS.values())
-    for table in tables:
-        for o in table.all_options():
-            if o.name == key:
-                text = o.help
-                return text[:text.index("]") + 1] if "[" in text and "]" in text else text.split(" (")[0]
+    for o in options:
+        if o.name == key:
+            text = o.help
+            return text[:text.index("]") + 1] if "[" in text and "]" in text else text.split(" (")[0]
     return key
 
 
 def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "outcome of each case",
-                   scenario: str | None = None):
+                   options: Sequence[Option] = ()):
     """A map of outcomes over two grid dimensions: clear, limit-bound but
     recovered, or stalled, with the speed deviation written in each cell."""
     kx, ky = keys[0], keys[1]
@@ -429,8 +491,8 @@ def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "
     ax.set_ylim(-0.5, len(ys) - 0.5)
     ax.set_xticks(range(len(xs)), [str(v) for v in xs])
     ax.set_yticks(range(len(ys)), [str(v) for v in ys])
-    ax.set_xlabel(option_label(kx, scenario))
-    ax.set_ylabel(option_label(ky, scenario))
+    ax.set_xlabel(option_label(kx, options))
+    ax.set_ylabel(option_label(ky, options))
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in seen.values()]
     ax.legend(handles, list(seen), fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"{title} (cell text: max speed deviation)", fontsize=10)
@@ -531,7 +593,6 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
     ax1.set_ylabel("frequency dip [%]")
     ax1.grid(alpha=0.3)
     # what the markers mean: their fill is the class reached, a red x a stall
-    from matplotlib.lines import Line2D
     marks = [Line2D([], [], ls="", marker="o", markerfacecolor=CLASS_COLORS[c], markeredgecolor="0.4",
                     label=f"marker: {c or 'no class'}") for c in ("G3", "G2", "G1", None)]
     marks.append(Line2D([], [], ls="", marker="x", color="red", mew=2, label="stalled (at the top edge)"))

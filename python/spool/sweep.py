@@ -22,7 +22,9 @@ import re
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from .scenarios import SCENARIOS, parse_value, run_scenario, write_json, write_result
+from .plots import regimes_figure, sweep_figure
+from .results import write_json, write_result
+from .scenarios import SCENARIOS, parse_value, run_scenario
 
 #: Summary fields listed first in sweep.csv, in this order.
 LEADING_FIELDS = ("max_speed_deviation_pct", "recovery_time_s", "min_speed_rpm", "stalled")
@@ -120,11 +122,11 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
 
     write_table(rows, list(grid), out / "sweep.csv")
     write_json(out / "sweep.json", {"scenario": scenario, "grid": dict(grid), "options": options, "cases": rows})
-    from .plots import regimes_figure, sweep_figure
-    sweep_figure(rows, list(grid), out / "sweep.png", scenario=scenario)
+    options_table = SCENARIOS[scenario].all_options()
+    sweep_figure(rows, list(grid), out / "sweep.png", options=options_table)
     if len(grid) >= 2 and any(r.get("regime") for r in rows):
         regimes_figure(rows, list(grid), out / "regimes.png", title=f"{scenario}: outcome of each case",
-                       scenario=scenario)
+                       options=options_table)
     return rows
 
 

@@ -144,7 +144,6 @@ def plot_compressor(m: dict, out: Path, diameter: float | None, points: list[dic
     x, c0, phi, eta = _arrays(m)
     prs = np.array(m["surge_line"]["pr_surge"]["values"])
     PR = 1.0 + x[:, None] * (np.interp(c0, np.array(m["surge_line"]["c0"]["values"]), prs)[None, :] - 1.0)
-    C = np.broadcast_to(c0[None, :], phi.shape)
     files = []
     cmap_c0 = plt.get_cmap("viridis")
     norm_c0 = matplotlib.colors.Normalize(c0.min(), c0.max())

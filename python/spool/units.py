@@ -19,6 +19,12 @@ PA_PER_BAR = 1.0e5
 PA_PER_PSI = 6894.757293168361
 #: W in one kW.
 W_PER_KW = 1.0e3
+#: W in one mechanical horsepower (550 ft.lbf/s).
+W_PER_HP = 745.6998715822702
+#: m3 in one US gallon.
+M3_PER_GALLON = 3.785411784e-3
+#: gal/min in one m3/s.
+GPM_PER_M3S = 60.0 / M3_PER_GALLON
 
 
 def lbft_to_nm(x):

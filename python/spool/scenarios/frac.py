@@ -1,0 +1,100 @@
+"""`spool run frac-shift`: the frac master's upshift (`spool.frac`) as a scenario,
+with the summary of section 4.3's outcome."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..cosim import Fmu, Trace
+from ..frac import CLUTCH_CLOSED_S, GEAR_COMMAND_S, GEAR_ENGAGED_S, MAX_RPM, PUMP_HOLD_PCT, run_frac
+from ..units import GPM_PER_M3S, nm_to_lbft, rads_to_rpm
+from .base import Case, Option, Scenario, case_summary
+
+
+def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt: float) -> dict:
+    """SPEC summary fields (from the gear command on) plus the frac outcome."""
+    s = case_summary(eng_fmu, trace, GEAR_COMMAND_S)
+    t = trace.time
+    w = trace["engine_speed"]
+    before = (t >= GEAR_COMMAND_S - 1.0) & (t < GEAR_COMMAND_S)
+    after = t >= t[-1] - 3.0
+    pump_before = float(np.mean(trace["pump_speed"][before]))
+    pump_after = float(np.mean(trace["pump_speed"][after]))
+    change = 100.0 * (pump_after - pump_before) / pump_before
+    shift = t >= GEAR_COMMAND_S
+    stalled = bool(s["stalled"])
+    throttle = trace["throttle_position"] if "throttle_position" in trace else None
+    s.update(
+        pressure_psi=pressure_psi, dt_s=dt,
+        from_gear=info["from_gear"], to_gear=info["to_gear"],
+        gear_ratio_from=info["gear_ratio_from"], gear_ratio_to=info["gear_ratio_to"],
+        commanded_rpm_before_shift=MAX_RPM, commanded_rpm_after_shift=info["speed_cut_rpm"],
+        gear_command_s=GEAR_COMMAND_S, gear_engaged_s=GEAR_ENGAGED_S, clutch_closed_s=CLUTCH_CLOSED_S,
+        min_engine_speed_rpm=float(rads_to_rpm(np.min(w))),
+        min_engine_speed_after_shift_rpm=float(rads_to_rpm(np.min(w[shift]))),
+        stalled=stalled,
+        pump_speed_before_rpm=float(rads_to_rpm(pump_before)),
+        pump_speed_after_rpm=float(rads_to_rpm(pump_after)),
+        pump_speed_change_pct=change,
+        pump_speed_held=bool(not stalled and abs(change) <= PUMP_HOLD_PCT),
+        peak_impeller_torque_lbft=float(nm_to_lbft(np.max(trace["impeller_torque"]))),
+        impeller_torque_before_shift_lbft=float(nm_to_lbft(np.mean(trace["impeller_torque"][before]))),
+        pump_flow_before_gpm=float(np.mean(trace["pump_flow_rate"][before]) * GPM_PER_M3S),
+        max_throttle_after_shift=None if throttle is None else float(np.max(throttle[shift])),
+        wide_open_throttle_s=None if throttle is None else
+        float(np.sum(throttle[shift] >= 0.999) * dt),
+        coupled_start_rounds=info["start_rounds"],
+        engine_parameters=info["engine_parameters"],
+    )
+    return s
+
+
+class FracShift(Scenario):
+    name = "frac-shift"
+    help = "engine FMU + FracDriveline: an upshift while pumping (section 4.3)"
+    description = (
+        "The engine FMU (DieselEngine, or GasEngine with engine_size 1: the 2500 hp gas engine) drives "
+        "FracDriveline: engine_speed -> driveline engine_speed, impeller_torque -> engine load_torque. Both start "
+        "at a consistent steady point; the commanded speed ramps to 1950 rpm; the next gear is commanded at 31.0 s "
+        "(converter unlocked), engages at 31.5 s with the commanded speed cut by the gear step so the pump speed "
+        "holds, and the clutch relocks at 32.0 s. Gears: the highest upshift whose new gear carries the pump "
+        "within 85 % of the diesel's rated torque (7->8 at 3000 psi, 3->4 at 12000 psi). Reports min engine "
+        "speed, stall, whether the pump speed holds, and the peak impeller torque."
+    )
+    options = (
+        Option("engine", str, "diesel", "engine FMU", ("diesel", "gas")),
+        Option("pressure-psi", float, 3000.0, "pump discharge pressure [psi]", above=0.0),
+        Option("from-gear", int, None, "gear to shift up from (default: chosen from the pressure)"),
+        Option("start-rpm", float, 1600.0, "commanded engine speed at the start [rpm]", above=0.0),
+        Option("ramp-rate-rpm-s", float, 15.0, "rate of the commanded speed ramp to 1950 rpm [rpm/s]", above=0.0),
+        Option("stop-s", float, 60.0, "end of the run [s] (the gear command is at "
+               f"{GEAR_COMMAND_S:g} s; the pump speed after the shift is the mean of the last 3 s)", above=0.0),
+        Option("suction-psi", float, 60.0, "pump suction pressure [psi]", at_least=0.0),
+    )
+
+    def all_options(self):
+        # the coupling step: 5 ms (halving it moves the minimum engine speed by < 0.5 %, tests/test_frac.py)
+        return self.options + tuple(dataclasses.replace(o, default=0.005) if o.name == "dt-s" else o
+                                    for o in super().all_options() if o not in self.options)
+
+    def cases(self, opts):
+        trace, info, eng_fmu, drv_fmu = run_frac(
+            opts["engine"], opts["pressure_psi"], opts["dt_s"], opts["fmu"], opts["from_gear"],
+            start_rpm=opts["start_rpm"], ramp_rate_rpm_s=opts["ramp_rate_rpm_s"], stop_s=opts["stop_s"],
+            suction_psi=opts["suction_psi"], eng_params=opts["param"])
+        summary = frac_summary(eng_fmu, trace, info, opts["pressure_psi"], opts["dt_s"])
+        summary["driveline_fmu"] = str(drv_fmu.path)
+        name = f"{opts['engine']}-{opts['pressure_psi']:g}psi"
+        summary["case"] = name
+        return [Case(name, eng_fmu, trace, summary, GEAR_COMMAND_S, CLUTCH_CLOSED_S, info["engine_parameters"],
+                     "frac")]
+
+    def line(self, cases, summary):
+        s = cases[0].summary
+        out = "STALLED" if s["stalled"] else ("pump speed held" if s["pump_speed_held"] else "pump speed NOT held")
+        return (f"{self.name} ({s['engine']}, {s['pressure_psi']:g} psi, gear {s['from_gear']} -> {s['to_gear']}): "
+                f"min {s['min_engine_speed_rpm']:.0f} rpm, peak impeller torque "
+                f"{s['peak_impeller_torque_lbft']:.0f} lb-ft, pump {s['pump_speed_before_rpm']:.1f} -> "
+                f"{s['pump_speed_after_rpm']:.1f} rpm; {out}")

@@ -22,10 +22,12 @@ them instead of copying a loop:
 * `TimeGrid` -- communication points counted in integer nanoseconds, exactly as
   libcosim counts them, so a trace from this master and one from libcosim hand
   the FMU the same doubles;
-* `simulate` -- the single-FMU loop, recording a `Trace` of every input and
-  output. Inputs come from a callback ``inputs(t, outputs)`` evaluated before
-  each step from the outputs of the step before: a time table (a load ramp) and
-  a feedback law (a constant-power generator load) are the same thing to it.
+* `run_coupled` -- the communication loop for N instances with their
+  connections, recording a `Trace` of the inputs it sets and every output;
+  `simulate` -- one FMU on it, from initialization to the end. Inputs come
+  from a callback ``inputs(t, outputs)`` evaluated before each step from the
+  outputs at the step's start: a time table (a load ramp) and a feedback law
+  (a constant-power generator load) are the same thing to it.
 """
 
 from __future__ import annotations
@@ -587,7 +589,7 @@ def exchange(connections: Sequence[Connection]):
 
 
 # --------------------------------------------------------------------------
-# Time and the single-FMU loop
+# Time and the communication loop
 # --------------------------------------------------------------------------
 
 NS_PER_S = 1_000_000_000
@@ -687,41 +689,68 @@ def simulate(fmu: Fmu, stop_time: float, step: float = 0.01, *, inputs: InputFun
     inputs = inputs or (lambda t, y: {})
     t0 = grid.time(0)
     u = dict(inputs(t0, None))
-    input_names = [n for n in fmu.inputs if n in u] + [n for n in u if n not in fmu.inputs]
-    output_names = fmu.names("output", ["Real", "Integer", "Enumeration", "Boolean"])
-    names = ["time"] + input_names + output_names
-    units = {"time": "s", **{n: fmu.variables[n].unit for n in input_names + output_names if n in fmu.variables}}
-    data = np.full((grid.steps + 1, len(names)), np.nan)
+    recorded = [n for n in fmu.inputs if n in u] + [n for n in u if n not in fmu.inputs]
     inst = Instance(fmu, instance_name or fmu.model_identifier, echo=echo)
-    k = 0
-
-    def trace(rows: int) -> Trace:
-        return Trace(names, data[:rows], units, inst.warnings, inst.log)
-
-    def record(k: int, t: float, u: Mapping[str, float], y: Mapping[str, object]):
-        data[k, 0] = t
-        for j, n in enumerate(input_names, start=1):
-            data[k, j] = u.get(n, np.nan)
-        off = 1 + len(input_names)
-        for j, n in enumerate(output_names):
-            data[k, off + j] = float(y[n])
-
     try:
         inst.initialize(parameters=parameters, inputs=u, start_time=t0, stop_time=grid.time(grid.steps))
-        y = inst.outputs()
-        for k in range(grid.steps):
-            t = grid.time(k)
-            u = dict(inputs(t, y))
-            record(k, t, u, y)
-            inst.set(u)
-            inst.do_step(t, grid.time(k + 1) - t)
-            y = inst.outputs()
-        k = grid.steps
-        record(k, grid.time(k), dict(inputs(grid.time(k), y)), y)
+        trace = run_coupled(grid, [inst], lambda t, ys: [inputs(t, ys[0])], recorded=recorded)
         inst.terminate()
+    finally:
+        inst.free()
+    return trace
+
+
+#: ``inputs(t, outputs)`` -> for each instance, the values to set before the
+#: step that starts at t; `outputs` holds each instance's outputs at t.
+CoupledInputs = Callable[[float, Sequence[Mapping[str, object]]], Sequence[Mapping[str, float]]]
+
+
+def run_coupled(grid: TimeGrid, instances: Sequence[Instance], inputs: CoupledInputs, *,
+                connections: Sequence[Connection] = (), recorded: Sequence[str] = ()) -> Trace:
+    """The communication loop of every FMU master here, for N initialized instances (Jacobi: each
+    steps from the values at the start of the step).
+
+    At each point t_k: each instance's inputs for the step (what `inputs` gives
+    and, for each connection, its source's output at t_k), one trace row (t_k,
+    the `recorded` inputs, then every output of every instance at t_k), then
+    each instance's set and doStep. The caller initializes the instances (for
+    a coupled start, `coupled_start`) and frees them. Raises `FmuError` with
+    the partial trace in `.trace`.
+    """
+    index = {id(inst): i for i, inst in enumerate(instances)}
+    outputs = [inst.fmu.names("output", ["Real", "Integer", "Enumeration", "Boolean"]) for inst in instances]
+    names = ["time", *recorded] + [n for names in outputs for n in names]
+    if len(set(names)) != len(names):
+        raise ValueError(f"the trace would repeat a column: {names}")
+    units = {"time": "s"}
+    for inst in instances:
+        units.update({n: inst.fmu.variables[n].unit for n in names if n in inst.fmu.variables and n not in units})
+    data = np.full((grid.steps + 1, len(names)), np.nan)
+
+    def trace(rows: int) -> Trace:
+        return Trace(names, data[:rows], units, [w for i in instances for w in i.warnings],
+                     [m for i in instances for m in i.log])
+
+    k = 0
+    try:
+        ys = [inst.outputs() for inst in instances]
+        for k in range(grid.steps + 1):
+            t = grid.time(k)
+            us = [dict(u) for u in inputs(t, ys)]
+            for c in connections:
+                us[index[id(c.target)]][c.input] = float(ys[index[id(c.source)]][c.output])
+            given = {n: v for u in us for n, v in u.items()}
+            data[k] = [t] + [given.get(n, np.nan) for n in recorded] + \
+                [float(y[n]) for y, names_i in zip(ys, outputs) for n in names_i]
+            if k == grid.steps:
+                break
+            h = grid.time(k + 1) - t
+            for inst, u in zip(instances, us):
+                inst.set(u)
+            for inst in instances:
+                inst.do_step(t, h)
+            ys = [inst.outputs() for inst in instances]
     except FmuError as e:
         e.trace = trace(k)
         raise
-    finally:
-        inst.free()
     return trace(grid.steps + 1)

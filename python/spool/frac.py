@@ -1,8 +1,8 @@
 """The frac master: an engine FMU driving FracDriveline through an upshift (dissertation section 4.3);
 `spool.scenarios.frac` turns its run into `spool run frac-shift`.
 
-The master couples two FMUs with the pieces of `spool.cosim` (`Fmu`,
-`Instance`, `TimeGrid`): every communication step it hands the engine's
+The master couples two FMUs on `spool.cosim.run_coupled`: every
+communication step it hands the engine's
 ``engine_speed`` to the driveline's ``engine_speed`` and the driveline's
 ``impeller_torque`` to the engine's ``load_torque`` (Jacobi: both FMUs step
 from the outputs of the step before), and sets the engine's commanded speed
@@ -38,9 +38,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
-from .cosim import ENGINE_FMUS, Connection, Fmu, FmuError, Instance, TimeGrid, Trace, coupled_start, exchange, find_fmu
+from .cosim import ENGINE_FMUS, Connection, Fmu, Instance, TimeGrid, coupled_start, find_fmu, run_coupled
 from .units import PA_PER_PSI, W_PER_HP, rpm_to_rads
 
 #: Section 4.3 (``frac_section_4_3`` in the dissertation's data tables).
@@ -152,40 +151,16 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
     drv_in = {"gear_command": g0, "discharge_pressure": p_d, "suction_pressure": p_s}
     eng, drv, links, rounds = start_coupled(eng_fmu, drv_fmu, eng_params, drv_params,
                                             rpm_to_rads(sched.rpm(t0)), drv_in, t0)
-    eng_out = eng_fmu.names("output", ["Real", "Integer", "Boolean"])
-    drv_out = drv_fmu.names("output", ["Real", "Integer", "Boolean"])
-    inputs = ["speed_setpoint", "load_torque", "gear_command", "discharge_pressure", "suction_pressure"]
-    names = ["time"] + inputs + eng_out + drv_out
-    data = np.full((grid.steps + 1, len(names)), np.nan)
-    units = {"time": "s", **{n: eng_fmu.variables[n].unit for n in eng_out + ["speed_setpoint", "load_torque"]},
-             **{n: drv_fmu.variables[n].unit for n in drv_out + ["discharge_pressure", "suction_pressure"]}}
-    k = 0
     try:
-        ye, yd = eng.outputs(), drv.outputs()
-        for k in range(grid.steps + 1):
-            t = grid.time(k)
-            u = {"speed_setpoint": rpm_to_rads(sched.rpm(t)), "load_torque": float(yd["impeller_torque"]),
-                 "gear_command": sched.gear(t), "discharge_pressure": p_d, "suction_pressure": p_s}
-            data[k] = [t] + [u[n] for n in inputs] + [float(ye[n]) for n in eng_out] + \
-                [float(yd[n]) for n in drv_out]
-            if k == grid.steps:
-                break
-            h = grid.time(k + 1) - t
-            eng.set({"speed_setpoint": u["speed_setpoint"]})
-            drv.set({"gear_command": u["gear_command"]})
-            exchange(links)
-            eng.do_step(t, h)
-            drv.do_step(t, h)
-            ye, yd = eng.outputs(), drv.outputs()
-        warnings = eng.warnings + drv.warnings
-        log = eng.log + drv.log
-    except FmuError as e:
-        e.trace = Trace(names, data[:k], units)
-        raise
+        trace = run_coupled(
+            grid, [eng, drv],
+            lambda t, ys: [{"speed_setpoint": rpm_to_rads(sched.rpm(t))},
+                           {"gear_command": sched.gear(t), "discharge_pressure": p_d, "suction_pressure": p_s}],
+            connections=links,
+            recorded=["speed_setpoint", "load_torque", "gear_command", "discharge_pressure", "suction_pressure"])
     finally:
         eng.free()
         drv.free()
-    trace = Trace(names, data, units, warnings, log)
     info = {"from_gear": g0, "to_gear": g0 + 1, "gear_ratio_from": ratio_old, "gear_ratio_to": ratio_new,
             "speed_cut_rpm": MAX_RPM * sched.cut, "start_rounds": rounds, "schedule": sched,
             "engine_parameters": eng_params, "driveline_parameters": drv_params}

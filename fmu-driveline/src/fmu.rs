@@ -35,7 +35,6 @@ use spool_physics::driveline::plant::{
     DrivelinePlant, INCH, PSI, advance,
 };
 
-
 // Value references, Real.
 pub const ENGINE_SPEED: RealVar = RealVar(0);
 pub const DISCHARGE_PRESSURE: RealVar = RealVar(1);

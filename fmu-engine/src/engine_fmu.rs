@@ -15,7 +15,8 @@ use spool_numerics::integrator::{
     Integrator, IntegratorOptions, IntegratorSnapshot, Method, OdeSystem,
 };
 
-use crate::engine_port::{self as port, ShaftMode};
+use crate::engine_port::ShaftMode;
+use spool_physics::engine::components::crankshaft::Crankshaft;
 
 /// Value references of the port variables (the same names in every engine).
 #[derive(Debug, Clone, Copy)]
@@ -155,11 +156,12 @@ impl<P: EnginePlant> OdeSystem for System<P> {
             .rhs(&yp[..n], h.setpoint(), h.load_torque, &mut dy[..n]);
         let w = self.plant.omega_index();
         dy[w] = match h.mode {
-            ShaftMode::Integrated => port::crankshaft_acceleration(
+            // the crankshaft at the inertia set now (shaft_inertia is
+            // tunable; the plant was built with the one at the start)
+            ShaftMode::Integrated => Crankshaft { inertia: h.inertia }.acceleration_at(
                 yp[w],
                 P::brake_torque(&out),
                 h.load_torque,
-                h.inertia,
             ),
             ShaftMode::SpeedDriven => 0.0,
         };

@@ -157,18 +157,6 @@ impl ShaftMode {
     }
 }
 
-/// Crankshaft acceleration (eq. 28); a stopped engine is not driven backwards
-/// by its load.
-pub fn crankshaft_acceleration(
-    speed: f64,
-    brake_torque: f64,
-    load_torque: f64,
-    inertia: f64,
-) -> f64 {
-    let dw = (brake_torque - load_torque) / inertia;
-    if speed <= 0.0 && dw < 0.0 { 0.0 } else { dw }
-}
-
 // Outputs and parameters the state-based engines share (same name, unit and
 // meaning in DieselEngine and GasEngine).
 

@@ -18,6 +18,7 @@ use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 use spool_numerics::integrator::{Integrator, IntegratorOptions, Method, OdeSystem};
 
 use crate::engine_port::{self as port, ShaftMode};
+use spool_physics::engine::components::crankshaft::Crankshaft;
 use spool_physics::engine::components::dead_time::DeadTime;
 
 // Value references (each variable's properties are in VARIABLES below).
@@ -217,8 +218,11 @@ impl OdeSystem for Plant {
             s.delay.output(t, torque_pu) * h.max_torque
         };
         if h.mode == ShaftMode::Integrated {
-            dy[X_SPEED] =
-                port::crankshaft_acceleration(y[X_SPEED], engine, h.load_torque, h.inertia);
+            dy[X_SPEED] = Crankshaft { inertia: h.inertia }.acceleration_at(
+                y[X_SPEED],
+                engine,
+                h.load_torque,
+            );
         }
     }
 }

@@ -49,7 +49,7 @@ const LIBRARIES: &[Library] = &[
     Library {
         package: "fmu-trivial",
         lib_file: "libfmu_trivial.so",
-        resources: "bench/trivial-fmu/resources",
+        resources: "examples/trivial-fmu/resources",
         models: fmu_trivial::models,
         dist: "dist/bench",
     },

@@ -1,6 +1,9 @@
-//! `Trivial`: an FMU whose step does nothing but copy its input to its
-//! output. Benchmarks run it beside the engines to measure the host's own
-//! per-step overhead in the same run (SPEC section 7).
+//! `Trivial`: the smallest complete FMU on the Spool kit, and the one the
+//! benchmarks run beside the engines to measure a host's own per-step
+//! overhead (SPEC section 7). Its step copies its input to its output. A new
+//! model has the same parts: value references, one variable table, a
+//! `ModelInfo`, `impl Model`, the export macro and `models()` for packaging
+//! (listed in `xtask`).
 
 use std::path::Path;
 

@@ -21,7 +21,7 @@ use spool_fmi::units::{
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortVars};
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs, PortVars};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
@@ -204,10 +204,10 @@ pub struct Diesel {
 pub type DieselEngine = EngineFmu<Diesel>;
 
 impl Diesel {
-    fn inputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> DieselInputs {
+    fn inputs(&self, y: &[f64], port: &PortInputs) -> DieselInputs {
         DieselInputs {
-            speed_setpoint,
-            load_torque,
+            speed_setpoint: port.commanded_speed(),
+            load_torque: port.load_torque,
             gains: self.plant.governor_gains(y[self.plant.dim()]),
         }
     }
@@ -296,22 +296,16 @@ impl EnginePlant for Diesel {
         Ok(y)
     }
 
-    fn rhs(
-        &self,
-        y: &[f64],
-        speed_setpoint: f64,
-        load_torque: f64,
-        dy: &mut [f64],
-    ) -> DieselOutputs {
+    fn rhs(&self, _t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> DieselOutputs {
         let n = self.plant.dim();
-        let inputs = self.inputs(y, speed_setpoint, load_torque);
+        let inputs = self.inputs(y, port);
         let out = self.plant.rhs_outputs(&y[..n], &inputs, &mut dy[..n]);
         dy[n] = (out.load_fraction - y[n]) / self.load_filter_time;
         out
     }
 
-    fn outputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> DieselOutputs {
-        let inputs = self.inputs(y, speed_setpoint, load_torque);
+    fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> DieselOutputs {
+        let inputs = self.inputs(y, port);
         self.plant.outputs(&y[..self.plant.dim()], &inputs)
     }
 

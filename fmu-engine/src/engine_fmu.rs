@@ -55,18 +55,36 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     fn rtol(&self) -> f64 {
         1e-6
     }
+    /// The longest internal step the solver may take (a dead time needs one
+    /// no longer than itself).
+    fn max_internal_step(&self) -> Option<f64> {
+        None
+    }
+    /// Takes the tunable parameters now in `values` (before each step and
+    /// after a set between steps); the plant is built once, at the start.
+    fn tune(&self, _values: &Values) {}
+    /// The steady crankshaft speed in shaft_mode 0 at `speed_setpoint` and
+    /// `load_torque`: the setpoint for an isochronous governor.
+    fn steady_speed(&self, speed_setpoint: f64, _load_torque: f64) -> f64 {
+        speed_setpoint
+    }
     /// Every state at the steady point of `speed` and `load_torque`.
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String>;
-    /// The right-hand side; the crankshaft's derivative is the port's (it
-    /// overwrites `dy[omega_index]`). Returns the outputs at `y`.
-    fn rhs(
-        &self,
-        y: &[f64],
-        speed_setpoint: f64,
-        load_torque: f64,
-        dy: &mut [f64],
-    ) -> Self::Outputs;
-    fn outputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> Self::Outputs;
+    /// A plant with memory (a delay line) starts its history at `(t, y)`.
+    fn start_history(&self, _t: f64, _y: &[f64]) {}
+    /// A plant with memory records the accepted state `(t, y)`.
+    fn accept_step(&self, _t: f64, _y: &[f64]) {}
+    /// Appends the plant's memory to a snapshot.
+    fn save_history(&self, _out: &mut Vec<f64>) {}
+    /// Restores the memory `save_history` wrote at the start of `data`;
+    /// returns how many numbers it read.
+    fn restore_history(&self, _data: &[f64]) -> Result<usize, String> {
+        Ok(0)
+    }
+    /// The right-hand side at time `t`; the crankshaft's derivative is the
+    /// port's (it overwrites `dy[omega_index]`). Returns the outputs at `y`.
+    fn rhs(&self, t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> Self::Outputs;
+    fn outputs(&self, t: f64, y: &[f64], port: &PortInputs) -> Self::Outputs;
     fn brake_torque(out: &Self::Outputs) -> f64;
     /// Writes the model's own outputs (the port's are written by the caller).
     fn write_outputs(out: &Self::Outputs, stalled: bool, values: &mut Values);
@@ -75,36 +93,47 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
 /// Largest state vector an engine may have (the stack buffer of the port).
 pub const MAX_STATES: usize = 20;
 
+/// What the port hands the plant: the inputs held over the step and the
+/// stall latch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PortInputs {
+    pub speed_setpoint: f64,
+    pub load_torque: f64,
+    pub stalled: bool,
+}
+
+impl PortInputs {
+    /// A stalled engine's controller has shut it down: a commanded speed of
+    /// zero drives a speed governor to its closed limit.
+    pub fn commanded_speed(&self) -> f64 {
+        if self.stalled {
+            0.0
+        } else {
+            self.speed_setpoint
+        }
+    }
+}
+
 /// Inputs and parameters the right-hand side reads, held over a step.
 #[derive(Debug, Clone, Copy)]
 struct Held {
-    speed_setpoint: f64,
-    load_torque: f64,
+    port: PortInputs,
     shaft_speed: f64,
     inertia: f64,
     mode: ShaftMode,
-    stalled: bool,
 }
 
 impl Held {
     fn new(p: &PortVars, v: &Values, stalled: bool) -> Held {
         Held {
-            speed_setpoint: v.real(p.speed_setpoint),
-            load_torque: v.real(p.load_torque),
+            port: PortInputs {
+                speed_setpoint: v.real(p.speed_setpoint),
+                load_torque: v.real(p.load_torque),
+                stalled,
+            },
             shaft_speed: v.real(p.shaft_speed),
             inertia: v.real(p.shaft_inertia),
             mode: ShaftMode::from_values(v, p.shaft_mode),
-            stalled,
-        }
-    }
-
-    /// A stalled engine's controller has shut it down: a setpoint of zero
-    /// drives the governor to its closed limit.
-    fn setpoint(&self) -> f64 {
-        if self.stalled {
-            0.0
-        } else {
-            self.speed_setpoint
         }
     }
 }
@@ -133,11 +162,11 @@ impl<P: EnginePlant> System<P> {
         yp
     }
 
-    fn outputs(&self, y: &[f64]) -> (P::Outputs, Held, f64) {
+    fn outputs(&self, t: f64, y: &[f64]) -> (P::Outputs, Held, f64) {
         let h = *lock(&self.held);
         let yp = self.view(&h, y);
         let n = self.plant.dim();
-        let out = self.plant.outputs(&yp[..n], h.setpoint(), h.load_torque);
+        let out = self.plant.outputs(t, &yp[..n], &h.port);
         (out, h, yp[self.plant.omega_index()])
     }
 }
@@ -147,13 +176,11 @@ impl<P: EnginePlant> OdeSystem for System<P> {
         self.plant.dim()
     }
 
-    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         let h = *lock(&self.held);
         let yp = self.view(&h, y);
         let n = self.plant.dim();
-        let out = self
-            .plant
-            .rhs(&yp[..n], h.setpoint(), h.load_torque, &mut dy[..n]);
+        let out = self.plant.rhs(t, &yp[..n], &h.port, &mut dy[..n]);
         let w = self.plant.omega_index();
         dy[w] = match h.mode {
             // the crankshaft at the inertia set now (shaft_inertia is
@@ -161,10 +188,14 @@ impl<P: EnginePlant> OdeSystem for System<P> {
             ShaftMode::Integrated => Crankshaft { inertia: h.inertia }.acceleration_at(
                 yp[w],
                 P::brake_torque(&out),
-                h.load_torque,
+                h.port.load_torque,
             ),
             ShaftMode::SpeedDriven => 0.0,
         };
+    }
+
+    fn accepted(&self, t: f64, y: &[f64]) {
+        self.plant.accept_step(t, y);
     }
 }
 
@@ -178,7 +209,7 @@ fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
     IntegratorOptions {
         rtol: plant.rtol(),
         atol: plant.atol(),
-        max_internal_step: None,
+        max_internal_step: plant.max_internal_step(),
         max_steps_per_advance: 1_000_000,
         method: Method::Bdf,
     }
@@ -211,14 +242,14 @@ impl<P: EnginePlant> EngineFmu<P> {
             .as_ref()
             .ok_or("the model was not initialized")?;
         let p = P::port();
-        let (out, h, speed) = int.system().outputs(int.state());
+        let (out, h, speed) = int.system().outputs(int.time(), int.state());
         let speed = speed.max(0.0);
         let brake = P::brake_torque(&out);
         values.set_real(p.engine_speed, speed);
         values.set_real(p.brake_torque, brake);
         values.set_real(p.mechanical_power, brake * speed);
-        values.set_boolean(p.stalled, h.stalled);
-        P::write_outputs(&out, h.stalled, values);
+        values.set_boolean(p.stalled, h.port.stalled);
+        P::write_outputs(&out, h.port.stalled, values);
         match values.reals.iter().position(|x| !x.is_finite()) {
             Some(i) => Err(format!("output with value reference {i} became non-finite")),
             None => Ok(()),
@@ -241,26 +272,38 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
         let p = P::port();
         let plant = P::build(&self.maps, values)?;
+        plant.tune(values);
         let held = Held::new(&p, values, false);
+        let load = held.port.load_torque;
         // The steady point: speed error zero at the speed the shaft turns at.
         let speed = match held.mode {
-            ShaftMode::Integrated => held.speed_setpoint,
+            ShaftMode::Integrated => plant.steady_speed(held.port.speed_setpoint, load),
             ShaftMode::SpeedDriven => held.shaft_speed,
         };
-        let y = plant.steady_state(speed, held.load_torque).map_err(|e| {
+        let stall_speed = values.real(p.stall_speed);
+        let y = if speed <= stall_speed {
+            Err(format!(
+                "the steady speed is at or below stall_speed ({:.0} rpm)",
+                stall_speed * RPM_PER_RAD_S
+            ))
+        } else {
+            plant.steady_state(speed, load)
+        }
+        .map_err(|e| {
             format!(
                 "no steady operating point at {:.0} rpm and load_torque {:.0} N.m ({:.0} lbf.ft): {e}",
                 speed * RPM_PER_RAD_S,
-                held.load_torque,
-                held.load_torque * LBFFT_PER_NM
+                load,
+                load * LBFFT_PER_NM
             )
         })?;
+        plant.start_history(time, &y);
         self.integrator = Some(Self::new_integrator(plant, held, time, &y)?);
         self.write_outputs(values)?;
         log.event(&format!(
             "steady start at {:.1} rpm, {:.0} N.m",
             speed * RPM_PER_RAD_S,
-            held.load_torque
+            load
         ));
         Ok(())
     }
@@ -277,10 +320,11 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             .integrator
             .as_mut()
             .ok_or("the model was not initialized")?;
+        int.system().plant.tune(values);
         let was_stalled = {
             let mut h = lock(&int.system().held);
-            *h = Held::new(&p, values, h.stalled);
-            h.stalled
+            *h = Held::new(&p, values, h.port.stalled);
+            h.port.stalled
         };
         let stall_speed = values.real(p.stall_speed);
         let omega = int.system().plant.omega_index();
@@ -295,7 +339,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
         })
         .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
         if stalled_now && !was_stalled {
-            lock(&int.system().held).stalled = true;
+            lock(&int.system().held).port.stalled = true;
             log.event(&format!(
                 "engine stalled before t = {end} s (speed below stall_speed {:.0} rpm): shut down",
                 stall_speed * RPM_PER_RAD_S
@@ -310,8 +354,9 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
         let p = P::port();
         if let Some(int) = &self.integrator {
+            int.system().plant.tune(values);
             let mut h = lock(&int.system().held);
-            *h = Held::new(&p, values, h.stalled);
+            *h = Held::new(&p, values, h.port.stalled);
         }
         self.write_outputs(values)
     }
@@ -319,7 +364,8 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn save(&self, out: &mut Vec<f64>) {
         match &self.integrator {
             Some(int) => {
-                out.push(f64::from(u8::from(lock(&int.system().held).stalled)));
+                out.push(f64::from(u8::from(lock(&int.system().held).port.stalled)));
+                int.system().plant.save_history(out);
                 int.snapshot().to_f64s(out);
             }
             None => out.push(-1.0),
@@ -333,20 +379,34 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             self.integrator = None;
             return Ok(());
         }
-        let snap = IntegratorSnapshot::from_f64s(&data[1..]).map_err(|e| e.to_string())?;
         let held = Held::new(&p, values, flag != 0.0);
-        match self.integrator.as_mut() {
-            Some(int) => *lock(&int.system().held) = held,
-            None => {
-                // Saved after initialization, restored into a fresh instance:
-                // rebuild the plant from the restored parameters.
-                let plant = P::build(&self.maps, values)?;
+        // Restored into a fresh instance (saved after initialization): a
+        // plant built from the restored parameters.
+        let fresh = match self.integrator {
+            Some(_) => None,
+            None => Some(P::build(&self.maps, values)?),
+        };
+        let plant = match (&fresh, &self.integrator) {
+            (Some(plant), _) => plant,
+            (None, Some(int)) => &int.system().plant,
+            (None, None) => return Err("no plant to restore into".into()),
+        };
+        plant.tune(values);
+        let used = plant.restore_history(&data[1..])?;
+        let snap = IntegratorSnapshot::from_f64s(&data[1 + used..]).map_err(|e| e.to_string())?;
+        match fresh {
+            Some(plant) => {
                 self.integrator = Some(Self::new_integrator(
                     plant,
                     held,
                     snap.time(),
                     snap.state(),
-                )?);
+                )?)
+            }
+            None => {
+                if let Some(int) = &self.integrator {
+                    *lock(&int.system().held) = held;
+                }
             }
         }
         let int = self.integrator.as_mut().ok_or("no integrator")?;

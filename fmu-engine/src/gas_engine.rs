@@ -11,7 +11,7 @@ use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{DIMENSIONLESS, RPM_PER_RAD_S};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortVars};
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs, PortVars};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
@@ -182,12 +182,20 @@ impl EnginePlant for GasPlant {
         GasPlant::steady_state(self, &self.inputs(speed, load_torque)).map_err(|e| e.to_string())
     }
 
-    fn rhs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64, dy: &mut [f64]) -> GasOutputs {
-        self.rhs_outputs(y, &self.inputs(speed_setpoint, load_torque), dy)
+    fn rhs(&self, _t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> GasOutputs {
+        self.rhs_outputs(
+            y,
+            &self.inputs(port.commanded_speed(), port.load_torque),
+            dy,
+        )
     }
 
-    fn outputs(&self, y: &[f64], speed_setpoint: f64, load_torque: f64) -> GasOutputs {
-        GasPlant::outputs(self, y, &self.inputs(speed_setpoint, load_torque))
+    fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> GasOutputs {
+        GasPlant::outputs(
+            self,
+            y,
+            &self.inputs(port.commanded_speed(), port.load_torque),
+        )
     }
 
     fn brake_torque(out: &GasOutputs) -> f64 {

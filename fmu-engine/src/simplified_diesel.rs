@@ -9,17 +9,16 @@
 //! weakness) -> dead time TD -> torque on the shaft inertia J.
 
 use std::path::Path;
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Mutex, MutexGuard};
 
-use spool_fmi::logger::Logger;
-use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
-use spool_numerics::integrator::{Integrator, IntegratorOptions, Method, OdeSystem};
-
-use crate::engine_port::{self as port, ShaftMode};
-use spool_physics::engine::components::crankshaft::Crankshaft;
 use spool_physics::engine::components::dead_time::DeadTime;
+use spool_physics::engine::simplified::{DIM, SimplifiedGovernor, X_SPEED};
+
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs, PortVars};
+use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
 pub const SPEED_SETPOINT: RealVar = RealVar(0);
@@ -107,7 +106,7 @@ J d(omega)/dt = brake_torque - load_torque.</p>\n<p>The dead time is exact on an
 grid of TD/64 and the solver never steps further than TD.</p>\n<p>Calibration: the time constants are SimPowerSystems' defaults but T3 = 1.0 s; K = 2.75, T3 and \
 J = 75 kg.m2 reproduce the simplified-model columns of Table 2-3 (20 % torque ramps at 833 lbf.ft/s, 1800 rpm) within 0.5 points of speed \
 deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) cuts the torque; the shaft then coasts under the load and stops at zero speed.</p>\n\
-<p>shaft_mode 1 (grid port): the shaft speed state goes away; shaft_speed drives the governor and brake_torque is the output the machine model takes.</p>",
+<p>shaft_mode 1 (grid port): shaft_speed drives the governor (the crankshaft state is held, as in every engine FMU) and brake_torque is the output the machine model takes.</p>",
     variables: VARIABLES,
     resources: &[],
     default_start: 0.0,
@@ -115,337 +114,181 @@ deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) 
     default_step: 0.01,
 };
 
-/// Parameters and held inputs the right-hand side reads.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Held {
-    speed_setpoint: f64,
-    load_torque: f64,
-    inertia: f64,
-    max_torque: f64,
-    droop: f64,
-    k: f64,
-    t: [f64; 6],
-    limit_max: f64,
-    limit_min: f64,
-    stall_speed: f64,
-    shaft_speed: f64,
-    mode: ShaftMode,
-    stalled: bool,
-}
-
-impl Held {
-    /// The crankshaft speed: the state, or the machine model's in shaft_mode 1.
-    fn speed(&self, y: &[f64]) -> f64 {
-        match self.mode {
-            ShaftMode::Integrated => y[X_SPEED],
-            ShaftMode::SpeedDriven => self.shaft_speed,
-        }
+/// The governor's tunable parameters now in `values`.
+fn governor(v: &Values) -> SimplifiedGovernor {
+    SimplifiedGovernor {
+        max_torque: v.real(MAX_TORQUE),
+        droop: v.real(DROOP),
+        gain: v.real(GOVERNOR_GAIN),
+        t: [T1, T2, T3, T4, T5, T6].map(|r| v.real(r)),
+        limit_max: v.real(TORQUE_LIMIT_MAX),
+        limit_min: v.real(TORQUE_LIMIT_MIN),
     }
 }
 
-impl Held {
-    fn from_values(v: &Values, stalled: bool) -> Held {
-        Held {
-            speed_setpoint: v.real(SPEED_SETPOINT),
-            load_torque: v.real(LOAD_TORQUE),
-            inertia: v.real(SHAFT_INERTIA),
-            max_torque: v.real(MAX_TORQUE),
-            droop: v.real(DROOP),
-            k: v.real(GOVERNOR_GAIN),
-            t: [T1, T2, T3, T4, T5, T6].map(|r| v.real(r)),
-            limit_max: v.real(TORQUE_LIMIT_MAX),
-            limit_min: v.real(TORQUE_LIMIT_MIN),
-            stall_speed: v.real(STALL_SPEED),
-            shaft_speed: v.real(SHAFT_SPEED),
-            mode: ShaftMode::from_values(v, SHAFT_MODE),
-            stalled,
-        }
-    }
-}
-
-/// What the solver's right-hand side and the model share between steps.
+/// What changes between steps: the tunable governor and the dead time's
+/// history of the torque demand.
 #[derive(Debug)]
-struct Shared {
-    held: Held,
+struct Memory {
+    governor: SimplifiedGovernor,
     delay: DeadTime,
 }
 
-// States: control box (x1, x2), actuator lead-lag (x3, x4), actuator
-// integrator (per-unit torque), and in shaft_mode 0 the shaft speed.
-const X_TORQUE: usize = 4;
-const X_SPEED: usize = 5;
-const GOVERNOR_STATES: usize = 5;
-
-struct Plant {
-    shared: Arc<Mutex<Shared>>,
-    dim: usize,
+/// The transfer-function engine as the engine FMU's plant.
+pub struct Simplified {
+    dead_time: f64,
+    memory: Mutex<Memory>,
 }
 
-fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
-    // A panic while locked has already put the instance in the error state.
-    m.lock().unwrap_or_else(|e| e.into_inner())
+/// The FMU: the shared engine port around the transfer-function engine.
+pub type SimplifiedDiesel = EngineFmu<Simplified>;
+
+/// What the plant reports at a state.
+pub struct SimplifiedOutputs {
+    brake_torque: f64,
+    governor_output: f64,
 }
 
-impl OdeSystem for Plant {
-    fn dim(&self) -> usize {
-        self.dim
-    }
-
-    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let s = lock(&self.shared);
-        let h = &s.held;
-        let [t1, t2, t3, t4, t5, t6] = h.t;
-        let torque_pu = y[X_TORQUE].clamp(h.limit_min, h.limit_max);
-        let e = (h.speed_setpoint - h.speed(y)) / h.speed_setpoint - h.droop * torque_pu;
-        let u1 = y[0] + t3 * y[1];
-        let u2 = y[2] + t4 * y[3];
-        dy[0] = y[1];
-        dy[1] = (e - y[0] - t1 * y[1]) / (t1 * t2);
-        dy[2] = y[3];
-        dy[3] = (u1 - y[2] - (t5 + t6) * y[3]) / (t5 * t6);
-        let di = h.k * u2;
-        // Clamping anti-windup: the integrator stops at its limits.
-        dy[X_TORQUE] = if (y[X_TORQUE] >= h.limit_max && di > 0.0)
-            || (y[X_TORQUE] <= h.limit_min && di < 0.0)
-        {
-            0.0
-        } else {
-            di
-        };
-        let engine = if h.stalled {
-            0.0
-        } else {
-            s.delay.output(t, torque_pu) * h.max_torque
-        };
-        if h.mode == ShaftMode::Integrated {
-            dy[X_SPEED] = Crankshaft { inertia: h.inertia }.acceleration_at(
-                y[X_SPEED],
-                engine,
-                h.load_torque,
-            );
-        }
+impl Simplified {
+    fn memory(&self) -> MutexGuard<'_, Memory> {
+        // A panic while locked has already put the instance in the error state.
+        self.memory.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
 
-pub struct SimplifiedDiesel {
-    shared: Arc<Mutex<Shared>>,
-    integrator: Option<Integrator<Plant>>,
-}
+impl EnginePlant for Simplified {
+    type Maps = ();
+    type Outputs = SimplifiedOutputs;
 
-fn options(dead_time: f64, dim: usize) -> IntegratorOptions {
-    // Filter states are per unit of speed error (small), the torque state
-    // per unit, the speed in rad/s.
-    let mut atol = vec![1e-9, 1e-7, 1e-9, 1e-7, 1e-7, 1e-6];
-    atol.truncate(dim);
-    IntegratorOptions {
-        rtol: 1e-6,
-        atol,
-        max_internal_step: (dead_time > 0.0).then_some(dead_time),
-        max_steps_per_advance: 1_000_000,
-        method: Method::Bdf,
-    }
-}
-
-impl SimplifiedDiesel {
-    fn write_outputs(&self, t: f64, values: &mut Values) {
-        let Some(int) = &self.integrator else { return };
-        let s = lock(&self.shared);
-        let y = int.state();
-        let h = &s.held;
-        let torque_pu = y[X_TORQUE].clamp(h.limit_min, h.limit_max);
-        let brake = if h.stalled {
-            0.0
-        } else {
-            s.delay.output(t, torque_pu) * h.max_torque
-        };
-        let speed = h.speed(y).max(0.0);
-        values.set_real(ENGINE_SPEED, speed);
-        values.set_real(BRAKE_TORQUE, brake);
-        values.set_real(MECHANICAL_POWER, brake * speed);
-        values.set_real(GOVERNOR_OUTPUT, torque_pu);
-        values.set_boolean(STALLED, h.stalled);
-    }
-}
-
-impl Model for SimplifiedDiesel {
     fn info() -> &'static ModelInfo {
         &INFO
     }
 
-    fn instantiate(_resources: &Path, start: &Values) -> Result<Self, String> {
-        let held = Held::from_values(start, false);
-        Ok(SimplifiedDiesel {
-            shared: Arc::new(Mutex::new(Shared {
-                held,
-                delay: DeadTime::new(start.real(DEAD_TIME), 0.0, 0.0),
-            })),
-            integrator: None,
+    fn port() -> PortVars {
+        PortVars {
+            speed_setpoint: SPEED_SETPOINT,
+            load_torque: LOAD_TORQUE,
+            shaft_speed: SHAFT_SPEED,
+            engine_speed: ENGINE_SPEED,
+            brake_torque: BRAKE_TORQUE,
+            mechanical_power: MECHANICAL_POWER,
+            shaft_inertia: SHAFT_INERTIA,
+            stall_speed: STALL_SPEED,
+            shaft_mode: SHAFT_MODE,
+            stalled: STALLED,
+        }
+    }
+
+    fn load_maps(_resources: &Path) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn build(_maps: &(), v: &Values) -> Result<Simplified, String> {
+        let dead_time = v.real(DEAD_TIME);
+        Ok(Simplified {
+            dead_time,
+            memory: Mutex::new(Memory {
+                governor: governor(v),
+                delay: DeadTime::new(dead_time, 0.0, 0.0),
+            }),
         })
     }
 
-    fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
-        let held = Held::from_values(values, false);
-        let load_pu = held.load_torque / held.max_torque;
-        if load_pu > held.limit_max || load_pu < held.limit_min {
-            return Err(format!(
-                "no steady operating point: load_torque = {:.1} N.m ({:.0} lbf.ft) is outside the engine's torque range \
-                 [{:.1}, {:.1}] N.m (torque_limit_min/max times max_torque)",
-                held.load_torque,
-                held.load_torque * LBFFT_PER_NM,
-                held.limit_min * held.max_torque,
-                held.limit_max * held.max_torque
-            ));
-        }
-        let speed = match held.mode {
-            ShaftMode::Integrated => held.speed_setpoint * (1.0 - held.droop * load_pu),
-            ShaftMode::SpeedDriven => held.shaft_speed,
-        };
-        if speed <= held.stall_speed {
-            return Err(format!(
-                "no steady operating point: the steady speed {:.1} rad/s ({:.0} rpm) is at or below stall_speed {:.1} rad/s",
-                speed,
-                speed * RPM_PER_RAD_S,
-                held.stall_speed
-            ));
-        }
-        let dim = GOVERNOR_STATES + held.mode.states();
-        let mut y0 = vec![0.0; dim];
-        y0[X_TORQUE] = load_pu;
-        if held.mode == ShaftMode::Integrated {
-            y0[X_SPEED] = speed;
-        }
-        let dead_time = values.real(DEAD_TIME);
-        {
-            let mut s = lock(&self.shared);
-            s.held = held;
-            s.delay = DeadTime::new(dead_time, time, load_pu);
-        }
-        let plant = Plant {
-            shared: self.shared.clone(),
-            dim,
-        };
-        self.integrator = Some(
-            Integrator::new(plant, time, &y0, options(dead_time, dim))
-                .map_err(|e| e.to_string())?,
-        );
-        self.write_outputs(time, values);
-        log.event(&format!(
-            "steady start at {:.1} rpm, {:.1} N.m",
-            speed * RPM_PER_RAD_S,
-            held.load_torque
-        ));
-        Ok(())
+    fn dim(&self) -> usize {
+        DIM
     }
 
-    fn do_step(
-        &mut self,
-        time: f64,
-        end: f64,
-        values: &mut Values,
-        log: &Logger,
-    ) -> Result<(), String> {
-        let Some(int) = self.integrator.as_mut() else {
-            return Err("the model was not initialized".into());
-        };
-        let was_stalled = {
-            let mut s = lock(&self.shared);
-            let stalled = s.held.stalled;
-            s.held = Held::from_values(values, stalled);
-            stalled
-        };
-        let shared = &self.shared;
-        int.advance_to(end, |t, y| {
-            let mut s = lock(shared);
-            let pu = y[X_TORQUE].clamp(s.held.limit_min, s.held.limit_max);
-            s.delay.push(t, pu);
-            if s.held.speed(y) < s.held.stall_speed {
-                s.held.stalled = true;
-            }
-        })
-        .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
-        let stalled = lock(&self.shared).held.stalled;
-        if stalled && !was_stalled {
-            log.event(&format!(
-                "engine stalled before t = {end} s (speed below stall_speed)"
-            ));
-            // The torque source switched off: restart the solver cleanly.
-            let y: Vec<f64> = int.state().to_vec();
-            int.reset(end, &y).map_err(|e| e.to_string())?;
-        }
-        self.write_outputs(end, values);
-        Ok(())
+    fn omega_index(&self) -> usize {
+        X_SPEED
     }
 
-    fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
-        {
-            let mut s = lock(&self.shared);
-            let stalled = s.held.stalled;
-            s.held = Held::from_values(values, stalled);
-        }
-        let t = self.integrator.as_ref().map_or(0.0, |i| i.time());
-        self.write_outputs(t, values);
-        Ok(())
+    fn atol(&self) -> Vec<f64> {
+        // Filter states are per unit of speed error (small), the torque state
+        // per unit, the speed in rad/s.
+        vec![1e-9, 1e-7, 1e-9, 1e-7, 1e-7, 1e-6]
     }
 
-    fn save(&self, out: &mut Vec<f64>) {
-        let s = lock(&self.shared);
-        out.push(f64::from(u8::from(s.held.stalled)));
-        s.delay.save(out);
-        match &self.integrator {
-            Some(int) => {
-                out.push(1.0);
-                int.snapshot().to_f64s(out);
-            }
-            None => out.push(0.0),
-        }
+    fn max_internal_step(&self) -> Option<f64> {
+        (self.dead_time > 0.0).then_some(self.dead_time)
     }
 
-    fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
-        let bad = || "the saved SimplifiedDiesel state is incomplete".to_string();
-        let stalled = *data.first().ok_or_else(bad)? != 0.0;
-        let (delay, n) = DeadTime::restore(&data[1..])?;
-        let rest = &data[1 + n..];
-        let has_integrator = *rest.first().ok_or_else(bad)? != 0.0;
-        {
-            let mut s = lock(&self.shared);
-            s.held = Held::from_values(values, stalled);
-            s.delay = delay;
-        }
-        if has_integrator {
-            let snap = spool_numerics::integrator::IntegratorSnapshot::from_f64s(&rest[1..])
-                .map_err(|e| e.to_string())?;
-            match self.integrator.as_mut() {
-                Some(int) => int.restore(&snap).map_err(|e| e.to_string())?,
-                None => {
-                    let dim = GOVERNOR_STATES + ShaftMode::from_values(values, SHAFT_MODE).states();
-                    let y0 = vec![0.0; dim];
-                    let mut int = Integrator::new(
-                        Plant {
-                            shared: self.shared.clone(),
-                            dim,
-                        },
-                        0.0,
-                        &y0,
-                        options(values.real(DEAD_TIME), dim),
-                    )
-                    .map_err(|e| e.to_string())?;
-                    int.restore(&snap).map_err(|e| e.to_string())?;
-                    self.integrator = Some(int);
-                }
-            }
+    fn tune(&self, values: &Values) {
+        self.memory().governor = governor(values);
+    }
+
+    fn steady_speed(&self, speed_setpoint: f64, load_torque: f64) -> f64 {
+        self.memory()
+            .governor
+            .steady_speed(speed_setpoint, load_torque)
+    }
+
+    fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
+        Ok(self
+            .memory()
+            .governor
+            .steady_state(speed, load_torque)?
+            .to_vec())
+    }
+
+    fn start_history(&self, t: f64, y: &[f64]) {
+        let mut m = self.memory();
+        m.delay = DeadTime::new(self.dead_time, t, m.governor.torque_pu(y));
+    }
+
+    fn accept_step(&self, t: f64, y: &[f64]) {
+        let mut m = self.memory();
+        let demand = m.governor.torque_pu(y);
+        m.delay.push(t, demand);
+    }
+
+    fn save_history(&self, out: &mut Vec<f64>) {
+        self.memory().delay.save(out);
+    }
+
+    fn restore_history(&self, data: &[f64]) -> Result<usize, String> {
+        let (delay, used) = DeadTime::restore(data)?;
+        self.memory().delay = delay;
+        Ok(used)
+    }
+
+    fn rhs(&self, t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> SimplifiedOutputs {
+        self.memory()
+            .governor
+            .rates(y, port.speed_setpoint, y[X_SPEED], dy);
+        self.outputs(t, y, port)
+    }
+
+    fn outputs(&self, t: f64, y: &[f64], port: &PortInputs) -> SimplifiedOutputs {
+        let m = self.memory();
+        let demand = m.governor.torque_pu(y);
+        // A stalled engine's fuel is cut: no torque at once.
+        let brake_torque = if port.stalled {
+            0.0
         } else {
-            self.integrator = None;
+            m.delay.output(t, demand) * m.governor.max_torque
+        };
+        SimplifiedOutputs {
+            brake_torque,
+            governor_output: demand,
         }
-        Ok(())
+    }
+
+    fn brake_torque(out: &SimplifiedOutputs) -> f64 {
+        out.brake_torque
+    }
+
+    fn write_outputs(out: &SimplifiedOutputs, _stalled: bool, values: &mut Values) {
+        values.set_real(GOVERNOR_OUTPUT, out.governor_output);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use spool_fmi::model::Model;
 
     #[test]
     fn variable_table_is_valid() {
-        INFO.table().unwrap();
+        SimplifiedDiesel::info().table().unwrap();
     }
 }

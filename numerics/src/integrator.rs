@@ -55,6 +55,11 @@ pub trait OdeSystem: Send + Sync + 'static {
     /// changes sign. [`Integrator::advance_to_event`] stops there, located on the solver's
     /// interpolant, so that a model can switch a discrete mode and restart.
     fn events(&self, _t: f64, _y: &[f64], _g: &mut [f64]) {}
+
+    /// Called after every accepted internal step (and at a located event),
+    /// before the caller's `on_step`: a system with memory (a delay line)
+    /// records its history here.
+    fn accepted(&self, _t: f64, _y: &[f64]) {}
 }
 
 /// Where [`Integrator::advance_to_event`] stopped: event function `index` changed sign at `t`.
@@ -866,11 +871,16 @@ impl<S: OdeSystem> Integrator<S> {
             stop_at_events,
         };
         let event_y = &mut self.event_y;
+        let system = &*self.system;
+        let mut on_step = |t: f64, y: &[f64]| {
+            system.accepted(t, y);
+            on_step(t, y);
+        };
         self.cell.with_dependent_mut(|problem, solver| {
             problem.eqn.take_nonfinite();
             match solver {
-                Solver::Bdf(s) => advance_solver(s, t_end, limits, event_y, on_step),
-                Solver::Esdirk(s) => advance_solver(s, t_end, limits, event_y, on_step),
+                Solver::Bdf(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
+                Solver::Esdirk(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
             }
             .map_err(|e| (e, problem.eqn.take_nonfinite()))
         })

@@ -21,33 +21,33 @@ use spool_fmi::units::{
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs, PortVars};
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
-pub const SPEED_SETPOINT: RealVar = RealVar(0);
-pub const LOAD_TORQUE: RealVar = RealVar(1);
-pub const SHAFT_SPEED: RealVar = RealVar(2);
-pub const ENGINE_SPEED: RealVar = RealVar(3);
-pub const BRAKE_TORQUE: RealVar = RealVar(4);
-pub const MECHANICAL_POWER: RealVar = RealVar(5);
-pub const FUEL_MASS_FLOW: RealVar = RealVar(6);
-pub const AIR_MASS_FLOW: RealVar = RealVar(7);
-pub const AIR_FUEL_RATIO: RealVar = RealVar(8);
-pub const LOAD_FRACTION: RealVar = RealVar(9);
-pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(10);
-pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(11);
-pub const TURBO_SPEED: RealVar = RealVar(12);
-pub const TURBO_SPEED_LP: RealVar = RealVar(13);
-pub const COMPRESSOR_INTERSTAGE_PRESSURE: RealVar = RealVar(14);
-pub const TURBINE_INTERSTAGE_PRESSURE: RealVar = RealVar(15);
-pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(16);
-pub const FUEL_DEMAND: RealVar = RealVar(17);
-pub const FUEL_LIMIT_SMOKE: RealVar = RealVar(18);
-pub const FUEL_LIMIT_MAX_FUELING: RealVar = RealVar(19);
-pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(20);
-pub const SHAFT_INERTIA: RealVar = RealVar(21);
-pub const STALL_SPEED: RealVar = RealVar(22);
+pub const SPEED_SETPOINT: RealVar = port::PORT.speed_setpoint;
+pub const LOAD_TORQUE: RealVar = port::PORT.load_torque;
+pub const SHAFT_SPEED: RealVar = port::PORT.shaft_speed;
+pub const ENGINE_SPEED: RealVar = port::PORT.engine_speed;
+pub const BRAKE_TORQUE: RealVar = port::PORT.brake_torque;
+pub const MECHANICAL_POWER: RealVar = port::PORT.mechanical_power;
+pub const SHAFT_INERTIA: RealVar = port::PORT.shaft_inertia;
+pub const STALL_SPEED: RealVar = port::PORT.stall_speed;
+pub const FUEL_MASS_FLOW: RealVar = RealVar(8);
+pub const AIR_MASS_FLOW: RealVar = RealVar(9);
+pub const AIR_FUEL_RATIO: RealVar = RealVar(10);
+pub const LOAD_FRACTION: RealVar = RealVar(11);
+pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(12);
+pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(13);
+pub const TURBO_SPEED: RealVar = RealVar(14);
+pub const TURBO_SPEED_LP: RealVar = RealVar(15);
+pub const COMPRESSOR_INTERSTAGE_PRESSURE: RealVar = RealVar(16);
+pub const TURBINE_INTERSTAGE_PRESSURE: RealVar = RealVar(17);
+pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(18);
+pub const FUEL_DEMAND: RealVar = RealVar(19);
+pub const FUEL_LIMIT_SMOKE: RealVar = RealVar(20);
+pub const FUEL_LIMIT_MAX_FUELING: RealVar = RealVar(21);
+pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(22);
 pub const AFR_MIN: RealVar = RealVar(23);
 pub const LOAD_FILTER_TIME: RealVar = RealVar(24);
 pub const DISPLACEMENT: RealVar = RealVar(25);
@@ -60,10 +60,10 @@ pub const LP_COMPRESSOR_DIAMETER: RealVar = RealVar(31);
 pub const LP_TURBINE_DIAMETER: RealVar = RealVar(32);
 pub const HP_ROTOR_INERTIA: RealVar = RealVar(33);
 pub const LP_ROTOR_INERTIA: RealVar = RealVar(34);
-pub const TURBO_STAGES: IntVar = IntVar(0);
-pub const SHAFT_MODE: IntVar = IntVar(1);
-pub const SMOKE_LIMITED: BoolVar = BoolVar(0);
-pub const STALLED: BoolVar = BoolVar(1);
+pub const SHAFT_MODE: IntVar = port::PORT.shaft_mode;
+pub const TURBO_STAGES: IntVar = IntVar(1);
+pub const STALLED: BoolVar = port::PORT.stalled;
+pub const SMOKE_LIMITED: BoolVar = BoolVar(1);
 
 const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
     Var::real(v, name, description)
@@ -96,6 +96,12 @@ static VARIABLES: &[Var] = &[
         "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
     ),
     port::mechanical_power(MECHANICAL_POWER),
+    port::shaft_inertia(
+        SHAFT_INERTIA,
+        40.0,
+        "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
+    ),
+    port::stall_speed(STALL_SPEED, 300.0 / RPM_PER_RAD_S),
     port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
     port::air_mass_flow(AIR_MASS_FLOW),
     port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders (1000 with the fuel cut)"),
@@ -119,12 +125,6 @@ static VARIABLES: &[Var] = &[
     port::mass_flow_output(FUEL_LIMIT_SMOKE, "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"),
     port::mass_flow_output(FUEL_LIMIT_MAX_FUELING, "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"),
     port::max_torque_at_speed(MAX_TORQUE_AT_SPEED),
-    port::shaft_inertia(
-        SHAFT_INERTIA,
-        40.0,
-        "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
-    ),
-    port::stall_speed(STALL_SPEED, 300.0 / RPM_PER_RAD_S),
     Var::real(AFR_MIN, "afr_min", "smoke limit R_min (section 2.2.7): the governor holds fuel at most at air mass flow / afr_min. 25.75, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft at 1800 rpm: clear at 294 lb-ft/s, met at 500 and 833); the Table 2-6 ramps stay clear of it and the full-load AFR at 1800 rpm is 26.9. With turbo_stages 1 use about 20: one stage reaches less boost")
         .fixed()
         .unit(DIMENSIONLESS)
@@ -154,13 +154,13 @@ static VARIABLES: &[Var] = &[
     diameter(LP_TURBINE_DIAMETER, "lp_turbine_diameter", 0.18, "low-pressure turbine wheel diameter, two stages"),
     rotor_inertia(HP_ROTOR_INERTIA, "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"),
     rotor_inertia(LP_ROTOR_INERTIA, "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"),
+    port::shaft_mode(SHAFT_MODE),
     Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
         .fixed()
         .start(2.0)
         .range(1.0, 2.0),
-    port::shaft_mode(SHAFT_MODE),
-    Var::boolean(SMOKE_LIMITED, "smoke_limited", "fuel is held at the smoke limit now").output(),
     port::stalled(STALLED),
+    Var::boolean(SMOKE_LIMITED, "smoke_limited", "fuel is held at the smoke limit now").output(),
 ];
 
 static INFO: ModelInfo = ModelInfo {
@@ -219,21 +219,6 @@ impl EnginePlant for Diesel {
 
     fn info() -> &'static ModelInfo {
         &INFO
-    }
-
-    fn port() -> PortVars {
-        PortVars {
-            speed_setpoint: SPEED_SETPOINT,
-            load_torque: LOAD_TORQUE,
-            shaft_speed: SHAFT_SPEED,
-            engine_speed: ENGINE_SPEED,
-            brake_torque: BRAKE_TORQUE,
-            mechanical_power: MECHANICAL_POWER,
-            shaft_inertia: SHAFT_INERTIA,
-            stall_speed: STALL_SPEED,
-            shaft_mode: SHAFT_MODE,
-            stalled: STALLED,
-        }
     }
 
     fn load_maps(resources: &Path) -> Result<DieselMaps, String> {

@@ -10,28 +10,13 @@ use std::sync::{Mutex, MutexGuard};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo};
 use spool_fmi::units::{LBFFT_PER_NM, RPM_PER_RAD_S};
-use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values};
+use spool_fmi::variables::Values;
 use spool_numerics::integrator::{
     Integrator, IntegratorOptions, IntegratorSnapshot, Method, OdeSystem,
 };
 
-use crate::engine_port::ShaftMode;
+use crate::engine_port::{self as port, PortVars, ShaftMode};
 use spool_physics::engine::components::crankshaft::Crankshaft;
-
-/// Value references of the port variables (the same names in every engine).
-#[derive(Debug, Clone, Copy)]
-pub struct PortVars {
-    pub speed_setpoint: RealVar,
-    pub load_torque: RealVar,
-    pub shaft_speed: RealVar,
-    pub engine_speed: RealVar,
-    pub brake_torque: RealVar,
-    pub mechanical_power: RealVar,
-    pub shaft_inertia: RealVar,
-    pub stall_speed: RealVar,
-    pub shaft_mode: IntVar,
-    pub stalled: BoolVar,
-}
 
 /// What the shared part asks of an engine's plant.
 pub trait EnginePlant: Send + Sync + Sized + 'static {
@@ -41,7 +26,6 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     type Outputs;
 
     fn info() -> &'static ModelInfo;
-    fn port() -> PortVars;
     fn load_maps(resources: &Path) -> Result<Self::Maps, String>;
     /// The plant for the fixed parameters now in `values`.
     fn build(maps: &Self::Maps, values: &Values) -> Result<Self, String>;
@@ -241,7 +225,7 @@ impl<P: EnginePlant> EngineFmu<P> {
             .integrator
             .as_ref()
             .ok_or("the model was not initialized")?;
-        let p = P::port();
+        let p = port::PORT;
         let (out, h, speed) = int.system().outputs(int.time(), int.state());
         let speed = speed.max(0.0);
         let brake = P::brake_torque(&out);
@@ -270,7 +254,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     }
 
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
-        let p = P::port();
+        let p = port::PORT;
         let plant = P::build(&self.maps, values)?;
         plant.tune(values);
         let held = Held::new(&p, values, false);
@@ -315,7 +299,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
         values: &mut Values,
         log: &Logger,
     ) -> Result<(), String> {
-        let p = P::port();
+        let p = port::PORT;
         let int = self
             .integrator
             .as_mut()
@@ -352,7 +336,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     }
 
     fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
-        let p = P::port();
+        let p = port::PORT;
         if let Some(int) = &self.integrator {
             int.system().plant.tune(values);
             let mut h = lock(&int.system().held);
@@ -373,7 +357,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     }
 
     fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
-        let p = P::port();
+        let p = port::PORT;
         let flag = *data.first().ok_or("the saved engine state is empty")?;
         if flag < 0.0 {
             self.integrator = None;

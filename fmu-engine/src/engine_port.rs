@@ -13,6 +13,37 @@ use spool_fmi::units::{
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
+/// Value references of the port variables.
+#[derive(Debug, Clone, Copy)]
+pub struct PortVars {
+    pub speed_setpoint: RealVar,
+    pub load_torque: RealVar,
+    pub shaft_speed: RealVar,
+    pub engine_speed: RealVar,
+    pub brake_torque: RealVar,
+    pub mechanical_power: RealVar,
+    pub shaft_inertia: RealVar,
+    pub stall_speed: RealVar,
+    pub shaft_mode: IntVar,
+    pub stalled: BoolVar,
+}
+
+/// The port's value references: the same in every engine FMU, so a host
+/// that drives one engine drives them all. An engine's own variables follow
+/// (Real from 8, Integer and Boolean from 1).
+pub const PORT: PortVars = PortVars {
+    speed_setpoint: RealVar(0),
+    load_torque: RealVar(1),
+    shaft_speed: RealVar(2),
+    engine_speed: RealVar(3),
+    brake_torque: RealVar(4),
+    mechanical_power: RealVar(5),
+    shaft_inertia: RealVar(6),
+    stall_speed: RealVar(7),
+    shaft_mode: IntVar(0),
+    stalled: BoolVar(0),
+};
+
 /// 1800 rpm, the commanded speed of the dissertation's tests.
 pub const RPM_1800: f64 = 1800.0 / RPM_PER_RAD_S;
 

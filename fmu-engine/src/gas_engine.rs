@@ -11,39 +11,39 @@ use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{DIMENSIONLESS, RPM_PER_RAD_S};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs, PortVars};
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
-pub const SPEED_SETPOINT: RealVar = RealVar(0);
-pub const LOAD_TORQUE: RealVar = RealVar(1);
-pub const SHAFT_SPEED: RealVar = RealVar(2);
-pub const ENGINE_SPEED: RealVar = RealVar(3);
-pub const BRAKE_TORQUE: RealVar = RealVar(4);
-pub const MECHANICAL_POWER: RealVar = RealVar(5);
-pub const FUEL_MASS_FLOW: RealVar = RealVar(6);
-pub const AIR_MASS_FLOW: RealVar = RealVar(7);
-pub const AIR_FUEL_RATIO: RealVar = RealVar(8);
-pub const LOAD_FRACTION: RealVar = RealVar(9);
-pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(10);
-pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(11);
-pub const TURBO_SPEED: RealVar = RealVar(12);
-pub const TURBO_SPEED_LP: RealVar = RealVar(13);
-pub const THROTTLE_POSITION: RealVar = RealVar(14);
-pub const THROTTLE_DEMAND: RealVar = RealVar(15);
-pub const COMPRESSOR_OUTLET_PRESSURE: RealVar = RealVar(16);
-pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(17);
-pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(18);
-pub const SHAFT_INERTIA: RealVar = RealVar(19);
-pub const STALL_SPEED: RealVar = RealVar(20);
+pub const SPEED_SETPOINT: RealVar = port::PORT.speed_setpoint;
+pub const LOAD_TORQUE: RealVar = port::PORT.load_torque;
+pub const SHAFT_SPEED: RealVar = port::PORT.shaft_speed;
+pub const ENGINE_SPEED: RealVar = port::PORT.engine_speed;
+pub const BRAKE_TORQUE: RealVar = port::PORT.brake_torque;
+pub const MECHANICAL_POWER: RealVar = port::PORT.mechanical_power;
+pub const SHAFT_INERTIA: RealVar = port::PORT.shaft_inertia;
+pub const STALL_SPEED: RealVar = port::PORT.stall_speed;
+pub const FUEL_MASS_FLOW: RealVar = RealVar(8);
+pub const AIR_MASS_FLOW: RealVar = RealVar(9);
+pub const AIR_FUEL_RATIO: RealVar = RealVar(10);
+pub const LOAD_FRACTION: RealVar = RealVar(11);
+pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(12);
+pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(13);
+pub const TURBO_SPEED: RealVar = RealVar(14);
+pub const TURBO_SPEED_LP: RealVar = RealVar(15);
+pub const THROTTLE_POSITION: RealVar = RealVar(16);
+pub const THROTTLE_DEMAND: RealVar = RealVar(17);
+pub const COMPRESSOR_OUTLET_PRESSURE: RealVar = RealVar(18);
+pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(19);
+pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(20);
 pub const COMMANDED_AFR: RealVar = RealVar(21);
 pub const AMBIENT_PRESSURE: RealVar = RealVar(22);
 pub const AMBIENT_TEMPERATURE: RealVar = RealVar(23);
-pub const TURBO_STAGES: IntVar = IntVar(0);
-pub const SHAFT_MODE: IntVar = IntVar(1);
+pub const SHAFT_MODE: IntVar = port::PORT.shaft_mode;
+pub const TURBO_STAGES: IntVar = IntVar(1);
 pub const ENGINE_SIZE: IntVar = IntVar(2);
-pub const THROTTLE_WIDE_OPEN: BoolVar = BoolVar(0);
-pub const STALLED: BoolVar = BoolVar(1);
+pub const STALLED: BoolVar = port::PORT.stalled;
+pub const THROTTLE_WIDE_OPEN: BoolVar = BoolVar(1);
 
 static VARIABLES: &[Var] = &[
     port::speed_setpoint(SPEED_SETPOINT),
@@ -55,6 +55,12 @@ static VARIABLES: &[Var] = &[
         "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
     ),
     port::mechanical_power(MECHANICAL_POWER),
+    port::shaft_inertia(
+        SHAFT_INERTIA,
+        40.0,
+        "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and driven machine; 40 kg.m2, the diesel's test cell, with which the section 3.2 ramps were calibrated (a genset carries about 80-120 kg.m2)",
+    ),
+    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
     port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "natural gas mass flow: air mass flow / commanded_air_fuel_ratio, limited to the valve's maximum"),
     port::air_mass_flow(AIR_MASS_FLOW),
     port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders"),
@@ -72,12 +78,6 @@ static VARIABLES: &[Var] = &[
     port::pressure_output(COMPRESSOR_OUTLET_PRESSURE, "compressor_outlet_pressure", "compressor outlet (intercooler) pressure p1, upstream of the throttle"),
     port::exhaust_manifold_temperature(EXHAUST_MANIFOLD_TEMPERATURE),
     port::max_torque_at_speed(MAX_TORQUE_AT_SPEED),
-    port::shaft_inertia(
-        SHAFT_INERTIA,
-        40.0,
-        "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and driven machine; 40 kg.m2, the diesel's test cell, with which the section 3.2 ramps were calibrated (a genset carries about 80-120 kg.m2)",
-    ),
-    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
     Var::real(COMMANDED_AFR, "commanded_air_fuel_ratio", "air-fuel ratio the fuel valve holds (27.5, dissertation section 3.1)")
         .fixed()
         .unit(DIMENSIONLESS)
@@ -85,17 +85,17 @@ static VARIABLES: &[Var] = &[
         .range(15.0, 50.0),
     port::ambient_pressure(AMBIENT_PRESSURE),
     port::ambient_temperature(AMBIENT_TEMPERATURE),
+    port::shaft_mode(SHAFT_MODE),
     Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
         .start(1.0)
         .range(1.0, 2.0),
-    port::shaft_mode(SHAFT_MODE),
     Var::integer(ENGINE_SIZE, "engine_size", "0: QSK60G-class, 60.3 L, 1456 kWm at 1800 rpm; 1: the same engine scaled by the chapter 5 method to the diesel's 2500 hp at 1900 rpm (77 L), for the frac study")
         .fixed()
         .start(0.0)
         .range(0.0, 1.0),
-    Var::boolean(THROTTLE_WIDE_OPEN, "throttle_wide_open", "the throttle is saturated wide open now").output(),
     port::stalled(STALLED),
+    Var::boolean(THROTTLE_WIDE_OPEN, "throttle_wide_open", "the throttle is saturated wide open now").output(),
 ];
 
 static INFO: ModelInfo = ModelInfo {
@@ -128,21 +128,6 @@ impl EnginePlant for GasPlant {
 
     fn info() -> &'static ModelInfo {
         &INFO
-    }
-
-    fn port() -> PortVars {
-        PortVars {
-            speed_setpoint: SPEED_SETPOINT,
-            load_torque: LOAD_TORQUE,
-            shaft_speed: SHAFT_SPEED,
-            engine_speed: ENGINE_SPEED,
-            brake_torque: BRAKE_TORQUE,
-            mechanical_power: MECHANICAL_POWER,
-            shaft_inertia: SHAFT_INERTIA,
-            stall_speed: STALL_SPEED,
-            shaft_mode: SHAFT_MODE,
-            stalled: STALLED,
-        }
     }
 
     fn load_maps(resources: &Path) -> Result<GasMaps, String> {

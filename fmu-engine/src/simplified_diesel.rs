@@ -17,33 +17,33 @@ use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 use spool_physics::engine::components::dead_time::DeadTime;
 use spool_physics::engine::simplified::{DIM, SimplifiedGovernor, X_SPEED};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs, PortVars};
+use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
-pub const SPEED_SETPOINT: RealVar = RealVar(0);
-pub const LOAD_TORQUE: RealVar = RealVar(1);
-pub const SHAFT_SPEED: RealVar = RealVar(2);
-pub const ENGINE_SPEED: RealVar = RealVar(3);
-pub const BRAKE_TORQUE: RealVar = RealVar(4);
-pub const MECHANICAL_POWER: RealVar = RealVar(5);
-pub const GOVERNOR_OUTPUT: RealVar = RealVar(6);
-pub const SHAFT_INERTIA: RealVar = RealVar(7);
-pub const MAX_TORQUE: RealVar = RealVar(8);
-pub const DROOP: RealVar = RealVar(9);
-pub const GOVERNOR_GAIN: RealVar = RealVar(10);
-pub const T1: RealVar = RealVar(11);
-pub const T2: RealVar = RealVar(12);
-pub const T3: RealVar = RealVar(13);
-pub const T4: RealVar = RealVar(14);
-pub const T5: RealVar = RealVar(15);
-pub const T6: RealVar = RealVar(16);
-pub const DEAD_TIME: RealVar = RealVar(17);
-pub const TORQUE_LIMIT_MAX: RealVar = RealVar(18);
-pub const TORQUE_LIMIT_MIN: RealVar = RealVar(19);
-pub const STALL_SPEED: RealVar = RealVar(20);
-pub const SHAFT_MODE: IntVar = IntVar(0);
-pub const STALLED: BoolVar = BoolVar(0);
+pub const SPEED_SETPOINT: RealVar = port::PORT.speed_setpoint;
+pub const LOAD_TORQUE: RealVar = port::PORT.load_torque;
+pub const SHAFT_SPEED: RealVar = port::PORT.shaft_speed;
+pub const ENGINE_SPEED: RealVar = port::PORT.engine_speed;
+pub const BRAKE_TORQUE: RealVar = port::PORT.brake_torque;
+pub const MECHANICAL_POWER: RealVar = port::PORT.mechanical_power;
+pub const SHAFT_INERTIA: RealVar = port::PORT.shaft_inertia;
+pub const STALL_SPEED: RealVar = port::PORT.stall_speed;
+pub const GOVERNOR_OUTPUT: RealVar = RealVar(8);
+pub const MAX_TORQUE: RealVar = RealVar(9);
+pub const DROOP: RealVar = RealVar(10);
+pub const GOVERNOR_GAIN: RealVar = RealVar(11);
+pub const T1: RealVar = RealVar(12);
+pub const T2: RealVar = RealVar(13);
+pub const T3: RealVar = RealVar(14);
+pub const T4: RealVar = RealVar(15);
+pub const T5: RealVar = RealVar(16);
+pub const T6: RealVar = RealVar(17);
+pub const DEAD_TIME: RealVar = RealVar(18);
+pub const TORQUE_LIMIT_MAX: RealVar = RealVar(19);
+pub const TORQUE_LIMIT_MIN: RealVar = RealVar(20);
+pub const SHAFT_MODE: IntVar = port::PORT.shaft_mode;
+pub const STALLED: BoolVar = port::PORT.stalled;
 
 /// What the steady speed depends on with droop.
 const DROOPED_SPEED: &[&str] = &[
@@ -63,9 +63,10 @@ static VARIABLES: &[Var] = &[
     port::engine_speed(ENGINE_SPEED).initially_depends_on(DROOPED_SPEED),
     port::brake_torque(BRAKE_TORQUE, "engine torque on the crankshaft: governor output after the dead time, times max_torque"),
     port::mechanical_power(MECHANICAL_POWER).initially_depends_on(DROOPED_SPEED),
+    port::shaft_inertia(SHAFT_INERTIA, 75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
+    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
     Var::real(GOVERNOR_OUTPUT, "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
         .output().unit(DIMENSIONLESS),
-    port::shaft_inertia(SHAFT_INERTIA, 75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
     Var::real(MAX_TORQUE, "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
         .tunable().unit(NEWTON_METRE).display("lbf.ft").start(7000.0 / LBFFT_PER_NM).range(1.0, 1e6),
     Var::real(DROOP, "droop", "speed droop (per-unit speed per per-unit torque); 0 is isochronous as in the tests")
@@ -90,7 +91,6 @@ static VARIABLES: &[Var] = &[
         .tunable().unit(DIMENSIONLESS).start(1.1).range(0.0, 3.0),
     Var::real(TORQUE_LIMIT_MIN, "torque_limit_min", "lower limit of the actuator integrator, per unit of max_torque")
         .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0),
-    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
     port::shaft_mode(SHAFT_MODE),
     port::stalled(STALLED),
 ];
@@ -162,21 +162,6 @@ impl EnginePlant for Simplified {
 
     fn info() -> &'static ModelInfo {
         &INFO
-    }
-
-    fn port() -> PortVars {
-        PortVars {
-            speed_setpoint: SPEED_SETPOINT,
-            load_torque: LOAD_TORQUE,
-            shaft_speed: SHAFT_SPEED,
-            engine_speed: ENGINE_SPEED,
-            brake_torque: BRAKE_TORQUE,
-            mechanical_power: MECHANICAL_POWER,
-            shaft_inertia: SHAFT_INERTIA,
-            stall_speed: STALL_SPEED,
-            shaft_mode: SHAFT_MODE,
-            stalled: STALLED,
-        }
     }
 
     fn load_maps(_resources: &Path) -> Result<(), String> {

@@ -31,8 +31,7 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-#: 1 lbf.ft in N.m
-LBFFT = 1.3558179483314004
+from .units import NM_PER_LBFT as LBFFT
 
 #: What each FMU is benchmarked on: input name -> (value at t=0, value at t=60 s).
 RAMPS = {

@@ -50,7 +50,7 @@ from typing import Callable, Mapping, Protocol
 import numpy as np
 
 from .cosim import Fmu, FmuError, Instance, TimeGrid, Trace
-from .units import W_PER_KW
+from .units import W_PER_KW, rpm_to_rads
 
 #: Below this machine speed (per unit) the island has collapsed and the run
 #: stops: a genset's under-frequency relay would have opened the breaker long
@@ -364,7 +364,7 @@ class AndesIsland:
         self.spec = spec
         self.step_s = step_s
         self.stop_s = stop_s
-        self.rated_speed = spec.rated_rpm * math.pi / 30.0
+        self.rated_speed = rpm_to_rads(spec.rated_rpm)
         #: N.m per unit of machine torque.
         self.base_torque = spec.machine_mva * 1e6 / self.rated_speed
         self.system = None

@@ -34,9 +34,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .units import RADS_PER_RPM as RPM  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[2]
 BINARY = ROOT / "target" / "release" / "spool-turbo"
-RPM = math.pi / 30.0
 # referred ("standard") conditions of the classical maps
 T_REF = 298.0
 P_REF = 100e3

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use fmu_engine::diesel_engine::DieselEngine;
+use fmu_engine::engine_port::PORT;
 use fmu_engine::gas_engine::GasEngine;
-use fmu_engine::simplified_diesel::{LOAD_TORQUE, SimplifiedDiesel};
+use fmu_engine::simplified_diesel::SimplifiedDiesel;
 use spool_fmi::instance::{Fmi2Api, Instance};
 use spool_fmi::logger::{Logger, Status};
 use spool_fmi::model::Model;
@@ -63,12 +64,12 @@ fn main() {
         "{:<18}{:>20}{:>22}",
         "model", "allocations/doStep", "1 ms doStep (Rust)"
     );
-    let (a, us) = measure::<SimplifiedDiesel>(LOAD_TORQUE.0, (700.0 * lbft, 5200.0 * lbft));
+    let (a, us) = measure::<SimplifiedDiesel>(PORT.load_torque.0, (700.0 * lbft, 5200.0 * lbft));
     println!("{:<18}{:>20.3}{:>19.2} us", "SimplifiedDiesel", a, us);
-    let load = fmu_engine::diesel_engine::LOAD_TORQUE.0;
+    let load = PORT.load_torque.0;
     let (a, us) = measure::<DieselEngine>(load, (700.0 * lbft, 5200.0 * lbft));
     println!("{:<18}{:>20.3}{:>19.2} us", "DieselEngine", a, us);
-    let load = fmu_engine::gas_engine::LOAD_TORQUE.0;
+    let load = PORT.load_torque.0;
     let (a, us) = measure::<GasEngine>(load, (700.0 * lbft, 3000.0 * lbft));
     println!("{:<18}{:>20.3}{:>19.2} us", "GasEngine", a, us);
 }

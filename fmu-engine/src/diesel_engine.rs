@@ -25,14 +25,6 @@ use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
-pub const SPEED_SETPOINT: RealVar = port::PORT.speed_setpoint;
-pub const LOAD_TORQUE: RealVar = port::PORT.load_torque;
-pub const SHAFT_SPEED: RealVar = port::PORT.shaft_speed;
-pub const ENGINE_SPEED: RealVar = port::PORT.engine_speed;
-pub const BRAKE_TORQUE: RealVar = port::PORT.brake_torque;
-pub const MECHANICAL_POWER: RealVar = port::PORT.mechanical_power;
-pub const SHAFT_INERTIA: RealVar = port::PORT.shaft_inertia;
-pub const STALL_SPEED: RealVar = port::PORT.stall_speed;
 pub const FUEL_MASS_FLOW: RealVar = RealVar(8);
 pub const AIR_MASS_FLOW: RealVar = RealVar(9);
 pub const AIR_FUEL_RATIO: RealVar = RealVar(10);
@@ -60,9 +52,7 @@ pub const LP_COMPRESSOR_DIAMETER: RealVar = RealVar(31);
 pub const LP_TURBINE_DIAMETER: RealVar = RealVar(32);
 pub const HP_ROTOR_INERTIA: RealVar = RealVar(33);
 pub const LP_ROTOR_INERTIA: RealVar = RealVar(34);
-pub const SHAFT_MODE: IntVar = port::PORT.shaft_mode;
 pub const TURBO_STAGES: IntVar = IntVar(1);
-pub const STALLED: BoolVar = port::PORT.stalled;
 pub const SMOKE_LIMITED: BoolVar = BoolVar(1);
 
 const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
@@ -87,21 +77,17 @@ const fn rotor_inertia(
 }
 
 static VARIABLES: &[Var] = &[
-    port::speed_setpoint(SPEED_SETPOINT),
-    port::load_torque(LOAD_TORQUE),
-    port::shaft_speed(SHAFT_SPEED),
-    port::engine_speed(ENGINE_SPEED),
-    port::brake_torque(
-        BRAKE_TORQUE,
-        "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
+    port::speed_setpoint(),
+    port::load_torque(),
+    port::shaft_speed(),
+    port::engine_speed(),
+    port::brake_torque("brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
     ),
-    port::mechanical_power(MECHANICAL_POWER),
-    port::shaft_inertia(
-        SHAFT_INERTIA,
-        40.0,
+    port::mechanical_power(),
+    port::shaft_inertia(40.0,
         "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
     ),
-    port::stall_speed(STALL_SPEED, 300.0 / RPM_PER_RAD_S),
+    port::stall_speed(300.0 / RPM_PER_RAD_S),
     port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
     port::air_mass_flow(AIR_MASS_FLOW),
     port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders (1000 with the fuel cut)"),
@@ -154,12 +140,12 @@ static VARIABLES: &[Var] = &[
     diameter(LP_TURBINE_DIAMETER, "lp_turbine_diameter", 0.18, "low-pressure turbine wheel diameter, two stages"),
     rotor_inertia(HP_ROTOR_INERTIA, "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"),
     rotor_inertia(LP_ROTOR_INERTIA, "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"),
-    port::shaft_mode(SHAFT_MODE),
+    port::shaft_mode(),
     Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
         .fixed()
         .start(2.0)
         .range(1.0, 2.0),
-    port::stalled(STALLED),
+    port::stalled(),
     Var::boolean(SMOKE_LIMITED, "smoke_limited", "fuel is held at the smoke limit now").output(),
 ];
 
@@ -231,8 +217,8 @@ impl EnginePlant for Diesel {
             displacement: v.real(DISPLACEMENT),
             intake_manifold_temperature: v.real(INTAKE_MANIFOLD_TEMPERATURE),
             afr_min: v.real(AFR_MIN),
-            crank_inertia: v.real(SHAFT_INERTIA),
-            stall_speed: v.real(STALL_SPEED).max(1e-3),
+            crank_inertia: v.real(port::PORT.shaft_inertia),
+            stall_speed: v.real(port::PORT.stall_speed).max(1e-3),
             ..DieselParams::default()
         };
         p.ambient.pressure = v.real(AMBIENT_PRESSURE);

@@ -256,7 +256,6 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
         let p = port::PORT;
         let plant = P::build(&self.maps, values)?;
-        plant.tune(values);
         let held = Held::new(&p, values, false);
         let load = held.port.load_torque;
         // The steady point: speed error zero at the speed the shaft turns at.

@@ -47,18 +47,22 @@ pub const PORT: PortVars = PortVars {
 /// 1800 rpm, the commanded speed of the dissertation's tests.
 pub const RPM_1800: f64 = 1800.0 / RPM_PER_RAD_S;
 
-pub const fn speed_setpoint(v: RealVar) -> Var {
-    Var::real(v, "speed_setpoint", "commanded engine speed")
-        .input()
-        .unit(RAD_PER_S)
-        .display("rpm")
-        .start(RPM_1800)
-        .range(1.0, 400.0)
+pub const fn speed_setpoint() -> Var {
+    Var::real(
+        PORT.speed_setpoint,
+        "speed_setpoint",
+        "commanded engine speed",
+    )
+    .input()
+    .unit(RAD_PER_S)
+    .display("rpm")
+    .start(RPM_1800)
+    .range(1.0, 400.0)
 }
 
-pub const fn load_torque(v: RealVar) -> Var {
+pub const fn load_torque() -> Var {
     Var::real(
-        v,
+        PORT.load_torque,
         "load_torque",
         "torque the driven machine applies to the crankshaft; positive opposes rotation (shaft_mode 1: the torque to trim to at the steady start)",
     )
@@ -69,9 +73,9 @@ pub const fn load_torque(v: RealVar) -> Var {
     .range(-1e6, 1e6)
 }
 
-pub const fn shaft_speed(v: RealVar) -> Var {
+pub const fn shaft_speed() -> Var {
     Var::real(
-        v,
+        PORT.shaft_speed,
         "shaft_speed",
         "shaft speed imposed by the machine model when shaft_mode = 1 (unused in shaft_mode 0); must be positive",
     )
@@ -82,9 +86,9 @@ pub const fn shaft_speed(v: RealVar) -> Var {
     .range(1e-3, 1000.0)
 }
 
-pub const fn engine_speed(v: RealVar) -> Var {
+pub const fn engine_speed() -> Var {
     Var::real(
-        v,
+        PORT.engine_speed,
         "engine_speed",
         "crankshaft speed (shaft_mode 1: the imposed shaft_speed)",
     )
@@ -102,8 +106,8 @@ const STEADY_SPEED: &[&str] = &["speed_setpoint", "shaft_speed", "shaft_mode"];
 const STEADY_SPEED_AND_LOAD: &[&str] =
     &["speed_setpoint", "shaft_speed", "shaft_mode", "load_torque"];
 
-pub const fn brake_torque(v: RealVar, description: &'static str) -> Var {
-    Var::real(v, "brake_torque", description)
+pub const fn brake_torque(description: &'static str) -> Var {
+    Var::real(PORT.brake_torque, "brake_torque", description)
         .output()
         .unit(NEWTON_METRE)
         .display("lbf.ft")
@@ -112,26 +116,30 @@ pub const fn brake_torque(v: RealVar, description: &'static str) -> Var {
         .initially_depends_on(&["load_torque"])
 }
 
-pub const fn mechanical_power(v: RealVar) -> Var {
-    Var::real(v, "mechanical_power", "brake torque times speed")
-        .output()
-        .unit(WATT)
-        .display("kW")
-        .depends_on(&["shaft_speed"])
-        .initially_depends_on(STEADY_SPEED_AND_LOAD)
+pub const fn mechanical_power() -> Var {
+    Var::real(
+        PORT.mechanical_power,
+        "mechanical_power",
+        "brake torque times speed",
+    )
+    .output()
+    .unit(WATT)
+    .display("kW")
+    .depends_on(&["shaft_speed"])
+    .initially_depends_on(STEADY_SPEED_AND_LOAD)
 }
 
-pub const fn shaft_inertia(v: RealVar, start: f64, description: &'static str) -> Var {
-    Var::real(v, "shaft_inertia", description)
+pub const fn shaft_inertia(start: f64, description: &'static str) -> Var {
+    Var::real(PORT.shaft_inertia, "shaft_inertia", description)
         .tunable()
         .unit(KILOGRAM_METRE2)
         .start(start)
         .range(0.01, 1e5)
 }
 
-pub const fn stall_speed(v: RealVar, start: f64) -> Var {
+pub const fn stall_speed(start: f64) -> Var {
     Var::real(
-        v,
+        PORT.stall_speed,
         "stall_speed",
         "below this speed the engine has stalled: fuel is cut and stalled latches",
     )
@@ -142,9 +150,9 @@ pub const fn stall_speed(v: RealVar, start: f64) -> Var {
     .range(0.0, 400.0)
 }
 
-pub const fn shaft_mode(v: IntVar) -> Var {
+pub const fn shaft_mode() -> Var {
     Var::integer(
-        v,
+        PORT.shaft_mode,
         "shaft_mode",
         "0: the FMU integrates the crankshaft (load_torque in, engine_speed out); 1: speed-driven by shaft_speed for grid tools whose machine model owns the rotor (brake_torque out)",
     )
@@ -153,9 +161,9 @@ pub const fn shaft_mode(v: IntVar) -> Var {
     .range(0.0, 1.0)
 }
 
-pub const fn stalled(v: BoolVar) -> Var {
+pub const fn stalled() -> Var {
     Var::boolean(
-        v,
+        PORT.stalled,
         "stalled",
         "the engine has shut down (speed fell below stall_speed); latches",
     )

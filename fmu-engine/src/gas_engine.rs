@@ -15,14 +15,6 @@ use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
-pub const SPEED_SETPOINT: RealVar = port::PORT.speed_setpoint;
-pub const LOAD_TORQUE: RealVar = port::PORT.load_torque;
-pub const SHAFT_SPEED: RealVar = port::PORT.shaft_speed;
-pub const ENGINE_SPEED: RealVar = port::PORT.engine_speed;
-pub const BRAKE_TORQUE: RealVar = port::PORT.brake_torque;
-pub const MECHANICAL_POWER: RealVar = port::PORT.mechanical_power;
-pub const SHAFT_INERTIA: RealVar = port::PORT.shaft_inertia;
-pub const STALL_SPEED: RealVar = port::PORT.stall_speed;
 pub const FUEL_MASS_FLOW: RealVar = RealVar(8);
 pub const AIR_MASS_FLOW: RealVar = RealVar(9);
 pub const AIR_FUEL_RATIO: RealVar = RealVar(10);
@@ -39,28 +31,22 @@ pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(20);
 pub const COMMANDED_AFR: RealVar = RealVar(21);
 pub const AMBIENT_PRESSURE: RealVar = RealVar(22);
 pub const AMBIENT_TEMPERATURE: RealVar = RealVar(23);
-pub const SHAFT_MODE: IntVar = port::PORT.shaft_mode;
 pub const TURBO_STAGES: IntVar = IntVar(1);
 pub const ENGINE_SIZE: IntVar = IntVar(2);
-pub const STALLED: BoolVar = port::PORT.stalled;
 pub const THROTTLE_WIDE_OPEN: BoolVar = BoolVar(1);
 
 static VARIABLES: &[Var] = &[
-    port::speed_setpoint(SPEED_SETPOINT),
-    port::load_torque(LOAD_TORQUE),
-    port::shaft_speed(SHAFT_SPEED),
-    port::engine_speed(ENGINE_SPEED),
-    port::brake_torque(
-        BRAKE_TORQUE,
-        "brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
+    port::speed_setpoint(),
+    port::load_torque(),
+    port::shaft_speed(),
+    port::engine_speed(),
+    port::brake_torque("brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
     ),
-    port::mechanical_power(MECHANICAL_POWER),
-    port::shaft_inertia(
-        SHAFT_INERTIA,
-        40.0,
+    port::mechanical_power(),
+    port::shaft_inertia(40.0,
         "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and driven machine; 40 kg.m2, the diesel's test cell, with which the section 3.2 ramps were calibrated (a genset carries about 80-120 kg.m2)",
     ),
-    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
+    port::stall_speed(600.0 / RPM_PER_RAD_S),
     port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "natural gas mass flow: air mass flow / commanded_air_fuel_ratio, limited to the valve's maximum"),
     port::air_mass_flow(AIR_MASS_FLOW),
     port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders"),
@@ -85,7 +71,7 @@ static VARIABLES: &[Var] = &[
         .range(15.0, 50.0),
     port::ambient_pressure(AMBIENT_PRESSURE),
     port::ambient_temperature(AMBIENT_TEMPERATURE),
-    port::shaft_mode(SHAFT_MODE),
+    port::shaft_mode(),
     Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
         .start(1.0)
@@ -94,7 +80,7 @@ static VARIABLES: &[Var] = &[
         .fixed()
         .start(0.0)
         .range(0.0, 1.0),
-    port::stalled(STALLED),
+    port::stalled(),
     Var::boolean(THROTTLE_WIDE_OPEN, "throttle_wide_open", "the throttle is saturated wide open now").output(),
 ];
 
@@ -143,7 +129,7 @@ impl EnginePlant for GasPlant {
         let mut p = GasParams {
             turbo_stages: v.integer(TURBO_STAGES) as u32,
             air_fuel_ratio: v.real(COMMANDED_AFR),
-            crank_inertia: v.real(SHAFT_INERTIA),
+            crank_inertia: v.real(port::PORT.shaft_inertia),
             ..base
         };
         p.ambient.pressure = v.real(AMBIENT_PRESSURE);

@@ -13,7 +13,7 @@ use std::sync::{Mutex, MutexGuard};
 
 use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
-use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+use spool_fmi::variables::{RealVar, Values, Var};
 use spool_physics::engine::components::dead_time::DeadTime;
 use spool_physics::engine::simplified::{DIM, SimplifiedGovernor, X_SPEED};
 
@@ -21,14 +21,6 @@ use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
 // Value references (each variable's properties are in VARIABLES below).
-pub const SPEED_SETPOINT: RealVar = port::PORT.speed_setpoint;
-pub const LOAD_TORQUE: RealVar = port::PORT.load_torque;
-pub const SHAFT_SPEED: RealVar = port::PORT.shaft_speed;
-pub const ENGINE_SPEED: RealVar = port::PORT.engine_speed;
-pub const BRAKE_TORQUE: RealVar = port::PORT.brake_torque;
-pub const MECHANICAL_POWER: RealVar = port::PORT.mechanical_power;
-pub const SHAFT_INERTIA: RealVar = port::PORT.shaft_inertia;
-pub const STALL_SPEED: RealVar = port::PORT.stall_speed;
 pub const GOVERNOR_OUTPUT: RealVar = RealVar(8);
 pub const MAX_TORQUE: RealVar = RealVar(9);
 pub const DROOP: RealVar = RealVar(10);
@@ -42,8 +34,6 @@ pub const T6: RealVar = RealVar(17);
 pub const DEAD_TIME: RealVar = RealVar(18);
 pub const TORQUE_LIMIT_MAX: RealVar = RealVar(19);
 pub const TORQUE_LIMIT_MIN: RealVar = RealVar(20);
-pub const SHAFT_MODE: IntVar = port::PORT.shaft_mode;
-pub const STALLED: BoolVar = port::PORT.stalled;
 
 /// What the steady speed depends on with droop.
 const DROOPED_SPEED: &[&str] = &[
@@ -56,15 +46,15 @@ const DROOPED_SPEED: &[&str] = &[
 ];
 
 static VARIABLES: &[Var] = &[
-    port::speed_setpoint(SPEED_SETPOINT),
-    port::load_torque(LOAD_TORQUE),
-    port::shaft_speed(SHAFT_SPEED),
+    port::speed_setpoint(),
+    port::load_torque(),
+    port::shaft_speed(),
     // with droop the steady speed falls with the load
-    port::engine_speed(ENGINE_SPEED).initially_depends_on(DROOPED_SPEED),
-    port::brake_torque(BRAKE_TORQUE, "engine torque on the crankshaft: governor output after the dead time, times max_torque"),
-    port::mechanical_power(MECHANICAL_POWER).initially_depends_on(DROOPED_SPEED),
-    port::shaft_inertia(SHAFT_INERTIA, 75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
-    port::stall_speed(STALL_SPEED, 600.0 / RPM_PER_RAD_S),
+    port::engine_speed().initially_depends_on(DROOPED_SPEED),
+    port::brake_torque("engine torque on the crankshaft: governor output after the dead time, times max_torque"),
+    port::mechanical_power().initially_depends_on(DROOPED_SPEED),
+    port::shaft_inertia(75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
+    port::stall_speed(600.0 / RPM_PER_RAD_S),
     Var::real(GOVERNOR_OUTPUT, "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
         .output().unit(DIMENSIONLESS),
     Var::real(MAX_TORQUE, "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
@@ -91,8 +81,8 @@ static VARIABLES: &[Var] = &[
         .tunable().unit(DIMENSIONLESS).start(1.1).range(0.0, 3.0),
     Var::real(TORQUE_LIMIT_MIN, "torque_limit_min", "lower limit of the actuator integrator, per unit of max_torque")
         .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0),
-    port::shaft_mode(SHAFT_MODE),
-    port::stalled(STALLED),
+    port::shaft_mode(),
+    port::stalled(),
 ];
 
 static INFO: ModelInfo = ModelInfo {
@@ -147,6 +137,22 @@ pub type SimplifiedDiesel = EngineFmu<Simplified>;
 pub struct SimplifiedOutputs {
     brake_torque: f64,
     governor_output: f64,
+}
+
+impl Memory {
+    fn outputs(&self, t: f64, y: &[f64], port: &PortInputs) -> SimplifiedOutputs {
+        let demand = self.governor.torque_pu(y);
+        // A stalled engine's fuel is cut: no torque at once.
+        let brake_torque = if port.stalled {
+            0.0
+        } else {
+            self.delay.output(t, demand) * self.governor.max_torque
+        };
+        SimplifiedOutputs {
+            brake_torque,
+            governor_output: demand,
+        }
+    }
 }
 
 impl Simplified {
@@ -237,25 +243,14 @@ impl EnginePlant for Simplified {
     }
 
     fn rhs(&self, t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> SimplifiedOutputs {
-        self.memory()
-            .governor
-            .rates(y, port.speed_setpoint, y[X_SPEED], dy);
-        self.outputs(t, y, port)
+        // one lock per evaluation: the right-hand side is the hot path
+        let m = self.memory();
+        m.governor.rates(y, port.speed_setpoint, y[X_SPEED], dy);
+        m.outputs(t, y, port)
     }
 
     fn outputs(&self, t: f64, y: &[f64], port: &PortInputs) -> SimplifiedOutputs {
-        let m = self.memory();
-        let demand = m.governor.torque_pu(y);
-        // A stalled engine's fuel is cut: no torque at once.
-        let brake_torque = if port.stalled {
-            0.0
-        } else {
-            m.delay.output(t, demand) * m.governor.max_torque
-        };
-        SimplifiedOutputs {
-            brake_torque,
-            governor_output: demand,
-        }
+        self.memory().outputs(t, y, port)
     }
 
     fn brake_torque(out: &SimplifiedOutputs) -> f64 {

@@ -8,7 +8,7 @@ import pytest
 
 from exercise import DIST
 from spool.frac import GEAR_COMMAND_S, choose_gears, run_frac, start_coupled
-from spool.cosim import Fmu, TimeGrid, exchange
+from spool.cosim import Fmu, TimeGrid, run_coupled
 from spool.scenarios import run_scenario
 from spool.units import PA_PER_PSI, rads_to_rpm, rpm_to_rads
 
@@ -70,18 +70,12 @@ def test_loop_solving_start_is_steady(psi):
     e, d, links, _ = start_coupled(eng_fmu, drv_fmu, {}, {}, w0, {"gear_command": gear, "discharge_pressure": p_d,
                                                                   "suction_pressure": p_s})
     grid = TimeGrid.from_seconds(0.0, 5.0, 0.005)
-    speeds, pump = [float(e.get(["engine_speed"])["engine_speed"])], []
     try:
-        for k in range(grid.steps):
-            exchange(links)
-            t, h = grid.time(k), grid.time(k + 1) - grid.time(k)
-            e.do_step(t, h)
-            d.do_step(t, h)
-            speeds.append(float(e.get(["engine_speed"])["engine_speed"]))
-            pump.append(float(d.get(["pump_speed"])["pump_speed"]))
+        trace = run_coupled(grid, [e, d], lambda t, ys: [{}, {}], connections=links)
     finally:
         e.free()
         d.free()
+    speeds, pump = trace["engine_speed"], trace["pump_speed"]
     w = np.array(speeds) / speeds[0] - 1.0
     n = round(2 * np.pi / np.mean(pump) / grid.step)  # samples per pump revolution
     mean_dev = np.max(np.abs(np.convolve(w, np.ones(n) / n, mode="valid")))

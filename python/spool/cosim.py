@@ -16,9 +16,9 @@ them instead of copying a loop:
   process;
 * `Instance` -- one FMI instance, with the FMU's log captured (every
   fmi2Error comes back as an `FmuError` that carries the FMU's own message);
-* `Connection`, `coupled_start`, `exchange` -- instances wired output to
-  input: a start that reads outputs in initialization mode and iterates the
-  loop to a fixed point before leaving it, and the exchange before each step;
+* `Connection`, `coupled_start` -- instances wired output to input, and a
+  start that reads outputs in initialization mode and iterates the loop to a
+  fixed point before leaving it;
 * `TimeGrid` -- communication points counted in integer nanoseconds, exactly as
   libcosim counts them, so a trace from this master and one from libcosim hand
   the FMU the same doubles;
@@ -578,14 +578,6 @@ def coupled_start(connections: Sequence[Connection], *, max_rounds: int = 50, rt
     for inst in dict.fromkeys(i for c in connections for i in (c.source, c.target)):
         inst.exit_initialization_mode()
     return rounds
-
-
-def exchange(connections: Sequence[Connection]):
-    """Set every connection's input from its source's output now (before a
-    step: all outputs are read first, so the order does not matter)."""
-    values = [float(c.source.get([c.output])[c.output]) for c in connections]
-    for c, v in zip(connections, values):
-        c.target.set({c.input: v})
 
 
 # --------------------------------------------------------------------------

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use crate::logger::{Logger, Status};
-use crate::model::Model;
+use crate::model::{Model, StepError};
 use crate::snapshot::Snapshot;
 use crate::state_table::{Call, State, allowed};
 use crate::variables::{Causality, SetPhase, Values, VarTable, VarType};
@@ -486,9 +486,20 @@ impl<M: Model> Fmi2Api for Instance<M> {
                 self.outputs_stale = false;
                 Status::Ok
             }
-            Err(e) => {
+            Err(StepError::Failed(e)) => {
                 self.last_status = Status::Error;
                 self.fail(&format!("fmi2DoStep at t = {t} s: {e}"))
+            }
+            Err(StepError::Discarded { reached, message }) => {
+                self.log.warning(&format!(
+                    "fmi2DoStep from t = {t} s: stopped at {reached} s, before the step's end {end} s: {message} \
+                     (the instance is valid at {reached} s: restore a saved FMU state to retry, or terminate)"
+                ));
+                self.state = State::StepFailed;
+                self.last_status = Status::Discard;
+                self.time = reached;
+                self.outputs_stale = false;
+                Status::Discard
             }
         }
     }
@@ -513,7 +524,7 @@ impl<M: Model> Fmi2Api for Instance<M> {
 mod tests {
     use super::*;
     use crate::logger::Sink;
-    use crate::testing::{INFO, Lag, PANIC, TAU, U, X, X0};
+    use crate::testing::{INFO, Lag, MAX_STEPS, PANIC, TAU, U, X, X0};
     use std::sync::{Arc, Mutex};
 
     type Log = Arc<Mutex<Vec<String>>>;
@@ -617,6 +628,32 @@ mod tests {
             i.set(VarType::Real, &[U.0], &[f64::INFINITY]),
             Status::Error
         );
+    }
+
+    #[test]
+    fn a_step_that_stops_short_is_discarded_with_the_time_it_reached() {
+        let (mut i, log) = lag();
+        assert_eq!(i.set(VarType::Integer, &[MAX_STEPS.0], &[40.0]), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.exit_initialization_mode(), Status::Ok);
+        let saved = i.get_fmu_state().unwrap();
+        assert_eq!(i.set(VarType::Real, &[U.0], &[5.0]), Status::Ok);
+        // 40 solver steps from a step change do not reach 10 s
+        assert_eq!(i.do_step(0.0, 10.0), Status::Discard);
+        assert!(last(&log).contains("stopped at"), "{}", last(&log));
+        let reached = i.last_successful_time().unwrap();
+        assert!(reached > 0.0 && reached < 10.0, "{reached}");
+        assert_eq!(i.do_step_status(), Ok(Status::Discard));
+        // the outputs are those at the time reached: the lag on its way to 5
+        let exact = 5.0 * (1.0 - (-reached).exp());
+        assert!((x(&mut i) - exact).abs() < 1e-6, "{} vs {exact}", x(&mut i));
+        // no step from a failed one; the host goes back and retries shorter
+        assert_eq!(i.do_step(reached, 0.1), Status::Error);
+        assert_eq!(i.set_fmu_state(&saved), Status::Ok);
+        assert_eq!(i.set(VarType::Real, &[U.0], &[5.0]), Status::Ok);
+        assert_eq!(i.do_step(0.0, reached / 2.0), Status::Ok);
+        assert_eq!(i.last_successful_time(), Ok(reached / 2.0));
     }
 
     #[test]

@@ -35,6 +35,43 @@ impl ModelInfo {
     }
 }
 
+/// Why a model's step did not complete, as the FMI status it maps onto.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    /// The request cannot be met or the model is broken: `fmi2Error`, and
+    /// the instance is unusable (the message says why).
+    Failed(String),
+    /// The step stopped short of its end at `reached` with the instance still
+    /// valid there (its state and outputs are those at `reached`):
+    /// `fmi2Discard`, with `fmi2LastSuccessfulTime` = `reached`. The host may
+    /// read the outputs, restore a saved state and retry with a shorter step,
+    /// or terminate.
+    Discarded { reached: f64, message: String },
+}
+
+impl StepError {
+    /// A step that stopped: `Discarded` at `reached` when the model is still
+    /// valid there, else `Failed`.
+    pub fn stopped(reached: Option<f64>, message: String) -> Self {
+        match reached {
+            Some(reached) => StepError::Discarded { reached, message },
+            None => StepError::Failed(message),
+        }
+    }
+}
+
+impl From<String> for StepError {
+    fn from(message: String) -> Self {
+        StepError::Failed(message)
+    }
+}
+
+impl From<&str> for StepError {
+    fn from(message: &str) -> Self {
+        StepError::Failed(message.to_string())
+    }
+}
+
 /// A co-simulation model. The kit validates every value before the model sees
 /// it (types, ranges, finiteness, causality), so a model only does physics.
 pub trait Model: Send + 'static {
@@ -59,7 +96,7 @@ pub trait Model: Send + 'static {
         end: f64,
         values: &mut Values,
         log: &Logger,
-    ) -> Result<(), String>;
+    ) -> Result<(), StepError>;
 
     /// Recomputes the outputs at the current state after the host set
     /// inputs between steps (outputs that depend directly on an input, as

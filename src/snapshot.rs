@@ -9,7 +9,8 @@ use crate::state_table::State;
 use crate::variables::Values;
 
 const MAGIC: &[u8; 8] = b"SPOOLFMU";
-const FORMAT_VERSION: u32 = 1;
+/// 2: the models write their part through `spool_numerics::state_words`.
+const FORMAT_VERSION: u32 = 2;
 
 /// Everything an instance needs to continue bit for bit from a point.
 #[derive(Debug, Clone, PartialEq)]

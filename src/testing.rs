@@ -2,19 +2,21 @@
 //! `dx/dt = (u - x) / tau`, solved by the real integrator.
 
 use std::path::Path;
-use std::sync::{Arc, Mutex};
 
 use crate::logger::Logger;
-use crate::model::{Model, ModelInfo};
+use crate::model::{Model, ModelInfo, StepError};
 use crate::units::{DIMENSIONLESS, SECOND};
-use crate::variables::{BoolVar, RealVar, Values, Var};
-use spool_numerics::integrator::{Integrator, IntegratorOptions, OdeSystem};
+use crate::variables::{BoolVar, IntVar, RealVar, Values, Var};
+use spool_numerics::held::Held;
+use spool_numerics::integrator::{Integrator, IntegratorOptions, IntegratorSnapshot, OdeSystem};
+use std::sync::Arc;
 
 pub const U: RealVar = RealVar(0);
 pub const X: RealVar = RealVar(1);
 pub const TAU: RealVar = RealVar(2);
 pub const X0: RealVar = RealVar(3);
 pub const PANIC: BoolVar = BoolVar(0);
+pub const MAX_STEPS: IntVar = IntVar(0);
 
 static VARIABLES: &[Var] = &[
     Var::real(U, "u", "input")
@@ -41,6 +43,14 @@ static VARIABLES: &[Var] = &[
         "makes the next step panic (tests the C boundary)",
     )
     .input(),
+    Var::integer(
+        MAX_STEPS,
+        "max_steps",
+        "the integrator's budget of steps per doStep (a small one makes a long step stop short)",
+    )
+    .fixed()
+    .start(100_000.0)
+    .range(1.0, 1e6),
 ];
 
 pub static INFO: ModelInfo = ModelInfo {
@@ -55,7 +65,7 @@ pub static INFO: ModelInfo = ModelInfo {
 };
 
 struct Eq {
-    held: Arc<Mutex<(f64, f64)>>,
+    held: Arc<Held<(f64, f64)>>,
 }
 
 impl OdeSystem for Eq {
@@ -63,13 +73,13 @@ impl OdeSystem for Eq {
         1
     }
     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        let (u, tau) = *self.held.lock().unwrap();
+        let (u, tau) = self.held.get();
         dy[0] = (u - y[0]) / tau;
     }
 }
 
 pub struct Lag {
-    held: Arc<Mutex<(f64, f64)>>,
+    held: Arc<Held<(f64, f64)>>,
     int: Option<Integrator<Eq>>,
 }
 
@@ -79,12 +89,12 @@ impl Model for Lag {
     }
     fn instantiate(_: &Path, _: &Values) -> Result<Self, String> {
         Ok(Lag {
-            held: Arc::new(Mutex::new((0.0, 1.0))),
+            held: Arc::new(Held::new((0.0, 1.0))),
             int: None,
         })
     }
     fn initialize(&mut self, t: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
-        *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
+        self.held.set((v.real(U), v.real(TAU)));
         let x = v.real(U) + v.real(X0);
         if x.abs() > 10.0 {
             return Err(format!(
@@ -94,17 +104,21 @@ impl Model for Lag {
         let eq = Eq {
             held: self.held.clone(),
         };
-        let opts = IntegratorOptions::new(1e-8, vec![1e-10]);
+        let opts = IntegratorOptions {
+            max_steps_per_advance: v.integer(MAX_STEPS) as usize,
+            ..IntegratorOptions::new(1e-8, vec![1e-10])
+        };
         self.int = Some(Integrator::new(eq, t, &[x], opts).map_err(|e| e.to_string())?);
         v.set_real(X, x);
         Ok(())
     }
-    fn do_step(&mut self, _t: f64, end: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
+    fn do_step(&mut self, _t: f64, end: f64, v: &mut Values, _: &Logger) -> Result<(), StepError> {
         assert!(!v.boolean(PANIC), "asked to panic");
-        *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
+        self.held.set((v.real(U), v.real(TAU)));
         let int = self.int.as_mut().ok_or("not initialized")?;
-        int.advance_to(end, |_, _| {}).map_err(|e| e.to_string())?;
+        let advanced = int.advance_to(end, |_, _| {});
         v.set_real(X, int.state()[0]);
+        advanced.map_err(|e| StepError::stopped(int.stopped_short(&e), e.to_string()))?;
         Ok(())
     }
     fn save(&self, out: &mut Vec<f64>) {
@@ -113,9 +127,8 @@ impl Model for Lag {
         }
     }
     fn restore(&mut self, data: &[f64], v: &Values) -> Result<(), String> {
-        *self.held.lock().unwrap() = (v.real(U), v.real(TAU));
-        let snap = spool_numerics::integrator::IntegratorSnapshot::from_f64s(data)
-            .map_err(|e| e.to_string())?;
+        self.held.set((v.real(U), v.real(TAU)));
+        let snap = IntegratorSnapshot::from_f64s(data).map_err(|e| e.to_string())?;
         self.int
             .as_mut()
             .ok_or("not initialized")?

@@ -18,7 +18,7 @@
 use std::path::Path;
 
 use spool_fmi::logger::Logger;
-use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::model::{Model, ModelInfo, StepError};
 use spool_fmi::units::{
     DIMENSIONLESS, KILOGRAM_METRE2, METRE, METRE3, METRE3_PER_S, NEWTON_METRE,
     NEWTON_METRE_PER_RAD, NEWTON_METRE_SECOND_PER_RAD, PASCAL, RAD_PER_S, RPM_PER_RAD_S, SECOND,
@@ -26,6 +26,7 @@ use spool_fmi::units::{
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 use spool_numerics::integrator::{Integrator, IntegratorSnapshot};
+use spool_numerics::state_words::{StateReader, StateWriter};
 
 use spool_physics::driveline::components::pump_cylinder::Chamber;
 use spool_physics::driveline::components::shift_logic::{GEARS, ShiftState};
@@ -332,78 +333,21 @@ fn restart(int: &mut Integrator<DrivelineOde>) -> Result<(), String> {
     int.reset(t, &y).map_err(|e| e.to_string())
 }
 
-/// Encoding of the shift state in the saved data.
-const SHIFT_LEN: usize = 5;
-
-fn save_shift(s: &ShiftState, out: &mut Vec<f64>) {
-    let (has, tc) = match s.command_time {
-        Some(t) => (1.0, t),
-        None => (0.0, 0.0),
-    };
-    out.extend_from_slice(&[
-        has,
-        tc,
-        f64::from(s.from_gear),
-        f64::from(s.to_gear),
-        f64::from(u8::from(s.start_locked)),
-    ]);
+/// Writes the shift state into a saved state.
+fn save_shift(s: &ShiftState, w: &mut StateWriter) {
+    w.option(s.command_time);
+    w.whole(u64::from(s.from_gear));
+    w.whole(u64::from(s.to_gear));
+    w.flag(s.start_locked);
 }
 
-/// Encoding of the chambers in the saved data: three numbers each.
-const CHAMBERS_LEN: usize = 3 * CYLINDERS;
-
-fn save_chambers(c: &Chambers, out: &mut Vec<f64>) {
-    for c in c {
-        out.extend_from_slice(&c.to_f64s());
-    }
-}
-
-fn restore_chambers(d: &[f64]) -> Result<Chambers, String> {
-    let bad = |what: &str| format!("the saved FracDriveline state is corrupt: {what}");
-    if d.len() < CHAMBERS_LEN {
-        return Err(bad("pump chambers incomplete"));
-    }
-    let mut chambers = [Chamber::default(); CYLINDERS];
-    for (i, c) in chambers.iter_mut().enumerate() {
-        let v = [d[3 * i], d[3 * i + 1], d[3 * i + 2]];
-        *c = Chamber::from_f64s(v)
-            .ok_or_else(|| bad(&format!("pump chamber {} is {v:?}", i + 1)))?;
-    }
-    Ok(chambers)
-}
-
-fn restore_shift(d: &[f64]) -> Result<ShiftState, String> {
-    let bad = |what: &str| format!("the saved FracDriveline state is corrupt: {what}");
-    if d.len() < SHIFT_LEN {
-        return Err(bad("shift state incomplete"));
-    }
-    let gear = |v: f64| -> Result<u8, String> {
-        if v.fract() == 0.0 && (1.0..=GEARS as f64).contains(&v) {
-            Ok(v as u8)
-        } else {
-            Err(bad(&format!("gear {v} is not in 1..8")))
-        }
-    };
-    let flag = |v: f64| -> Result<bool, String> {
-        if v == 0.0 || v == 1.0 {
-            Ok(v == 1.0)
-        } else {
-            Err(bad(&format!("flag {v} is not 0 or 1")))
-        }
-    };
-    let command_time = if flag(d[0])? {
-        if !d[1].is_finite() {
-            return Err(bad("command time not finite"));
-        }
-        Some(d[1])
-    } else {
-        None
-    };
+/// Reads what [`save_shift`] wrote.
+fn restore_shift(r: &mut StateReader) -> Result<ShiftState, String> {
     Ok(ShiftState {
-        command_time,
-        from_gear: gear(d[2])?,
-        to_gear: gear(d[3])?,
-        start_locked: flag(d[4])?,
+        command_time: r.option()?,
+        from_gear: r.whole(1, GEARS as u64)? as u8,
+        to_gear: r.whole(1, GEARS as u64)? as u8,
+        start_locked: r.flag()?,
     })
 }
 
@@ -457,7 +401,7 @@ impl Model for FracDriveline {
         end: f64,
         values: &mut Values,
         log: &Logger,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         let Some(int) = self.integrator.as_mut() else {
             return Err("the model was not initialized".into());
         };
@@ -471,7 +415,8 @@ impl Model for FracDriveline {
                  check valves would both stand open; keep discharge_pressure >= suction_pressure",
                 p_d / PSI,
                 p_s / PSI
-            ));
+            )
+            .into());
         }
         let logic = *int.system().plant().shift_logic();
         let command = i64::from(values.integer(GEAR_COMMAND));
@@ -488,8 +433,16 @@ impl Model for FracDriveline {
             // the clutch opens now: the right-hand side jumps
             restart(int)?;
         }
-        advance(int, end, |_, _, _| {})
-            .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
+        if let Err(e) = advance(int, end, |_, _, _| {}) {
+            let reached = int.stopped_short(&e);
+            if reached.is_some() {
+                self.write_current_outputs(values);
+            }
+            return Err(StepError::stopped(
+                reached,
+                format!("integration from {time} s to {end} s failed: {e}"),
+            ));
+        }
         self.write_current_outputs(values);
         Ok(())
     }
@@ -505,31 +458,32 @@ impl Model for FracDriveline {
     }
 
     fn save(&self, out: &mut Vec<f64>) {
-        save_shift(&self.shift, out);
-        match &self.integrator {
-            Some(int) => {
-                out.push(1.0);
-                save_chambers(&int.system().chambers(), out);
-                int.snapshot().to_f64s(out);
+        let mut w = StateWriter::new(out);
+        save_shift(&self.shift, &mut w);
+        w.flag(self.integrator.is_some());
+        if let Some(int) = &self.integrator {
+            for c in &int.system().chambers() {
+                c.save(&mut w);
             }
-            None => out.push(0.0),
+            int.snapshot().write(&mut w);
         }
     }
 
     fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
-        let shift = restore_shift(data)?;
-        let rest = &data[SHIFT_LEN..];
-        let has = *rest
-            .first()
-            .ok_or("the saved FracDriveline state is incomplete")?;
-        if has == 0.0 {
+        let mut r = StateReader::new(data, "the saved FracDriveline state");
+        let shift = restore_shift(&mut r)?;
+        if !r.flag()? {
+            r.finish()?;
             self.integrator = None;
             self.shift = shift;
             return Ok(());
         }
-        let chambers = restore_chambers(&rest[1..])?;
-        let snap =
-            IntegratorSnapshot::from_f64s(&rest[1 + CHAMBERS_LEN..]).map_err(|e| e.to_string())?;
+        let mut chambers = [Chamber::default(); CYLINDERS];
+        for c in &mut chambers {
+            *c = Chamber::restore(&mut r)?;
+        }
+        let snap = IntegratorSnapshot::read(&mut r).map_err(|e| e.to_string())?;
+        r.finish()?;
         if snap.state().len() != DIM {
             return Err(format!(
                 "the saved FracDriveline state has {} states, the model {DIM}",
@@ -683,12 +637,14 @@ mod tests {
 
     #[test]
     fn corrupt_shift_state_is_refused() {
-        assert!(restore_shift(&[1.0, f64::NAN, 3.0, 4.0, 1.0]).is_err());
-        assert!(restore_shift(&[0.0, 0.0, 9.0, 4.0, 1.0]).is_err());
-        assert!(restore_shift(&[0.0, 0.0, 3.0]).is_err());
-        let s = ShiftState::new(5, false);
-        let mut v = vec![];
-        save_shift(&s, &mut v);
-        assert_eq!(restore_shift(&v).unwrap(), s);
+        let read = |v: &[f64]| restore_shift(&mut StateReader::new(v, "shift"));
+        assert!(read(&[1.0, f64::NAN, 3.0, 4.0, 1.0]).is_err());
+        assert!(read(&[0.0, 9.0, 4.0, 1.0]).is_err());
+        assert!(read(&[0.0, 3.0]).is_err());
+        for s in [ShiftState::new(5, false), ShiftState::new(2, true)] {
+            let mut v = vec![];
+            save_shift(&s, &mut StateWriter::new(&mut v));
+            assert_eq!(read(&v).unwrap(), s);
+        }
     }
 }

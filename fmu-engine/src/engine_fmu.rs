@@ -5,15 +5,16 @@
 //! is then its `spool_fmi::model::Model`.
 
 use std::path::Path;
-use std::sync::{Mutex, MutexGuard};
 
 use spool_fmi::logger::Logger;
-use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::model::{Model, ModelInfo, StepError};
 use spool_fmi::units::{LBFFT_PER_NM, RPM_PER_RAD_S};
 use spool_fmi::variables::Values;
+use spool_numerics::held::Held;
 use spool_numerics::integrator::{
     Integrator, IntegratorOptions, IntegratorSnapshot, Method, OdeSystem,
 };
+use spool_numerics::state_words::{StateReader, StateWriter};
 
 use crate::engine_port::{self as port, PortVars, ShaftMode};
 use spool_physics::engine::components::crankshaft::Crankshaft;
@@ -59,11 +60,10 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     /// A plant with memory records the accepted state `(t, y)`.
     fn accept_step(&self, _t: f64, _y: &[f64]) {}
     /// Appends the plant's memory to a snapshot.
-    fn save_history(&self, _out: &mut Vec<f64>) {}
-    /// Restores the memory `save_history` wrote at the start of `data`;
-    /// returns how many numbers it read.
-    fn restore_history(&self, _data: &[f64]) -> Result<usize, String> {
-        Ok(0)
+    fn save_history(&self, _out: &mut StateWriter) {}
+    /// Reads back the memory `save_history` wrote.
+    fn restore_history(&self, _data: &mut StateReader) -> Result<(), String> {
+        Ok(())
     }
     /// The right-hand side at time `t`; the crankshaft's derivative is the
     /// port's (it overwrites `dy[omega_index]`). Returns the outputs at `y`.
@@ -100,16 +100,16 @@ impl PortInputs {
 
 /// Inputs and parameters the right-hand side reads, held over a step.
 #[derive(Debug, Clone, Copy)]
-struct Held {
+struct PortHeld {
     port: PortInputs,
     shaft_speed: f64,
     inertia: f64,
     mode: ShaftMode,
 }
 
-impl Held {
-    fn new(p: &PortVars, v: &Values, stalled: bool) -> Held {
-        Held {
+impl PortHeld {
+    fn new(p: &PortVars, v: &Values, stalled: bool) -> PortHeld {
+        PortHeld {
             port: PortInputs {
                 speed_setpoint: v.real(p.speed_setpoint),
                 load_torque: v.real(p.load_torque),
@@ -125,18 +125,13 @@ impl Held {
 /// The plant with the port around it, on the kit's integrator.
 struct System<P> {
     plant: P,
-    held: Mutex<Held>,
-}
-
-fn lock(m: &Mutex<Held>) -> MutexGuard<'_, Held> {
-    // A panic while locked has already put the instance in the error state.
-    m.lock().unwrap_or_else(|e| e.into_inner())
+    held: Held<PortHeld>,
 }
 
 impl<P: EnginePlant> System<P> {
     /// The plant's view of the state: in shaft_mode 1 the crankshaft turns at
     /// the imposed shaft speed (its state is held inert).
-    fn view(&self, h: &Held, y: &[f64]) -> [f64; MAX_STATES] {
+    fn view(&self, h: &PortHeld, y: &[f64]) -> [f64; MAX_STATES] {
         let n = self.plant.dim();
         let mut yp = [0.0; MAX_STATES];
         yp[..n].copy_from_slice(&y[..n]);
@@ -146,8 +141,8 @@ impl<P: EnginePlant> System<P> {
         yp
     }
 
-    fn outputs(&self, t: f64, y: &[f64]) -> (P::Outputs, Held, f64) {
-        let h = *lock(&self.held);
+    fn outputs(&self, t: f64, y: &[f64]) -> (P::Outputs, PortHeld, f64) {
+        let h = self.held.get();
         let yp = self.view(&h, y);
         let n = self.plant.dim();
         let out = self.plant.outputs(t, &yp[..n], &h.port);
@@ -161,7 +156,7 @@ impl<P: EnginePlant> OdeSystem for System<P> {
     }
 
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let h = *lock(&self.held);
+        let h = self.held.get();
         let yp = self.view(&h, y);
         let n = self.plant.dim();
         let out = self.plant.rhs(t, &yp[..n], &h.port, &mut dy[..n]);
@@ -202,7 +197,7 @@ fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
 impl<P: EnginePlant> EngineFmu<P> {
     fn new_integrator(
         plant: P,
-        held: Held,
+        held: PortHeld,
         t: f64,
         y: &[f64],
     ) -> Result<Integrator<System<P>>, String> {
@@ -215,7 +210,7 @@ impl<P: EnginePlant> EngineFmu<P> {
         let opts = options(&plant);
         let system = System {
             plant,
-            held: Mutex::new(held),
+            held: Held::new(held),
         };
         Integrator::new(system, t, y, opts).map_err(|e| e.to_string())
     }
@@ -256,7 +251,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
         let p = port::PORT;
         let plant = P::build(&self.maps, values)?;
-        let held = Held::new(&p, values, false);
+        let held = PortHeld::new(&p, values, false);
         let load = held.port.load_torque;
         // The steady point: speed error zero at the speed the shaft turns at.
         let speed = match held.mode {
@@ -297,32 +292,37 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
         end: f64,
         values: &mut Values,
         log: &Logger,
-    ) -> Result<(), String> {
+    ) -> Result<(), StepError> {
         let p = port::PORT;
         let int = self
             .integrator
             .as_mut()
             .ok_or("the model was not initialized")?;
         int.system().plant.tune(values);
-        let was_stalled = {
-            let mut h = lock(&int.system().held);
-            *h = Held::new(&p, values, h.port.stalled);
-            h.port.stalled
-        };
+        let held = &int.system().held;
+        let was_stalled = held.get().port.stalled;
+        held.set(PortHeld::new(&p, values, was_stalled));
+        let h = held.get();
         let stall_speed = values.real(p.stall_speed);
         let omega = int.system().plant.omega_index();
-        let h = *lock(&int.system().held);
         let mut stalled_now = was_stalled;
-        int.advance_to(end, |_, y| {
+        let advanced = int.advance_to(end, |_, y| {
             let w = match h.mode {
                 ShaftMode::Integrated => y[omega],
                 ShaftMode::SpeedDriven => h.shaft_speed,
             };
             stalled_now |= w < stall_speed;
-        })
-        .map_err(|e| format!("integration from {time} s to {end} s failed: {e}"))?;
+        });
+        if let Err(e) = advanced {
+            let reached = int.stopped_short(&e);
+            let message = format!("integration from {time} s to {end} s failed: {e}");
+            if reached.is_some() {
+                self.write_outputs(values)?;
+            }
+            return Err(StepError::stopped(reached, message));
+        }
         if stalled_now && !was_stalled {
-            lock(&int.system().held).port.stalled = true;
+            int.system().held.update(|h| h.port.stalled = true);
             log.event(&format!(
                 "engine stalled before t = {end} s (speed below stall_speed {:.0} rpm): shut down",
                 stall_speed * RPM_PER_RAD_S
@@ -331,38 +331,38 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             let y = int.state().to_vec();
             int.reset(end, &y).map_err(|e| e.to_string())?;
         }
-        self.write_outputs(values)
+        Ok(self.write_outputs(values)?)
     }
 
     fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
         let p = port::PORT;
         if let Some(int) = &self.integrator {
             int.system().plant.tune(values);
-            let mut h = lock(&int.system().held);
-            *h = Held::new(&p, values, h.port.stalled);
+            let held = &int.system().held;
+            held.update(|h| *h = PortHeld::new(&p, values, h.port.stalled));
         }
         self.write_outputs(values)
     }
 
     fn save(&self, out: &mut Vec<f64>) {
-        match &self.integrator {
-            Some(int) => {
-                out.push(f64::from(u8::from(lock(&int.system().held).port.stalled)));
-                int.system().plant.save_history(out);
-                int.snapshot().to_f64s(out);
-            }
-            None => out.push(-1.0),
+        let mut w = StateWriter::new(out);
+        w.flag(self.integrator.is_some());
+        if let Some(int) = &self.integrator {
+            w.flag(int.system().held.get().port.stalled);
+            int.system().plant.save_history(&mut w);
+            int.snapshot().write(&mut w);
         }
     }
 
     fn restore(&mut self, data: &[f64], values: &Values) -> Result<(), String> {
         let p = port::PORT;
-        let flag = *data.first().ok_or("the saved engine state is empty")?;
-        if flag < 0.0 {
+        let what = format!("the saved {} state", P::info().identifier);
+        let mut r = StateReader::new(data, &what);
+        if !r.flag()? {
             self.integrator = None;
-            return Ok(());
+            return r.finish();
         }
-        let held = Held::new(&p, values, flag != 0.0);
+        let held = PortHeld::new(&p, values, r.flag()?);
         // Restored into a fresh instance (saved after initialization): a
         // plant built from the restored parameters.
         let fresh = match self.integrator {
@@ -375,8 +375,9 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             (None, None) => return Err("no plant to restore into".into()),
         };
         plant.tune(values);
-        let used = plant.restore_history(&data[1..])?;
-        let snap = IntegratorSnapshot::from_f64s(&data[1 + used..]).map_err(|e| e.to_string())?;
+        plant.restore_history(&mut r)?;
+        let snap = IntegratorSnapshot::read(&mut r).map_err(|e| e.to_string())?;
+        r.finish()?;
         match fresh {
             Some(plant) => {
                 self.integrator = Some(Self::new_integrator(
@@ -388,7 +389,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             }
             None => {
                 if let Some(int) = &self.integrator {
-                    *lock(&int.system().held) = held;
+                    int.system().held.set(held);
                 }
             }
         }

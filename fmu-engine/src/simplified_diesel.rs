@@ -9,11 +9,12 @@
 //! weakness) -> dead time TD -> torque on the shaft inertia J.
 
 use std::path::Path;
-use std::sync::{Mutex, MutexGuard};
 
 use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
 use spool_fmi::variables::{RealVar, Values, Var};
+use spool_numerics::held::Held;
+use spool_numerics::state_words::{StateReader, StateWriter};
 use spool_physics::engine::components::dead_time::DeadTime;
 use spool_physics::engine::simplified::{DIM, SimplifiedGovernor, X_SPEED};
 
@@ -127,7 +128,7 @@ struct Memory {
 /// The transfer-function engine as the engine FMU's plant.
 pub struct Simplified {
     dead_time: f64,
-    memory: Mutex<Memory>,
+    memory: Held<Memory>,
 }
 
 /// The FMU: the shared engine port around the transfer-function engine.
@@ -155,13 +156,6 @@ impl Memory {
     }
 }
 
-impl Simplified {
-    fn memory(&self) -> MutexGuard<'_, Memory> {
-        // A panic while locked has already put the instance in the error state.
-        self.memory.lock().unwrap_or_else(|e| e.into_inner())
-    }
-}
-
 impl EnginePlant for Simplified {
     type Maps = ();
     type Outputs = SimplifiedOutputs;
@@ -178,7 +172,7 @@ impl EnginePlant for Simplified {
         let dead_time = v.real(DEAD_TIME);
         Ok(Simplified {
             dead_time,
-            memory: Mutex::new(Memory {
+            memory: Held::new(Memory {
                 governor: governor(v),
                 delay: DeadTime::new(dead_time, 0.0, 0.0),
             }),
@@ -204,53 +198,53 @@ impl EnginePlant for Simplified {
     }
 
     fn tune(&self, values: &Values) {
-        self.memory().governor = governor(values);
+        self.memory.update(|m| m.governor = governor(values));
     }
 
     fn steady_speed(&self, speed_setpoint: f64, load_torque: f64) -> f64 {
-        self.memory()
-            .governor
-            .steady_speed(speed_setpoint, load_torque)
+        self.memory
+            .update(|m| m.governor.steady_speed(speed_setpoint, load_torque))
     }
 
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
         Ok(self
-            .memory()
-            .governor
-            .steady_state(speed, load_torque)?
+            .memory
+            .update(|m| m.governor.steady_state(speed, load_torque))?
             .to_vec())
     }
 
     fn start_history(&self, t: f64, y: &[f64]) {
-        let mut m = self.memory();
-        m.delay = DeadTime::new(self.dead_time, t, m.governor.torque_pu(y));
+        self.memory
+            .update(|m| m.delay = DeadTime::new(self.dead_time, t, m.governor.torque_pu(y)));
     }
 
     fn accept_step(&self, t: f64, y: &[f64]) {
-        let mut m = self.memory();
-        let demand = m.governor.torque_pu(y);
-        m.delay.push(t, demand);
+        self.memory.update(|m| {
+            let demand = m.governor.torque_pu(y);
+            m.delay.push(t, demand);
+        });
     }
 
-    fn save_history(&self, out: &mut Vec<f64>) {
-        self.memory().delay.save(out);
+    fn save_history(&self, w: &mut StateWriter) {
+        self.memory.update(|m| m.delay.save(w));
     }
 
-    fn restore_history(&self, data: &[f64]) -> Result<usize, String> {
-        let (delay, used) = DeadTime::restore(data)?;
-        self.memory().delay = delay;
-        Ok(used)
+    fn restore_history(&self, r: &mut StateReader) -> Result<(), String> {
+        let delay = DeadTime::restore(r)?;
+        self.memory.update(|m| m.delay = delay);
+        Ok(())
     }
 
     fn rhs(&self, t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> SimplifiedOutputs {
         // one lock per evaluation: the right-hand side is the hot path
-        let m = self.memory();
-        m.governor.rates(y, port.speed_setpoint, y[X_SPEED], dy);
-        m.outputs(t, y, port)
+        self.memory.update(|m| {
+            m.governor.rates(y, port.speed_setpoint, y[X_SPEED], dy);
+            m.outputs(t, y, port)
+        })
     }
 
     fn outputs(&self, t: f64, y: &[f64], port: &PortInputs) -> SimplifiedOutputs {
-        self.memory().outputs(t, y, port)
+        self.memory.update(|m| m.outputs(t, y, port))
     }
 
     fn brake_torque(out: &SimplifiedOutputs) -> f64 {

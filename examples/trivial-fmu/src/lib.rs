@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use spool_fmi::logger::Logger;
-use spool_fmi::model::{Model, ModelInfo};
+use spool_fmi::model::{Model, ModelInfo, StepError};
 use spool_fmi::units::DIMENSIONLESS;
 use spool_fmi::variables::{RealVar, Values, Var};
 
@@ -49,7 +49,7 @@ impl Model for Trivial {
         v.set_real(Y, v.real(U));
         Ok(())
     }
-    fn do_step(&mut self, _: f64, _: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
+    fn do_step(&mut self, _: f64, _: f64, v: &mut Values, _: &Logger) -> Result<(), StepError> {
         v.set_real(Y, v.real(U));
         Ok(())
     }

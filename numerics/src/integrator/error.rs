@@ -36,6 +36,23 @@ pub enum IntegratorError {
     Solver { t: f64, message: String },
 }
 
+impl IntegratorError {
+    /// A failure of the solver's stepping (step size, error test, Newton,
+    /// step budget), after which the integrator still holds the state of
+    /// its last accepted step: the caller may stop there and go on later.
+    pub fn leaves_valid_state(&self) -> bool {
+        matches!(
+            self,
+            Self::StepSizeUnderflow { .. }
+                | Self::ErrorTestFailures { .. }
+                | Self::NewtonFailures { .. }
+                | Self::TooManySteps { .. }
+                | Self::NonFiniteRhs { .. }
+                | Self::Solver { .. }
+        )
+    }
+}
+
 impl fmt::Display for IntegratorError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

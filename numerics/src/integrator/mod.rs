@@ -224,6 +224,12 @@ impl<S: OdeSystem> Integrator<S> {
         self.cell.with_dependent(|_, solver| solver.state().t)
     }
 
+    /// Where an `advance_to` that failed with `e` left a usable state: the
+    /// time of the last accepted step, if `e` leaves one and it is finite.
+    pub fn stopped_short(&self, e: &IntegratorError) -> Option<f64> {
+        (e.leaves_valid_state() && self.state().iter().all(|y| y.is_finite())).then(|| self.time())
+    }
+
     /// y at [`Self::time`].
     pub fn state(&self) -> &[f64] {
         self.cell

@@ -1,6 +1,7 @@
 //! The state an integrator continues from bit for bit (see the module docs of `integrator`).
 
 use super::IntegratorError;
+use crate::state_words::{StateReader, StateWriter};
 
 /// Everything needed to continue bit for bit: time, next step size, state and its derivative
 /// estimate. The solver's deeper history is deliberately not part of it (see the module docs).
@@ -30,62 +31,49 @@ impl IntegratorSnapshot {
         Self::HEADER + 2 * self.y.len()
     }
 
-    /// Appends the snapshot to `out` (it does not clear it, so a model can append its own
-    /// state around it): `[format, n, t, h, y[0..n], dy[0..n]]`.
-    pub fn to_f64s(&self, out: &mut Vec<f64>) {
-        out.reserve(self.encoded_len());
-        out.extend_from_slice(&[Self::FORMAT, self.y.len() as f64, self.t, self.h]);
-        out.extend_from_slice(&self.y);
-        out.extend_from_slice(&self.dy);
+    /// Writes the snapshot as `[format, n, t, h, y[0..n], dy[0..n]]` (a model
+    /// writes its own state around it).
+    pub fn write(&self, w: &mut StateWriter) {
+        w.reserve(self.encoded_len());
+        w.reals(&[Self::FORMAT, self.y.len() as f64, self.t, self.h]);
+        w.reals(&self.y);
+        w.reals(&self.dy);
     }
 
-    /// Decodes exactly what [`Self::to_f64s`] wrote; use [`Self::encoded_len_at`] to find where
-    /// it ends inside a longer buffer.
-    pub fn from_f64s(data: &[f64]) -> Result<Self, IntegratorError> {
-        let len = Self::encoded_len_at(data)?;
-        if data.len() != len {
-            return Err(IntegratorError::BadSnapshot(format!(
-                "expected {len} values, got {}",
-                data.len()
-            )));
+    /// Reads what [`Self::write`] wrote.
+    pub fn read(r: &mut StateReader) -> Result<Self, IntegratorError> {
+        let bad = IntegratorError::BadSnapshot;
+        let format = r.reals(1).map_err(bad)?[0];
+        if format != Self::FORMAT {
+            return Err(bad(format!("unknown format tag {format}")));
         }
-        let n = (len - Self::HEADER) / 2;
-        let (t, h) = (data[2], data[3]);
-        let y = data[Self::HEADER..Self::HEADER + n].to_vec();
-        let dy = data[Self::HEADER + n..].to_vec();
-        if !(t.is_finite() && h > 0.0 && h.is_finite()) {
-            return Err(IntegratorError::BadSnapshot(format!(
-                "time {t} or step size {h} is not usable"
-            )));
+        let n = r.whole(0, u64::from(u32::MAX)).map_err(bad)? as usize;
+        let [t, h] = [r.real().map_err(bad)?, r.real().map_err(bad)?];
+        if h <= 0.0 {
+            return Err(bad(format!("step size {h} is not usable")));
         }
-        if let Some(i) = y.iter().chain(&dy).position(|v| !v.is_finite()) {
-            return Err(IntegratorError::BadSnapshot(format!(
-                "value {i} of the state is not finite"
-            )));
-        }
+        let mut vector = |what: &str| -> Result<Vec<f64>, IntegratorError> {
+            let v = r.reals(n).map_err(bad)?;
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(i) => Err(bad(format!("value {i} of the {what} is not finite"))),
+                None => Ok(v.to_vec()),
+            }
+        };
+        let y = vector("state")?;
+        let dy = vector("state derivative")?;
         Ok(Self { t, h, y, dy })
     }
 
-    /// The length of the snapshot encoded at the start of `data`, read from its header.
-    pub fn encoded_len_at(data: &[f64]) -> Result<usize, IntegratorError> {
-        if data.len() < Self::HEADER {
-            return Err(IntegratorError::BadSnapshot(format!(
-                "{} values are too few for a header",
-                data.len()
-            )));
-        }
-        if data[0] != Self::FORMAT {
-            return Err(IntegratorError::BadSnapshot(format!(
-                "unknown format tag {}",
-                data[0]
-            )));
-        }
-        let n = data[1];
-        if !(n >= 0.0 && n.fract() == 0.0 && n < (1u64 << 32) as f64) {
-            return Err(IntegratorError::BadSnapshot(format!(
-                "state count {n} is not a count"
-            )));
-        }
-        Ok(Self::HEADER + 2 * n as usize)
+    /// The snapshot alone in `out` (appended).
+    pub fn to_f64s(&self, out: &mut Vec<f64>) {
+        self.write(&mut StateWriter::new(out));
+    }
+
+    /// Decodes exactly what [`Self::to_f64s`] wrote, nothing more.
+    pub fn from_f64s(data: &[f64]) -> Result<Self, IntegratorError> {
+        let mut r = StateReader::new(data, "the integrator snapshot");
+        let snap = Self::read(&mut r)?;
+        r.finish().map_err(IntegratorError::BadSnapshot)?;
+        Ok(snap)
     }
 }

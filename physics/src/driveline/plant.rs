@@ -50,12 +50,12 @@ use crate::driveline::components::torque_converter::{ConverterFlow, TorqueConver
 use crate::driveline::components::transmission::{Transmission, TransmissionFlow};
 use crate::driveline::equipment::Equipment;
 use serde::{Deserialize, Serialize};
+use spool_numerics::held::Held;
 use spool_numerics::integrator::{
     Integrator, IntegratorError, IntegratorOptions, Method, OdeSystem,
 };
 use std::f64::consts::{PI, TAU};
 use std::fmt;
-use std::sync::{Mutex, PoisonError};
 
 /// Number of pump cylinders.
 pub const CYLINDERS: usize = 5;
@@ -1038,23 +1038,23 @@ fn finite_or_zero(v: f64) -> f64 {
 /// What the right-hand side reads besides the state: the inputs (set between
 /// communication steps) and the chambers (switched at valve events).
 #[derive(Debug, Clone, Copy)]
-struct Held {
+struct HeldValues {
     inputs: DrivelineInputs,
     chambers: Chambers,
 }
 
 /// The plant as an [`OdeSystem`] for [`Integrator`], with its inputs and
-/// chambers behind a Mutex.
+/// chambers held between advances.
 pub struct DrivelineOde {
     plant: DrivelinePlant,
-    held: Mutex<Held>,
+    held: Held<HeldValues>,
 }
 
 impl DrivelineOde {
     pub fn new(plant: DrivelinePlant, inputs: DrivelineInputs, chambers: Chambers) -> Self {
         DrivelineOde {
             plant,
-            held: Mutex::new(Held { inputs, chambers }),
+            held: Held::new(HeldValues { inputs, chambers }),
         }
     }
 
@@ -1062,35 +1062,25 @@ impl DrivelineOde {
         &self.plant
     }
 
-    fn held(&self) -> Held {
-        *self.held.lock().unwrap_or_else(PoisonError::into_inner)
-    }
-
     pub fn inputs(&self) -> DrivelineInputs {
-        self.held().inputs
+        self.held.get().inputs
     }
 
     pub fn set_inputs(&self, inputs: DrivelineInputs) {
-        self.held
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .inputs = inputs;
+        self.held.update(|h| h.inputs = inputs);
     }
 
     pub fn chambers(&self) -> Chambers {
-        self.held().chambers
+        self.held.get().chambers
     }
 
     pub fn set_chambers(&self, chambers: Chambers) {
-        self.held
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .chambers = chambers;
+        self.held.update(|h| h.chambers = chambers);
     }
 
     /// Outputs at the integrator's state.
     pub fn outputs(&self, t: f64, y: &[f64]) -> DrivelineOutputs {
-        let h = self.held();
+        let h = self.held.get();
         self.plant.outputs(t, y, &h.inputs, &h.chambers)
     }
 }
@@ -1101,7 +1091,7 @@ impl OdeSystem for DrivelineOde {
     }
 
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let h = self.held();
+        let h = self.held.get();
         self.plant.rhs(t, y, &h.inputs, &h.chambers, dy);
     }
 
@@ -1110,7 +1100,7 @@ impl OdeSystem for DrivelineOde {
     }
 
     fn events(&self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let h = self.held();
+        let h = self.held.get();
         self.plant.events(y, &h.inputs, &h.chambers, g);
     }
 }

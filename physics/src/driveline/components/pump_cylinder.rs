@@ -37,6 +37,7 @@
 //! stay defined when trapped is not needed in closed form).
 
 use super::check_valve::{CheckValve, ValveFlow};
+use spool_numerics::state_words::{StateReader, StateWriter};
 use std::f64::consts::FRAC_PI_2;
 
 /// Geometry and fluid of one cylinder.
@@ -93,30 +94,34 @@ pub struct Chamber {
 }
 
 impl Chamber {
-    /// The chamber as three numbers for saved states: mode (0 sealed,
-    /// 1 filling, 2 discharging), p0, V0.
-    pub fn to_f64s(&self) -> [f64; 3] {
-        let m = match self.mode {
-            ChamberMode::Sealed => 0.0,
-            ChamberMode::Filling => 1.0,
-            ChamberMode::Discharging => 2.0,
-        };
-        [m, self.sealed_pressure, self.sealed_volume]
+    /// Writes the chamber into a saved state: mode (0 sealed, 1 filling,
+    /// 2 discharging), p0, V0.
+    pub fn save(&self, w: &mut StateWriter) {
+        w.whole(match self.mode {
+            ChamberMode::Sealed => 0,
+            ChamberMode::Filling => 1,
+            ChamberMode::Discharging => 2,
+        });
+        w.reals(&[self.sealed_pressure, self.sealed_volume]);
     }
 
-    /// The inverse of [`Self::to_f64s`]; `None` for a mode code other than
-    /// 0, 1, 2, a non-finite pressure or a non-finite or negative volume.
-    pub fn from_f64s(d: [f64; 3]) -> Option<Self> {
-        let mode = match d[0] {
-            0.0 => ChamberMode::Sealed,
-            1.0 => ChamberMode::Filling,
-            2.0 => ChamberMode::Discharging,
-            _ => return None,
+    /// Reads what [`Self::save`] wrote; refuses a mode code other than 0, 1,
+    /// 2, a non-finite pressure and a non-finite or negative volume.
+    pub fn restore(r: &mut StateReader) -> Result<Self, String> {
+        let mode = match r.whole(0, 2)? {
+            0 => ChamberMode::Sealed,
+            1 => ChamberMode::Filling,
+            _ => ChamberMode::Discharging,
         };
-        (d[1].is_finite() && d[2].is_finite() && d[2] >= 0.0).then_some(Chamber {
+        let sealed_pressure = r.real()?;
+        let sealed_volume = r.real()?;
+        if sealed_volume < 0.0 {
+            return Err(r.corrupt(format!("sealed volume {sealed_volume} m3 is negative")));
+        }
+        Ok(Chamber {
             mode,
-            sealed_pressure: d[1],
-            sealed_volume: d[2],
+            sealed_pressure,
+            sealed_volume,
         })
     }
 }
@@ -565,11 +570,17 @@ mod tests {
             sealed_pressure: 1.5e6,
             sealed_volume: 2e-3,
         };
-        assert_eq!(Chamber::from_f64s(ch.to_f64s()), Some(ch));
-        assert_eq!(Chamber::from_f64s([3.0, 0.0, 1e-3]), None);
-        assert_eq!(Chamber::from_f64s([0.0, f64::NAN, 1e-3]), None);
-        assert_eq!(Chamber::from_f64s([0.0, 0.0, -1.0]), None);
+        let round_trip = |c: &Chamber| {
+            let mut v = Vec::new();
+            c.save(&mut StateWriter::new(&mut v));
+            Chamber::restore(&mut StateReader::new(&v, "chamber"))
+        };
+        assert_eq!(round_trip(&ch), Ok(ch));
+        let read = |v: [f64; 3]| Chamber::restore(&mut StateReader::new(&v, "chamber")).is_err();
+        assert!(read([3.0, 0.0, 1e-3]));
+        assert!(read([0.0, f64::NAN, 1e-3]));
+        assert!(read([0.0, 0.0, -1.0]));
         let fresh = Chamber::default();
-        assert_eq!(Chamber::from_f64s(fresh.to_f64s()), Some(fresh));
+        assert_eq!(round_trip(&fresh), Ok(fresh));
     }
 }

@@ -3,6 +3,8 @@
 //! accepts steps, and read back by linear interpolation. The solver's step is
 //! limited to T, so the delayed time always lies in the recorded past.
 
+use spool_numerics::state_words::{StateReader, StateWriter};
+
 /// Grid points per dead time.
 const PER_DELAY: usize = 64;
 /// Ring length: one dead time of grid points plus margin for interpolation.
@@ -90,26 +92,25 @@ impl DeadTime {
         v0 + (q - t0) / (t1 - t0) * (v1 - v0)
     }
 
-    /// Appends the history to a state snapshot.
-    pub fn save(&self, out: &mut Vec<f64>) {
-        out.extend([self.delay, self.newest as f64, self.last_t, self.last_v]);
-        out.extend(self.ring);
+    /// Writes the history into a state snapshot.
+    pub fn save(&self, w: &mut StateWriter) {
+        w.reals(&[self.delay, self.newest as f64, self.last_t, self.last_v]);
+        w.reals(&self.ring);
     }
 
-    /// Reads what [`save`](Self::save) wrote; returns the words consumed.
-    pub fn restore(data: &[f64]) -> Result<(DeadTime, usize), String> {
-        let n = 4 + RING;
-        if data.len() < n {
-            return Err("dead-time history is incomplete".into());
+    /// Reads what [`save`](Self::save) wrote.
+    pub fn restore(r: &mut StateReader) -> Result<DeadTime, String> {
+        let [delay, newest, last_t, last_v] = [r.real()?, r.real()?, r.real()?, r.real()?];
+        if delay < 0.0 {
+            return Err(r.corrupt(format!("dead time {delay} s is negative")));
         }
-        let delay = data[0];
-        if !(delay.is_finite() && delay >= 0.0) || data[..n].iter().any(|x| !x.is_finite()) {
-            return Err("dead-time history holds non-finite values".into());
+        let mut d = DeadTime::new(delay, last_t, last_v);
+        d.newest = newest as i64;
+        d.ring.copy_from_slice(r.reals(RING)?);
+        if d.ring.iter().any(|x| !x.is_finite()) {
+            return Err(r.corrupt("the dead-time history holds non-finite values"));
         }
-        let mut d = DeadTime::new(delay, data[2], data[3]);
-        d.newest = data[1] as i64;
-        d.ring.copy_from_slice(&data[4..n]);
-        Ok((d, n))
+        Ok(d)
     }
 }
 
@@ -155,10 +156,11 @@ mod tests {
             d.push(i as f64 * 1.3e-3, (i as f64).sqrt());
         }
         let mut v = Vec::new();
-        d.save(&mut v);
-        let (e, n) = DeadTime::restore(&v).unwrap();
-        assert_eq!(n, v.len());
-        assert_eq!(d, e);
-        assert!(DeadTime::restore(&v[..10]).is_err());
+        d.save(&mut StateWriter::new(&mut v));
+        let mut r = StateReader::new(&v, "the saved dead time");
+        assert_eq!(DeadTime::restore(&mut r).unwrap(), d);
+        r.finish().unwrap();
+        let mut short = StateReader::new(&v[..10], "the saved dead time");
+        assert!(DeadTime::restore(&mut short).is_err());
     }
 }

@@ -3,6 +3,7 @@
 //! a [`variables::Var`] table; [`export_fmi2!`] turns a list of models into
 //! the C entry points of one shared library.
 
+pub mod declared;
 pub mod export;
 pub mod ffi;
 pub mod instance;

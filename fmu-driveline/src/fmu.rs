@@ -17,6 +17,7 @@
 
 use std::path::Path;
 
+use spool_fmi::declared::{self, Declared};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo, StepError};
 use spool_fmi::units::{
@@ -36,45 +37,19 @@ use spool_physics::driveline::plant::{
     DrivelinePlant, INCH, PSI, advance,
 };
 
-// Value references, Real.
+// Value references the adapter reads itself (every other variable is one
+// row of TABLE below, with the field it fills or shows).
 pub const ENGINE_SPEED: RealVar = RealVar(0);
 pub const DISCHARGE_PRESSURE: RealVar = RealVar(1);
 pub const SUCTION_PRESSURE: RealVar = RealVar(2);
 pub const IMPELLER_TORQUE: RealVar = RealVar(3);
-pub const TURBINE_SPEED: RealVar = RealVar(4);
 pub const PUMP_SPEED: RealVar = RealVar(5);
-pub const PUMP_FLOW_RATE: RealVar = RealVar(6);
-pub const SPEED_RATIO: RealVar = RealVar(7);
-pub const TORQUE_RATIO: RealVar = RealVar(8);
-pub const PUMP_TORQUE: RealVar = RealVar(9);
-pub const CHAMBER_PRESSURE_1: RealVar = RealVar(10);
-pub const OUTPUT_SHAFT_SPEED: RealVar = RealVar(11);
-pub const HYDRAULIC_POWER: RealVar = RealVar(12);
-pub const IMPELLER_POWER: RealVar = RealVar(13);
 /// `gear_ratio[1]`; gear g is `RealVar(GEAR_RATIO_1.0 + g - 1)`.
-pub const GEAR_RATIO_1: RealVar = RealVar(14);
+const GEAR_RATIO_1: RealVar = RealVar(14);
+/// The first parameter after the gear ratios.
 const P0: u32 = 14 + GEARS as u32;
-pub const REDUCTION_RATIO: RealVar = RealVar(P0);
-pub const PLUNGER_DIAMETER: RealVar = RealVar(P0 + 1);
-pub const STROKE: RealVar = RealVar(P0 + 2);
-pub const ROD_LENGTH: RealVar = RealVar(P0 + 3);
-pub const CLEARANCE_VOLUME: RealVar = RealVar(P0 + 4);
-pub const BULK_MODULUS: RealVar = RealVar(P0 + 5);
-pub const INLET_CRACKING_PRESSURE: RealVar = RealVar(P0 + 6);
-pub const OUTLET_CRACKING_PRESSURE: RealVar = RealVar(P0 + 7);
-pub const TURBINE_INERTIA: RealVar = RealVar(P0 + 8);
-pub const OUTPUT_SHAFT_INERTIA: RealVar = RealVar(P0 + 9);
-pub const PUMP_INERTIA: RealVar = RealVar(P0 + 10);
-pub const TRANSMISSION_STIFFNESS: RealVar = RealVar(P0 + 11);
-pub const TRANSMISSION_DAMPING: RealVar = RealVar(P0 + 12);
-pub const RATIO_TIME_CONSTANT: RealVar = RealVar(P0 + 13);
-pub const CLUTCH_TIME_CONSTANT: RealVar = RealVar(P0 + 14);
-pub const ENGAGE_DELAY: RealVar = RealVar(P0 + 15);
-pub const RELOCK_DELAY: RealVar = RealVar(P0 + 16);
-// Integer.
 pub const GEAR_COMMAND: IntVar = IntVar(0);
 pub const GEAR: IntVar = IntVar(1);
-// Boolean.
 pub const LOCKUP_ENGAGED: BoolVar = BoolVar(0);
 pub const START_LOCKED: BoolVar = BoolVar(1);
 
@@ -88,86 +63,91 @@ const fn gear_ratio(g: u32, name: &'static str, start: f64, description: &'stati
 
 const GEAR_NOTE: &str = "transmission ratio (input / output speed); the dissertation's eight ratios are not published: Allison 9000-series frac ratios 3.75/2.69/2.20/1.77/1.58/1.27/1.00 with 1st-2nd split at the geometric mean 3.17";
 
-static VARIABLES: &[Var] = &[
-    Var::real(ENGINE_SPEED, "engine_speed", "impeller (engine crankshaft) speed imposed by the engine")
-        .input().unit(RAD_PER_S).display("rpm").start(1800.0 / RPM_PER_RAD_S).range(0.0, 1000.0),
-    Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi; below suction_pressure a step is an fmi2Error")
-        .input().unit(PASCAL).display("psi").start(3000.0 * PSI).range(0.0, 3e8),
-    Var::real(SUCTION_PRESSURE, "suction_pressure", "pump inlet pressure, gauge (boost from the blender); default 60 psi [E: frac suction manifolds run 50-100 psi]")
-        .input().unit(PASCAL).display("psi").start(60.0 * PSI).range(-1e5, 1e8),
-    Var::real(IMPELLER_TORQUE, "impeller_torque", "torque the driveline takes from the engine (positive opposes rotation): feed it to the engine's load_torque")
-        .unit(NEWTON_METRE).display("lbf.ft").depends_on(&["engine_speed"]),
-    Var::real(TURBINE_SPEED, "turbine_speed", "torque converter turbine (transmission input) speed")
-        .unit(RAD_PER_S).display("rpm"),
-    Var::real(PUMP_SPEED, "pump_speed", "pump crankshaft speed")
-        .unit(RAD_PER_S).display("rpm"),
-    Var::real(PUMP_FLOW_RATE, "pump_flow_rate", "net discharge of the five cylinders (sum of the discharge valve flows)")
-        .unit(METRE3_PER_S).display("gal/min").depends_on(&["discharge_pressure"]),
-    Var::real(SPEED_RATIO, "speed_ratio", "torque converter speed ratio turbine / impeller")
-        .unit(DIMENSIONLESS).depends_on(&["engine_speed"]),
-    Var::real(TORQUE_RATIO, "torque_ratio", "torque converter torque ratio R_t (lagged, eq. 34; 1 when locked)")
-        .unit(DIMENSIONLESS),
-    Var::real(PUMP_TORQUE, "pump_torque", "torque the cylinders take from the pump crankshaft (eq. 47 summed; the ripple of Figure 4-12)")
-        .unit(NEWTON_METRE).display("lbf.ft"),
-    Var::real(CHAMBER_PRESSURE_1, "chamber_pressure_1", "pressure in the chamber of cylinder 1, gauge (the pulsation of Figure 4-10)")
-        .unit(PASCAL).display("psi"),
-    Var::real(OUTPUT_SHAFT_SPEED, "output_shaft_speed", "transmission output shaft speed (reduction gear box input)")
-        .unit(RAD_PER_S).display("rpm"),
-    Var::real(HYDRAULIC_POWER, "hydraulic_power", "(discharge - suction pressure) x net discharge")
-        .unit(WATT).display("hp").depends_on(&["discharge_pressure", "suction_pressure"]),
-    Var::real(IMPELLER_POWER, "impeller_power", "impeller torque x engine speed: the power the driveline takes from the engine")
-        .unit(WATT).display("hp").depends_on(&["engine_speed"]),
-    gear_ratio(1, "gear_ratio[1]", 3.75, GEAR_NOTE),
-    gear_ratio(2, "gear_ratio[2]", 3.17, GEAR_NOTE),
-    gear_ratio(3, "gear_ratio[3]", 2.69, GEAR_NOTE),
-    gear_ratio(4, "gear_ratio[4]", 2.20, GEAR_NOTE),
-    gear_ratio(5, "gear_ratio[5]", 1.77, GEAR_NOTE),
-    gear_ratio(6, "gear_ratio[6]", 1.58, GEAR_NOTE),
-    gear_ratio(7, "gear_ratio[7]", 1.27, GEAR_NOTE),
-    gear_ratio(8, "gear_ratio[8]", 1.00, GEAR_NOTE),
-    Var::real(REDUCTION_RATIO, "reduction_ratio", "pump reduction gear box ratio (input / crank speed); 6.353 [D: 2500 hp quintuplex power end]")
-        .fixed().unit(DIMENSIONLESS).start(6.353).range(1.0, 50.0),
-    Var::real(PLUNGER_DIAMETER, "plunger_diameter", "plunger diameter; 4 in [D: 2500 hp quintuplex, 4-4.5 in plungers, 4 in rated for 12000 psi]")
-        .fixed().unit(METRE).start(4.0 * INCH).range(0.02, 0.3),
-    Var::real(STROKE, "stroke", "plunger stroke (twice the crank radius); 8 in [D]")
-        .fixed().unit(METRE).start(8.0 * INCH).range(0.02, 1.0),
-    Var::real(ROD_LENGTH, "rod_length", "connecting rod length; 20 in [E: rod ratio 5, usual for crosshead pumps]; must exceed the crank radius")
-        .fixed().unit(METRE).start(20.0 * INCH).range(0.02, 5.0),
-    Var::real(CLEARANCE_VOLUME, "clearance_volume", "chamber volume at top dead centre per cylinder (fluid-end bore, valve pockets); 1 L [E: volumetric efficiency about 91 % at 12000 psi]")
-        .fixed().unit(METRE3).start(1.0e-3).range(1e-6, 0.1),
-    Var::real(BULK_MODULUS, "bulk_modulus", "effective bulk modulus of fluid and fluid end; 1.5 GPa [E: water 2.2 GPa, 1-2 GPa with slurry and compliance]")
-        .fixed().unit(PASCAL).display("bar").start(1.5e9).range(1e7, 1e10),
-    Var::real(INLET_CRACKING_PRESSURE, "inlet_cracking_pressure", "suction valve cracking pressure; 5 psi [E: frac valve springs 5-15 psi]")
-        .fixed().unit(PASCAL).display("psi").start(5.0 * PSI).range(0.0, 1e6),
-    Var::real(OUTLET_CRACKING_PRESSURE, "outlet_cracking_pressure", "discharge valve cracking pressure; 10 psi [E: frac valve springs 5-15 psi]")
-        .fixed().unit(PASCAL).display("psi").start(10.0 * PSI).range(0.0, 1e6),
-    Var::real(TURBINE_INERTIA, "turbine_inertia", "turbine and transmission input inertia; 1 kg.m2 [E: 23 in frac converter, Twin Disc 8-FLW-2302 class]")
-        .fixed().unit(KILOGRAM_METRE2).start(1.0).range(1e-3, 1e3),
-    Var::real(OUTPUT_SHAFT_INERTIA, "output_shaft_inertia", "transmission output shaft, driveshaft and reduction pinion inertia; 1 kg.m2 [E]")
-        .fixed().unit(KILOGRAM_METRE2).start(1.0).range(1e-3, 1e3),
-    Var::real(PUMP_INERTIA, "pump_inertia", "pump inertia at the crankshaft (crankshaft, bull gears, rods, crossheads); 100 kg.m2 [E: two 400 kg bull gears of 0.45 m radius]")
-        .fixed().unit(KILOGRAM_METRE2).start(100.0).range(0.1, 1e5),
-    Var::real(TRANSMISSION_STIFFNESS, "transmission_stiffness", "transmission torsional spring k (eq. 41); 1000 N.m/rad (Table 4-2)")
-        .fixed().unit(NEWTON_METRE_PER_RAD).start(1000.0).range(1.0, 1e9),
-    Var::real(TRANSMISSION_DAMPING, "transmission_damping", "transmission damping c (eq. 42); 50 N.m.s/rad (Table 4-2)")
-        .fixed().unit(NEWTON_METRE_SECOND_PER_RAD).start(50.0).range(0.0, 1e7),
-    Var::real(RATIO_TIME_CONSTANT, "converter_ratio_time_constant", "torque-ratio lag k1 (eq. 34); 0.05 s [E: a fluid coupling's torque builds within hundredths of a second]")
-        .fixed().unit(SECOND).start(0.05).range(1e-4, 10.0),
-    Var::real(CLUTCH_TIME_CONSTANT, "converter_clutch_time_constant", "lock-up clutch slip time constant k2 (eq. 40); 0.2 s [E: a wet clutch engages in a few tenths of a second]")
-        .fixed().unit(SECOND).start(0.2).range(1e-4, 10.0),
-    Var::real(ENGAGE_DELAY, "engage_delay", "time from a gear command to the new ratio; 0.5 s (section 4.3)")
-        .fixed().unit(SECOND).start(0.5).range(0.0, 100.0),
-    Var::real(RELOCK_DELAY, "relock_delay", "time from a gear command to the relocked clutch; 1 s (section 4.3); not shorter than engage_delay")
-        .fixed().unit(SECOND).start(1.0).range(0.0, 100.0),
-    Var::integer(GEAR_COMMAND, "gear_command", "commanded gear 1..8: a change unlocks the converter, engages the new ratio after engage_delay and relocks after relock_delay; the value at initialization is the start gear")
-        .input().start(3.0).range(1.0, 8.0),
-    Var::integer(GEAR, "gear", "engaged gear").range(1.0, 8.0).start(3.0)
-        .initially_depends_on(&["gear_command"]),
-    Var::boolean(LOCKUP_ENGAGED, "lockup_engaged", "torque converter lock-up clutch engaged")
-        .initially_depends_on(&["start_locked"]),
-    Var::boolean(START_LOCKED, "start_locked", "lock-up clutch engaged at the start, before any gear command (pumping, section 4.3); false starts slipping through the converter")
-        .fixed().start(1.0),
+type Row = Declared<DrivelineParams, DrivelineOutputs>;
+
+/// Every variable of the FMU, once.
+const TABLE: &[Row] = &[
+    Row::adapter(Var::real(ENGINE_SPEED, "engine_speed", "impeller (engine crankshaft) speed imposed by the engine")
+        .input().unit(RAD_PER_S).display("rpm").start(1800.0 / RPM_PER_RAD_S).range(0.0, 1000.0)),
+    Row::adapter(Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi; below suction_pressure a step is an fmi2Error")
+        .input().unit(PASCAL).display("psi").start(3000.0 * PSI).range(0.0, 3e8)),
+    Row::adapter(Var::real(SUCTION_PRESSURE, "suction_pressure", "pump inlet pressure, gauge (boost from the blender); default 60 psi [E: frac suction manifolds run 50-100 psi]")
+        .input().unit(PASCAL).display("psi").start(60.0 * PSI).range(-1e5, 1e8)),
+    Row::output(Var::real(IMPELLER_TORQUE, "impeller_torque", "torque the driveline takes from the engine (positive opposes rotation): feed it to the engine's load_torque")
+        .unit(NEWTON_METRE).display("lbf.ft").depends_on(&["engine_speed"]), |o| finite(o.impeller_torque)),
+    Row::output(Var::real(RealVar(4), "turbine_speed", "torque converter turbine (transmission input) speed")
+        .unit(RAD_PER_S).display("rpm"), |o| finite(o.turbine_speed)),
+    Row::output(Var::real(PUMP_SPEED, "pump_speed", "pump crankshaft speed")
+        .unit(RAD_PER_S).display("rpm"), |o| finite(o.pump_speed)),
+    Row::output(Var::real(RealVar(6), "pump_flow_rate", "net discharge of the five cylinders (sum of the discharge valve flows)")
+        .unit(METRE3_PER_S).display("gal/min").depends_on(&["discharge_pressure"]), |o| finite(o.pump_flow_rate)),
+    Row::output(Var::real(RealVar(7), "speed_ratio", "torque converter speed ratio turbine / impeller")
+        .unit(DIMENSIONLESS).depends_on(&["engine_speed"]), |o| finite(o.speed_ratio)),
+    Row::output(Var::real(RealVar(8), "torque_ratio", "torque converter torque ratio R_t (lagged, eq. 34; 1 when locked)")
+        .unit(DIMENSIONLESS), |o| finite(o.torque_ratio)),
+    Row::output(Var::real(RealVar(9), "pump_torque", "torque the cylinders take from the pump crankshaft (eq. 47 summed; the ripple of Figure 4-12)")
+        .unit(NEWTON_METRE).display("lbf.ft"), |o| finite(o.pump_torque)),
+    Row::output(Var::real(RealVar(10), "chamber_pressure_1", "pressure in the chamber of cylinder 1, gauge (the pulsation of Figure 4-10)")
+        .unit(PASCAL).display("psi"), |o| finite(o.chamber_pressure[0])),
+    Row::output(Var::real(RealVar(11), "output_shaft_speed", "transmission output shaft speed (reduction gear box input)")
+        .unit(RAD_PER_S).display("rpm"), |o| finite(o.output_shaft_speed)),
+    Row::output(Var::real(RealVar(12), "hydraulic_power", "(discharge - suction pressure) x net discharge")
+        .unit(WATT).display("hp").depends_on(&["discharge_pressure", "suction_pressure"]), |o| finite(o.hydraulic_power)),
+    Row::output(Var::real(RealVar(13), "impeller_power", "impeller torque x engine speed: the power the driveline takes from the engine")
+        .unit(WATT).display("hp").depends_on(&["engine_speed"]), |o| finite(o.impeller_torque * o.impeller_speed)),
+    Row::param(gear_ratio(1, "gear_ratio[1]", 3.75, GEAR_NOTE), |p, x| p.gear_ratio[0] = x),
+    Row::param(gear_ratio(2, "gear_ratio[2]", 3.17, GEAR_NOTE), |p, x| p.gear_ratio[1] = x),
+    Row::param(gear_ratio(3, "gear_ratio[3]", 2.69, GEAR_NOTE), |p, x| p.gear_ratio[2] = x),
+    Row::param(gear_ratio(4, "gear_ratio[4]", 2.20, GEAR_NOTE), |p, x| p.gear_ratio[3] = x),
+    Row::param(gear_ratio(5, "gear_ratio[5]", 1.77, GEAR_NOTE), |p, x| p.gear_ratio[4] = x),
+    Row::param(gear_ratio(6, "gear_ratio[6]", 1.58, GEAR_NOTE), |p, x| p.gear_ratio[5] = x),
+    Row::param(gear_ratio(7, "gear_ratio[7]", 1.27, GEAR_NOTE), |p, x| p.gear_ratio[6] = x),
+    Row::param(gear_ratio(8, "gear_ratio[8]", 1.00, GEAR_NOTE), |p, x| p.gear_ratio[7] = x),
+    Row::param(Var::real(RealVar(P0), "reduction_ratio", "pump reduction gear box ratio (input / crank speed); 6.353 [D: 2500 hp quintuplex power end]")
+        .fixed().unit(DIMENSIONLESS).start(6.353).range(1.0, 50.0), |p, x| p.reduction_ratio = x),
+    Row::param(Var::real(RealVar(P0 + 1), "plunger_diameter", "plunger diameter; 4 in [D: 2500 hp quintuplex, 4-4.5 in plungers, 4 in rated for 12000 psi]")
+        .fixed().unit(METRE).start(4.0 * INCH).range(0.02, 0.3), |p, x| p.plunger_diameter = x),
+    Row::param(Var::real(RealVar(P0 + 2), "stroke", "plunger stroke (twice the crank radius); 8 in [D]")
+        .fixed().unit(METRE).start(8.0 * INCH).range(0.02, 1.0), |p, x| p.stroke = x),
+    Row::param(Var::real(RealVar(P0 + 3), "rod_length", "connecting rod length; 20 in [E: rod ratio 5, usual for crosshead pumps]; must exceed the crank radius")
+        .fixed().unit(METRE).start(20.0 * INCH).range(0.02, 5.0), |p, x| p.rod_length = x),
+    Row::param(Var::real(RealVar(P0 + 4), "clearance_volume", "chamber volume at top dead centre per cylinder (fluid-end bore, valve pockets); 1 L [E: volumetric efficiency about 91 % at 12000 psi]")
+        .fixed().unit(METRE3).start(1.0e-3).range(1e-6, 0.1), |p, x| p.clearance_volume = x),
+    Row::param(Var::real(RealVar(P0 + 5), "bulk_modulus", "effective bulk modulus of fluid and fluid end; 1.5 GPa [E: water 2.2 GPa, 1-2 GPa with slurry and compliance]")
+        .fixed().unit(PASCAL).display("bar").start(1.5e9).range(1e7, 1e10), |p, x| p.bulk_modulus = x),
+    Row::param(Var::real(RealVar(P0 + 6), "inlet_cracking_pressure", "suction valve cracking pressure; 5 psi [E: frac valve springs 5-15 psi]")
+        .fixed().unit(PASCAL).display("psi").start(5.0 * PSI).range(0.0, 1e6), |p, x| p.inlet_cracking_pressure = x),
+    Row::param(Var::real(RealVar(P0 + 7), "outlet_cracking_pressure", "discharge valve cracking pressure; 10 psi [E: frac valve springs 5-15 psi]")
+        .fixed().unit(PASCAL).display("psi").start(10.0 * PSI).range(0.0, 1e6), |p, x| p.outlet_cracking_pressure = x),
+    Row::param(Var::real(RealVar(P0 + 8), "turbine_inertia", "turbine and transmission input inertia; 1 kg.m2 [E: 23 in frac converter, Twin Disc 8-FLW-2302 class]")
+        .fixed().unit(KILOGRAM_METRE2).start(1.0).range(1e-3, 1e3), |p, x| p.turbine_inertia = x),
+    Row::param(Var::real(RealVar(P0 + 9), "output_shaft_inertia", "transmission output shaft, driveshaft and reduction pinion inertia; 1 kg.m2 [E]")
+        .fixed().unit(KILOGRAM_METRE2).start(1.0).range(1e-3, 1e3), |p, x| p.output_shaft_inertia = x),
+    Row::param(Var::real(RealVar(P0 + 10), "pump_inertia", "pump inertia at the crankshaft (crankshaft, bull gears, rods, crossheads); 100 kg.m2 [E: two 400 kg bull gears of 0.45 m radius]")
+        .fixed().unit(KILOGRAM_METRE2).start(100.0).range(0.1, 1e5), |p, x| p.pump_inertia = x),
+    Row::param(Var::real(RealVar(P0 + 11), "transmission_stiffness", "transmission torsional spring k (eq. 41); 1000 N.m/rad (Table 4-2)")
+        .fixed().unit(NEWTON_METRE_PER_RAD).start(1000.0).range(1.0, 1e9), |p, x| p.transmission_stiffness = x),
+    Row::param(Var::real(RealVar(P0 + 12), "transmission_damping", "transmission damping c (eq. 42); 50 N.m.s/rad (Table 4-2)")
+        .fixed().unit(NEWTON_METRE_SECOND_PER_RAD).start(50.0).range(0.0, 1e7), |p, x| p.transmission_damping = x),
+    Row::param(Var::real(RealVar(P0 + 13), "converter_ratio_time_constant", "torque-ratio lag k1 (eq. 34); 0.05 s [E: a fluid coupling's torque builds within hundredths of a second]")
+        .fixed().unit(SECOND).start(0.05).range(1e-4, 10.0), |p, x| p.converter_ratio_time_constant = x),
+    Row::param(Var::real(RealVar(P0 + 14), "converter_clutch_time_constant", "lock-up clutch slip time constant k2 (eq. 40); 0.2 s [E: a wet clutch engages in a few tenths of a second]")
+        .fixed().unit(SECOND).start(0.2).range(1e-4, 10.0), |p, x| p.converter_clutch_time_constant = x),
+    Row::param(Var::real(RealVar(P0 + 15), "engage_delay", "time from a gear command to the new ratio; 0.5 s (section 4.3)")
+        .fixed().unit(SECOND).start(0.5).range(0.0, 100.0), |p, x| p.engage_delay = x),
+    Row::param(Var::real(RealVar(P0 + 16), "relock_delay", "time from a gear command to the relocked clutch; 1 s (section 4.3); not shorter than engage_delay")
+        .fixed().unit(SECOND).start(1.0).range(0.0, 100.0), |p, x| p.relock_delay = x),
+    Row::adapter(Var::integer(GEAR_COMMAND, "gear_command", "commanded gear 1..8: a change unlocks the converter, engages the new ratio after engage_delay and relocks after relock_delay; the value at initialization is the start gear")
+        .input().start(3.0).range(1.0, 8.0)),
+    Row::output(Var::integer(GEAR, "gear", "engaged gear").range(1.0, 8.0).start(3.0)
+        .initially_depends_on(&["gear_command"]), |o| f64::from(o.gear)),
+    Row::output(Var::boolean(LOCKUP_ENGAGED, "lockup_engaged", "torque converter lock-up clutch engaged")
+        .initially_depends_on(&["start_locked"]), |o| f64::from(u8::from(o.lockup_engaged))),
+    Row::param(Var::boolean(START_LOCKED, "start_locked", "lock-up clutch engaged at the start, before any gear command (pumping, section 4.3); false starts slipping through the converter")
+        .fixed().start(1.0), |p, x| p.start_locked = x != 0.0),
 ];
+
+static VARIABLES: [Var; TABLE.len()] = declared::variables(TABLE);
 
 static INFO: ModelInfo = ModelInfo {
     identifier: "FracDriveline",
@@ -202,7 +182,7 @@ bulk modulus, inertias and gear ratios are parameters, set per instance.</p>\n\
 <h2>Sizing</h2>\n<p>2500 hp quintuplex: 4 in plungers, 8 in stroke, 6.353:1 reduction, 8.24 L per crank revolution. Load on the \
 engine when locked: (discharge - suction) x 8.24 L / (2 pi x 6.353 x gear ratio), e.g. 5720 lbf.ft in 4th at 12000 psi, 3150 lbf.ft in \
 8th at 3000 psi. [D] datasheet, [T] dissertation table, [E] estimate, as in each parameter's description.</p>",
-    variables: VARIABLES,
+    variables: &VARIABLES,
     resources: &Equipment::FILES,
     default_start: 0.0,
     default_stop: 10.0,
@@ -213,27 +193,7 @@ engine when locked: (discharge - suction) x 8.24 L / (2 pi x 6.353 x gear ratio)
 /// instantiation.
 fn params_from(equipment: &Equipment, values: &Values) -> DrivelineParams {
     let mut p = DrivelineParams::with_equipment(equipment);
-    for (g, r) in p.gear_ratio.iter_mut().enumerate() {
-        *r = values.real(RealVar(GEAR_RATIO_1.0 + g as u32));
-    }
-    p.reduction_ratio = values.real(REDUCTION_RATIO);
-    p.plunger_diameter = values.real(PLUNGER_DIAMETER);
-    p.stroke = values.real(STROKE);
-    p.rod_length = values.real(ROD_LENGTH);
-    p.clearance_volume = values.real(CLEARANCE_VOLUME);
-    p.bulk_modulus = values.real(BULK_MODULUS);
-    p.inlet_cracking_pressure = values.real(INLET_CRACKING_PRESSURE);
-    p.outlet_cracking_pressure = values.real(OUTLET_CRACKING_PRESSURE);
-    p.turbine_inertia = values.real(TURBINE_INERTIA);
-    p.output_shaft_inertia = values.real(OUTPUT_SHAFT_INERTIA);
-    p.pump_inertia = values.real(PUMP_INERTIA);
-    p.transmission_stiffness = values.real(TRANSMISSION_STIFFNESS);
-    p.transmission_damping = values.real(TRANSMISSION_DAMPING);
-    p.converter_ratio_time_constant = values.real(RATIO_TIME_CONSTANT);
-    p.converter_clutch_time_constant = values.real(CLUTCH_TIME_CONSTANT);
-    p.engage_delay = values.real(ENGAGE_DELAY);
-    p.relock_delay = values.real(RELOCK_DELAY);
-    p.start_locked = values.boolean(START_LOCKED);
+    declared::read_params(TABLE, values, &mut p);
     p
 }
 
@@ -256,22 +216,7 @@ fn finite(v: f64) -> f64 {
 }
 
 fn write_outputs(out: &DrivelineOutputs, values: &mut Values) {
-    values.set_real(IMPELLER_TORQUE, finite(out.impeller_torque));
-    values.set_real(TURBINE_SPEED, finite(out.turbine_speed));
-    values.set_real(PUMP_SPEED, finite(out.pump_speed));
-    values.set_real(PUMP_FLOW_RATE, finite(out.pump_flow_rate));
-    values.set_real(SPEED_RATIO, finite(out.speed_ratio));
-    values.set_real(TORQUE_RATIO, finite(out.torque_ratio));
-    values.set_real(PUMP_TORQUE, finite(out.pump_torque));
-    values.set_real(CHAMBER_PRESSURE_1, finite(out.chamber_pressure[0]));
-    values.set_real(OUTPUT_SHAFT_SPEED, finite(out.output_shaft_speed));
-    values.set_real(HYDRAULIC_POWER, finite(out.hydraulic_power));
-    values.set_real(
-        IMPELLER_POWER,
-        finite(out.impeller_torque * out.impeller_speed),
-    );
-    values.set_integer(GEAR, i32::from(out.gear));
-    values.set_boolean(LOCKUP_ENGAGED, out.lockup_engaged);
+    declared::write_outputs(TABLE, out, values);
 }
 
 /// The FracDriveline model.

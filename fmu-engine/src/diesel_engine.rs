@@ -15,6 +15,7 @@ use spool_physics::engine::diesel::*;
 
 use std::path::Path;
 
+use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{
     DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, METRE, METRE3, RPM_PER_RAD_S, SECOND,
@@ -24,36 +25,9 @@ use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
-// Value references (each variable's properties are in VARIABLES below).
-pub const FUEL_MASS_FLOW: RealVar = RealVar(8);
-pub const AIR_MASS_FLOW: RealVar = RealVar(9);
-pub const AIR_FUEL_RATIO: RealVar = RealVar(10);
-pub const LOAD_FRACTION: RealVar = RealVar(11);
-pub const INTAKE_MANIFOLD_PRESSURE: RealVar = RealVar(12);
-pub const EXHAUST_MANIFOLD_PRESSURE: RealVar = RealVar(13);
-pub const TURBO_SPEED: RealVar = RealVar(14);
-pub const TURBO_SPEED_LP: RealVar = RealVar(15);
-pub const COMPRESSOR_INTERSTAGE_PRESSURE: RealVar = RealVar(16);
-pub const TURBINE_INTERSTAGE_PRESSURE: RealVar = RealVar(17);
-pub const EXHAUST_MANIFOLD_TEMPERATURE: RealVar = RealVar(18);
-pub const FUEL_DEMAND: RealVar = RealVar(19);
-pub const FUEL_LIMIT_SMOKE: RealVar = RealVar(20);
-pub const FUEL_LIMIT_MAX_FUELING: RealVar = RealVar(21);
-pub const MAX_TORQUE_AT_SPEED: RealVar = RealVar(22);
-pub const AFR_MIN: RealVar = RealVar(23);
-pub const LOAD_FILTER_TIME: RealVar = RealVar(24);
-pub const DISPLACEMENT: RealVar = RealVar(25);
-pub const AMBIENT_PRESSURE: RealVar = RealVar(26);
-pub const AMBIENT_TEMPERATURE: RealVar = RealVar(27);
-pub const INTAKE_MANIFOLD_TEMPERATURE: RealVar = RealVar(28);
-pub const HP_COMPRESSOR_DIAMETER: RealVar = RealVar(29);
-pub const HP_TURBINE_DIAMETER: RealVar = RealVar(30);
-pub const LP_COMPRESSOR_DIAMETER: RealVar = RealVar(31);
-pub const LP_TURBINE_DIAMETER: RealVar = RealVar(32);
-pub const HP_ROTOR_INERTIA: RealVar = RealVar(33);
-pub const LP_ROTOR_INERTIA: RealVar = RealVar(34);
-pub const TURBO_STAGES: IntVar = IntVar(1);
-pub const SMOKE_LIMITED: BoolVar = BoolVar(1);
+// Value references the adapter reads itself (every other variable is one
+// row of TABLE below, with the field it fills or shows).
+const LOAD_FILTER_TIME: RealVar = RealVar(24);
 
 const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
     Var::real(v, name, description)
@@ -76,78 +50,84 @@ const fn rotor_inertia(
         .range(1e-5, 10.0)
 }
 
-static VARIABLES: &[Var] = &[
-    port::speed_setpoint(),
-    port::load_torque(),
-    port::shaft_speed(),
-    port::engine_speed(),
-    port::brake_torque("brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
-    ),
-    port::mechanical_power(),
-    port::shaft_inertia(40.0,
+type Row = Declared<DieselParams, DieselOutputs>;
+
+/// Every variable of the FMU, once. The high- and low-pressure wheels fill
+/// the two-stage parameters; a one-stage engine uses its own (`single`).
+const TABLE: &[Row] = &[
+    Row::adapter(port::speed_setpoint()),
+    Row::adapter(port::load_torque()),
+    Row::adapter(port::shaft_speed()),
+    Row::adapter(port::engine_speed()),
+    Row::adapter(port::brake_torque("brake torque: indicated torque from the thermal-efficiency map minus friction (eqs. 26-27)",
+    )),
+    Row::adapter(port::mechanical_power()),
+    Row::param(port::shaft_inertia(40.0,
         "rotating inertia on the crankshaft (shaft_mode 0): engine, flywheel and dynamometer; 40 kg.m2 calibrated on the Table 2-6 experiment ramps (a test cell; a genset carries about 80-120 kg.m2)",
-    ),
-    port::stall_speed(300.0 / RPM_PER_RAD_S),
-    port::mass_flow_output(FUEL_MASS_FLOW, "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"),
-    port::air_mass_flow(AIR_MASS_FLOW),
-    port::air_fuel_ratio(AIR_FUEL_RATIO, "air-fuel ratio in the cylinders (1000 with the fuel cut)"),
-    port::load_fraction(LOAD_FRACTION),
-    port::pressure_output(INTAKE_MANIFOLD_PRESSURE, "intake_manifold_pressure", "intake manifold (boost) pressure p2"),
-    port::pressure_output(EXHAUST_MANIFOLD_PRESSURE, "exhaust_manifold_pressure", "exhaust manifold pressure p3"),
-    port::turbo_speed(TURBO_SPEED),
-    port::turbo_speed_lp(TURBO_SPEED_LP),
-    port::pressure_output(
-        COMPRESSOR_INTERSTAGE_PRESSURE,
+    ), |p, x| p.crank_inertia = x),
+    Row::param(port::stall_speed(300.0 / RPM_PER_RAD_S), |p, x| p.stall_speed = x.max(1e-3)),
+    Row::output(port::mass_flow_output(RealVar(8), "fuel_mass_flow", "fuel mass flow, the governor's output after its limits"), |o| o.fuel_mass_flow),
+    Row::output(port::air_mass_flow(RealVar(9)), |o| o.air_mass_flow),
+    Row::output(port::air_fuel_ratio(RealVar(10), "air-fuel ratio in the cylinders (1000 with the fuel cut)"), |o| o.air_fuel_ratio),
+    Row::output(port::load_fraction(RealVar(11)), |o| o.load_fraction),
+    Row::output(port::pressure_output(RealVar(12), "intake_manifold_pressure", "intake manifold (boost) pressure p2"), |o| o.intake_manifold_pressure),
+    Row::output(port::pressure_output(RealVar(13), "exhaust_manifold_pressure", "exhaust manifold pressure p3"), |o| o.exhaust_manifold_pressure),
+    Row::output(port::turbo_speed(RealVar(14)), |o| o.turbo_speed),
+    Row::output(port::turbo_speed_lp(RealVar(15)), |o| o.turbo_speed_lp),
+    Row::output(port::pressure_output(
+        RealVar(16),
         "compressor_interstage_pressure",
         "pressure between the low- and high-pressure compressors p1 (ambient with one stage)",
-    ),
-    port::pressure_output(
-        TURBINE_INTERSTAGE_PRESSURE,
+    ), |o| o.compressor_interstage_pressure),
+    Row::output(port::pressure_output(
+        RealVar(17),
         "turbine_interstage_pressure",
         "pressure between the high- and low-pressure turbines p4 (ambient with one stage)",
-    ),
-    port::exhaust_manifold_temperature(EXHAUST_MANIFOLD_TEMPERATURE),
-    port::mass_flow_output(FUEL_DEMAND, "fuel_demand", "governor PID output before its limits"),
-    port::mass_flow_output(FUEL_LIMIT_SMOKE, "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"),
-    port::mass_flow_output(FUEL_LIMIT_MAX_FUELING, "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"),
-    port::max_torque_at_speed(MAX_TORQUE_AT_SPEED),
-    Var::real(AFR_MIN, "afr_min", "smoke limit R_min (section 2.2.7): the governor holds fuel at most at air mass flow / afr_min. 25.75, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft at 1800 rpm: clear at 294 lb-ft/s, met at 500 and 833); the Table 2-6 ramps stay clear of it and the full-load AFR at 1800 rpm is 26.9. With turbo_stages 1 use about 20: one stage reaches less boost")
+    ), |o| o.turbine_interstage_pressure),
+    Row::output(port::exhaust_manifold_temperature(RealVar(18)), |o| o.exhaust_manifold_temperature),
+    Row::output(port::mass_flow_output(RealVar(19), "fuel_demand", "governor PID output before its limits"), |o| o.fuel_demand),
+    Row::output(port::mass_flow_output(RealVar(20), "fuel_limit_smoke", "smoke limit: air mass flow / afr_min"), |o| o.fuel_limit_smoke),
+    Row::output(port::mass_flow_output(RealVar(21), "fuel_limit_max_fueling", "maximum-fueling curve at the current speed"), |o| o.fuel_limit_max_fueling),
+    Row::output(port::max_torque_at_speed(RealVar(22)), |o| o.max_torque),
+    Row::param(Var::real(RealVar(23), "afr_min", "smoke limit R_min (section 2.2.7): the governor holds fuel at most at air mass flow / afr_min. 25.75, calibrated on the section 2.1.1 ramps (700 -> 3700 lb-ft at 1800 rpm: clear at 294 lb-ft/s, met at 500 and 833); the Table 2-6 ramps stay clear of it and the full-load AFR at 1800 rpm is 26.9. With turbo_stages 1 use about 20: one stage reaches less boost")
         .fixed()
         .unit(DIMENSIONLESS)
         .start(25.75)
-        .range(10.0, 60.0),
-    Var::real(LOAD_FILTER_TIME, "load_filter_time", "time constant of the governor's load estimate that schedules its gains (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")
+        .range(10.0, 60.0), |p, x| p.afr_min = x),
+    Row::adapter(Var::real(LOAD_FILTER_TIME, "load_filter_time", "time constant of the governor's load estimate that schedules its gains (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")
         .fixed()
         .unit(SECOND)
         .start(0.02)
-        .range(0.001, 10.0),
-    Var::real(DISPLACEMENT, "displacement", "total displacement (QSK50: 50.3 L)")
+        .range(0.001, 10.0)),
+    Row::param(Var::real(RealVar(25), "displacement", "total displacement (QSK50: 50.3 L)")
         .fixed()
         .unit(METRE3)
         .start(0.0503)
-        .range(0.001, 1.0),
-    port::ambient_pressure(AMBIENT_PRESSURE),
-    port::ambient_temperature(AMBIENT_TEMPERATURE),
-    Var::real(INTAKE_MANIFOLD_TEMPERATURE, "intake_manifold_temperature", "intake manifold temperature held by the aftercooler (325 K, an estimate for low-temperature aftercooled Tier 2 engines)")
+        .range(0.001, 1.0), |p, x| p.displacement = x),
+    Row::param(port::ambient_pressure(RealVar(26)), |p, x| p.ambient.pressure = x),
+    Row::param(port::ambient_temperature(RealVar(27)), |p, x| p.ambient.temperature = x),
+    Row::param(Var::real(RealVar(28), "intake_manifold_temperature", "intake manifold temperature held by the aftercooler (325 K, an estimate for low-temperature aftercooled Tier 2 engines)")
         .fixed()
         .unit(KELVIN)
         .display("degC")
         .start(325.0)
-        .range(260.0, 400.0),
-    diameter(HP_COMPRESSOR_DIAMETER, "hp_compressor_diameter", 0.108, "high-pressure compressor wheel diameter, two stages (eq. 59, by hand at the rated air flow); with one stage the engine uses its own match, 130 mm compressor and 160 mm turbine wheels"),
-    diameter(HP_TURBINE_DIAMETER, "hp_turbine_diameter", 0.14, "high-pressure turbine wheel diameter, two stages (with the LP wheel: boost from 1.6 bar at 10 % load to 4.3 bar at full load at 1800 rpm)"),
-    diameter(LP_COMPRESSOR_DIAMETER, "lp_compressor_diameter", 0.144, "low-pressure compressor wheel diameter, two stages (eq. 59, by hand)"),
-    diameter(LP_TURBINE_DIAMETER, "lp_turbine_diameter", 0.18, "low-pressure turbine wheel diameter, two stages"),
-    rotor_inertia(HP_ROTOR_INERTIA, "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"),
-    rotor_inertia(LP_ROTOR_INERTIA, "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"),
-    port::shaft_mode(),
-    Var::integer(TURBO_STAGES, "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
+        .range(260.0, 400.0), |p, x| p.intake_manifold_temperature = x),
+    Row::param(diameter(RealVar(29), "hp_compressor_diameter", 0.108, "high-pressure compressor wheel diameter, two stages (eq. 59, by hand at the rated air flow); with one stage the engine uses its own match, 130 mm compressor and 160 mm turbine wheels"), |p, x| p.hp.compressor_diameter = x),
+    Row::param(diameter(RealVar(30), "hp_turbine_diameter", 0.14, "high-pressure turbine wheel diameter, two stages (with the LP wheel: boost from 1.6 bar at 10 % load to 4.3 bar at full load at 1800 rpm)"), |p, x| p.hp.turbine_diameter = x),
+    Row::param(diameter(RealVar(31), "lp_compressor_diameter", 0.144, "low-pressure compressor wheel diameter, two stages (eq. 59, by hand)"), |p, x| p.lp.compressor_diameter = x),
+    Row::param(diameter(RealVar(32), "lp_turbine_diameter", 0.18, "low-pressure turbine wheel diameter, two stages"), |p, x| p.lp.turbine_diameter = x),
+    Row::param(rotor_inertia(RealVar(33), "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"), |p, x| p.hp.inertia = x),
+    Row::param(rotor_inertia(RealVar(34), "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"), |p, x| p.lp.inertia = x),
+    Row::adapter(port::shaft_mode()),
+    Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
         .fixed()
         .start(2.0)
-        .range(1.0, 2.0),
-    port::stalled(),
-    Var::boolean(SMOKE_LIMITED, "smoke_limited", "fuel is held at the smoke limit now").output(),
+        .range(1.0, 2.0), |p, x| p.turbo_stages = x as u32),
+    Row::adapter(port::stalled()),
+    Row::output(Var::boolean(BoolVar(1), "smoke_limited", "fuel is held at the smoke limit now").output(), |o| f64::from(u8::from(o.smoke_limited))),
 ];
+
+static VARIABLES: [Var; TABLE.len()] = declared::variables(TABLE);
 
 static INFO: ModelInfo = ModelInfo {
     identifier: "DieselEngine",
@@ -172,7 +152,7 @@ Below 1500 rpm the part-load boost is too low for afr_min: there the engine carr
 <p>A stall (speed below stall_speed) latches <code>stalled</code> and cuts the fuel; the engine then coasts down against its load and friction.</p>\n\
 <p>shaft_mode 1 (grid port): the crankshaft speed is the imposed shaft_speed (its state is held inert); brake_torque is the output the machine \
 model takes; everything else behaves as in shaft_mode 0.</p>",
-    variables: VARIABLES,
+    variables: &VARIABLES,
     resources: &DieselMaps::FILES,
     default_start: 0.0,
     default_stop: 30.0,
@@ -201,6 +181,7 @@ impl Diesel {
 
 impl EnginePlant for Diesel {
     type Maps = DieselMaps;
+    type Params = DieselParams;
     type Outputs = DieselOutputs;
 
     fn info() -> &'static ModelInfo {
@@ -212,25 +193,8 @@ impl EnginePlant for Diesel {
     }
 
     fn build(maps: &DieselMaps, v: &Values) -> Result<Diesel, String> {
-        let mut p = DieselParams {
-            turbo_stages: v.integer(TURBO_STAGES) as u32,
-            displacement: v.real(DISPLACEMENT),
-            intake_manifold_temperature: v.real(INTAKE_MANIFOLD_TEMPERATURE),
-            afr_min: v.real(AFR_MIN),
-            crank_inertia: v.real(port::PORT.shaft_inertia),
-            stall_speed: v.real(port::PORT.stall_speed).max(1e-3),
-            ..DieselParams::default()
-        };
-        p.ambient.pressure = v.real(AMBIENT_PRESSURE);
-        p.ambient.temperature = v.real(AMBIENT_TEMPERATURE);
-        if p.turbo_stages == 2 {
-            p.hp.compressor_diameter = v.real(HP_COMPRESSOR_DIAMETER);
-            p.hp.turbine_diameter = v.real(HP_TURBINE_DIAMETER);
-            p.hp.inertia = v.real(HP_ROTOR_INERTIA);
-            p.lp.compressor_diameter = v.real(LP_COMPRESSOR_DIAMETER);
-            p.lp.turbine_diameter = v.real(LP_TURBINE_DIAMETER);
-            p.lp.inertia = v.real(LP_ROTOR_INERTIA);
-        }
+        let mut p = DieselParams::default();
+        declared::read_params(TABLE, v, &mut p);
         Ok(Diesel {
             plant: DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())?,
             load_filter_time: v.real(LOAD_FILTER_TIME),
@@ -277,37 +241,20 @@ impl EnginePlant for Diesel {
 
     fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> DieselOutputs {
         let inputs = self.inputs(y, port);
-        self.plant.outputs(&y[..self.plant.dim()], &inputs)
+        let out = self.plant.outputs(&y[..self.plant.dim()], &inputs);
+        // a stalled engine's fuel is cut: no limit holds it
+        DieselOutputs {
+            smoke_limited: out.smoke_limited && !port.stalled,
+            ..out
+        }
     }
 
     fn brake_torque(out: &DieselOutputs) -> f64 {
         out.brake_torque
     }
 
-    fn write_outputs(o: &DieselOutputs, stalled: bool, values: &mut Values) {
-        for (v, x) in [
-            (FUEL_MASS_FLOW, o.fuel_mass_flow),
-            (AIR_MASS_FLOW, o.air_mass_flow),
-            (AIR_FUEL_RATIO, o.air_fuel_ratio),
-            (LOAD_FRACTION, o.load_fraction),
-            (INTAKE_MANIFOLD_PRESSURE, o.intake_manifold_pressure),
-            (EXHAUST_MANIFOLD_PRESSURE, o.exhaust_manifold_pressure),
-            (TURBO_SPEED, o.turbo_speed),
-            (TURBO_SPEED_LP, o.turbo_speed_lp),
-            (
-                COMPRESSOR_INTERSTAGE_PRESSURE,
-                o.compressor_interstage_pressure,
-            ),
-            (TURBINE_INTERSTAGE_PRESSURE, o.turbine_interstage_pressure),
-            (EXHAUST_MANIFOLD_TEMPERATURE, o.exhaust_manifold_temperature),
-            (FUEL_DEMAND, o.fuel_demand),
-            (FUEL_LIMIT_SMOKE, o.fuel_limit_smoke),
-            (FUEL_LIMIT_MAX_FUELING, o.fuel_limit_max_fueling),
-            (MAX_TORQUE_AT_SPEED, o.max_torque),
-        ] {
-            values.set_real(v, x);
-        }
-        values.set_boolean(SMOKE_LIMITED, o.smoke_limited && !stalled);
+    fn table() -> &'static [Row] {
+        TABLE
     }
 }
 

@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use spool_fmi::declared::{self, Declared};
 use spool_fmi::logger::Logger;
 use spool_fmi::model::{Model, ModelInfo, StepError};
 use spool_fmi::units::{LBFFT_PER_NM, RPM_PER_RAD_S};
@@ -23,10 +24,15 @@ use spool_physics::engine::components::crankshaft::Crankshaft;
 pub trait EnginePlant: Send + Sync + Sized + 'static {
     /// The maps the plant reads, loaded once at instantiation.
     type Maps: Send + 'static;
+    /// The parameter set the model's parameters fill.
+    type Params: 'static;
     /// What the plant reports at a state (for its outputs).
-    type Outputs;
+    type Outputs: 'static;
 
     fn info() -> &'static ModelInfo;
+    /// The model's variables, each with where it is read or written (the
+    /// port's variables are the adapter's).
+    fn table() -> &'static [Declared<Self::Params, Self::Outputs>];
     fn load_maps(resources: &Path) -> Result<Self::Maps, String>;
     /// The plant for the fixed parameters now in `values`.
     fn build(maps: &Self::Maps, values: &Values) -> Result<Self, String>;
@@ -70,8 +76,6 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     fn rhs(&self, t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> Self::Outputs;
     fn outputs(&self, t: f64, y: &[f64], port: &PortInputs) -> Self::Outputs;
     fn brake_torque(out: &Self::Outputs) -> f64;
-    /// Writes the model's own outputs (the port's are written by the caller).
-    fn write_outputs(out: &Self::Outputs, stalled: bool, values: &mut Values);
 }
 
 /// Largest state vector an engine may have (the stack buffer of the port).
@@ -228,7 +232,7 @@ impl<P: EnginePlant> EngineFmu<P> {
         values.set_real(p.brake_torque, brake);
         values.set_real(p.mechanical_power, brake * speed);
         values.set_boolean(p.stalled, h.port.stalled);
-        P::write_outputs(&out, h.port.stalled, values);
+        declared::write_outputs(P::table(), &out, values);
         match values.reals.iter().position(|x| !x.is_finite()) {
             Some(i) => Err(format!("output with value reference {i} became non-finite")),
             None => Ok(()),

@@ -10,6 +10,7 @@
 
 use std::path::Path;
 
+use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{DIMENSIONLESS, LBFFT_PER_NM, NEWTON_METRE, RPM_PER_RAD_S, SECOND};
 use spool_fmi::variables::{RealVar, Values, Var};
@@ -21,20 +22,8 @@ use spool_physics::engine::simplified::{DIM, SimplifiedGovernor, X_SPEED};
 use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
 use crate::engine_port as port;
 
-// Value references (each variable's properties are in VARIABLES below).
-pub const GOVERNOR_OUTPUT: RealVar = RealVar(8);
-pub const MAX_TORQUE: RealVar = RealVar(9);
-pub const DROOP: RealVar = RealVar(10);
-pub const GOVERNOR_GAIN: RealVar = RealVar(11);
-pub const T1: RealVar = RealVar(12);
-pub const T2: RealVar = RealVar(13);
-pub const T3: RealVar = RealVar(14);
-pub const T4: RealVar = RealVar(15);
-pub const T5: RealVar = RealVar(16);
-pub const T6: RealVar = RealVar(17);
-pub const DEAD_TIME: RealVar = RealVar(18);
-pub const TORQUE_LIMIT_MAX: RealVar = RealVar(19);
-pub const TORQUE_LIMIT_MIN: RealVar = RealVar(20);
+/// The dead time, read by the adapter (it fixes the solver's longest step).
+const DEAD_TIME: RealVar = RealVar(18);
 
 /// What the steady speed depends on with droop.
 const DROOPED_SPEED: &[&str] = &[
@@ -46,45 +35,58 @@ const DROOPED_SPEED: &[&str] = &[
     "max_torque",
 ];
 
-static VARIABLES: &[Var] = &[
-    port::speed_setpoint(),
-    port::load_torque(),
-    port::shaft_speed(),
+const fn time_constant(
+    v: RealVar,
+    name: &'static str,
+    start: f64,
+    min: f64,
+    description: &'static str,
+) -> Var {
+    Var::real(v, name, description)
+        .tunable()
+        .unit(SECOND)
+        .start(start)
+        .range(min, 10.0)
+}
+
+type Row = Declared<SimplifiedGovernor, SimplifiedOutputs>;
+
+/// Every variable of the FMU, once.
+const TABLE: &[Row] = &[
+    Row::adapter(port::speed_setpoint()),
+    Row::adapter(port::load_torque()),
+    Row::adapter(port::shaft_speed()),
     // with droop the steady speed falls with the load
-    port::engine_speed().initially_depends_on(DROOPED_SPEED),
-    port::brake_torque("engine torque on the crankshaft: governor output after the dead time, times max_torque"),
-    port::mechanical_power().initially_depends_on(DROOPED_SPEED),
-    port::shaft_inertia(75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2"),
-    port::stall_speed(600.0 / RPM_PER_RAD_S),
-    Var::real(GOVERNOR_OUTPUT, "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
-        .output().unit(DIMENSIONLESS),
-    Var::real(MAX_TORQUE, "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
-        .tunable().unit(NEWTON_METRE).display("lbf.ft").start(7000.0 / LBFFT_PER_NM).range(1.0, 1e6),
-    Var::real(DROOP, "droop", "speed droop (per-unit speed per per-unit torque); 0 is isochronous as in the tests")
-        .tunable().unit(DIMENSIONLESS).start(0.0).range(0.0, 0.2),
-    Var::real(GOVERNOR_GAIN, "governor_gain", "actuator gain K (per-unit torque per second per per-unit speed error); 2.75 calibrated with shaft_inertia and control_box_t3 on Table 2-3 (SimPowerSystems' default 40 is unstable on the test cell's inertia)")
-        .tunable().unit(DIMENSIONLESS).start(2.75).range(0.001, 1000.0),
-    Var::real(T1, "control_box_t1", "electric control box time constant T1 (SimPowerSystems default)")
-        .tunable().unit(SECOND).start(0.01).range(1e-4, 10.0),
-    Var::real(T2, "control_box_t2", "electric control box time constant T2 (SimPowerSystems default)")
-        .tunable().unit(SECOND).start(0.02).range(1e-4, 10.0),
-    Var::real(T3, "control_box_t3", "electric control box lead time constant T3; 1.0 s calibrated on Table 2-3 so that the speed recovers without overshooting the 1 % band (SimPowerSystems default 0.2 s)")
-        .tunable().unit(SECOND).start(1.0).range(0.0, 10.0),
-    Var::real(T4, "actuator_t4", "actuator lead time constant T4 (SimPowerSystems default)")
-        .tunable().unit(SECOND).start(0.25).range(0.0, 10.0),
-    Var::real(T5, "actuator_t5", "actuator lag time constant T5 (SimPowerSystems default)")
-        .tunable().unit(SECOND).start(0.009).range(1e-4, 10.0),
-    Var::real(T6, "actuator_t6", "actuator lag time constant T6 (SimPowerSystems default)")
-        .tunable().unit(SECOND).start(0.0384).range(1e-4, 10.0),
-    Var::real(DEAD_TIME, "dead_time", "engine dead time TD between actuator and torque (SimPowerSystems default)")
-        .fixed().unit(SECOND).start(0.024).range(0.0, 1.0),
-    Var::real(TORQUE_LIMIT_MAX, "torque_limit_max", "upper limit of the actuator integrator, per unit of max_torque")
-        .tunable().unit(DIMENSIONLESS).start(1.1).range(0.0, 3.0),
-    Var::real(TORQUE_LIMIT_MIN, "torque_limit_min", "lower limit of the actuator integrator, per unit of max_torque")
-        .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0),
-    port::shaft_mode(),
-    port::stalled(),
+    Row::adapter(port::engine_speed().initially_depends_on(DROOPED_SPEED)),
+    Row::adapter(port::brake_torque("engine torque on the crankshaft: governor output after the dead time, times max_torque")),
+    Row::adapter(port::mechanical_power().initially_depends_on(DROOPED_SPEED)),
+    Row::adapter(port::shaft_inertia(75.0, "rotating inertia on the crankshaft (shaft_mode 0); 75 kg.m2 calibrated with governor_gain and control_box_t3 on the simplified-model columns of Table 2-3 (the test cell's dynamometer); a genset carries about 80-120 kg.m2")),
+    Row::adapter(port::stall_speed(600.0 / RPM_PER_RAD_S)),
+    Row::output(Var::real(RealVar(8), "governor_output", "per-unit torque demand at the actuator integrator, before the dead time")
+        .output().unit(DIMENSIONLESS), |o| o.governor_output),
+    Row::param(Var::real(RealVar(9), "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
+        .tunable().unit(NEWTON_METRE).display("lbf.ft").start(7000.0 / LBFFT_PER_NM).range(1.0, 1e6), |g, x| g.max_torque = x),
+    Row::param(Var::real(RealVar(10), "droop", "speed droop (per-unit speed per per-unit torque); 0 is isochronous as in the tests")
+        .tunable().unit(DIMENSIONLESS).start(0.0).range(0.0, 0.2), |g, x| g.droop = x),
+    Row::param(Var::real(RealVar(11), "governor_gain", "actuator gain K (per-unit torque per second per per-unit speed error); 2.75 calibrated with shaft_inertia and control_box_t3 on Table 2-3 (SimPowerSystems' default 40 is unstable on the test cell's inertia)")
+        .tunable().unit(DIMENSIONLESS).start(2.75).range(0.001, 1000.0), |g, x| g.gain = x),
+    Row::param(time_constant(RealVar(12), "control_box_t1", 0.01, 1e-4, "electric control box time constant T1 (SimPowerSystems default)"), |g, x| g.t[0] = x),
+    Row::param(time_constant(RealVar(13), "control_box_t2", 0.02, 1e-4, "electric control box time constant T2 (SimPowerSystems default)"), |g, x| g.t[1] = x),
+    Row::param(time_constant(RealVar(14), "control_box_t3", 1.0, 0.0, "electric control box lead time constant T3; 1.0 s calibrated on Table 2-3 so that the speed recovers without overshooting the 1 % band (SimPowerSystems default 0.2 s)"), |g, x| g.t[2] = x),
+    Row::param(time_constant(RealVar(15), "actuator_t4", 0.25, 0.0, "actuator lead time constant T4 (SimPowerSystems default)"), |g, x| g.t[3] = x),
+    Row::param(time_constant(RealVar(16), "actuator_t5", 0.009, 1e-4, "actuator lag time constant T5 (SimPowerSystems default)"), |g, x| g.t[4] = x),
+    Row::param(time_constant(RealVar(17), "actuator_t6", 0.0384, 1e-4, "actuator lag time constant T6 (SimPowerSystems default)"), |g, x| g.t[5] = x),
+    Row::adapter(Var::real(DEAD_TIME, "dead_time", "engine dead time TD between actuator and torque (SimPowerSystems default)")
+        .fixed().unit(SECOND).start(0.024).range(0.0, 1.0)),
+    Row::param(Var::real(RealVar(19), "torque_limit_max", "upper limit of the actuator integrator, per unit of max_torque")
+        .tunable().unit(DIMENSIONLESS).start(1.1).range(0.0, 3.0), |g, x| g.limit_max = x),
+    Row::param(Var::real(RealVar(20), "torque_limit_min", "lower limit of the actuator integrator, per unit of max_torque")
+        .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0), |g, x| g.limit_min = x),
+    Row::adapter(port::shaft_mode()),
+    Row::adapter(port::stalled()),
 ];
+
+static VARIABLES: [Var; TABLE.len()] = declared::variables(TABLE);
 
 static INFO: ModelInfo = ModelInfo {
     identifier: "SimplifiedDiesel",
@@ -98,7 +100,7 @@ grid of TD/64 and the solver never steps further than TD.</p>\n<p>Calibration: t
 J = 75 kg.m2 reproduce the simplified-model columns of Table 2-3 (20 % torque ramps at 833 lbf.ft/s, 1800 rpm) within 0.5 points of speed \
 deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) cuts the torque; the shaft then coasts under the load and stops at zero speed.</p>\n\
 <p>shaft_mode 1 (grid port): shaft_speed drives the governor (the crankshaft state is held, as in every engine FMU) and brake_torque is the output the machine model takes.</p>",
-    variables: VARIABLES,
+    variables: &VARIABLES,
     resources: &[],
     default_start: 0.0,
     default_stop: 20.0,
@@ -107,14 +109,9 @@ deviation and 0.5 s of recovery time.</p>\n<p>A stall (speed below stall_speed) 
 
 /// The governor's tunable parameters now in `values`.
 fn governor(v: &Values) -> SimplifiedGovernor {
-    SimplifiedGovernor {
-        max_torque: v.real(MAX_TORQUE),
-        droop: v.real(DROOP),
-        gain: v.real(GOVERNOR_GAIN),
-        t: [T1, T2, T3, T4, T5, T6].map(|r| v.real(r)),
-        limit_max: v.real(TORQUE_LIMIT_MAX),
-        limit_min: v.real(TORQUE_LIMIT_MIN),
-    }
+    let mut g = SimplifiedGovernor::default();
+    declared::read_params(TABLE, v, &mut g);
+    g
 }
 
 /// What changes between steps: the tunable governor and the dead time's
@@ -158,6 +155,7 @@ impl Memory {
 
 impl EnginePlant for Simplified {
     type Maps = ();
+    type Params = SimplifiedGovernor;
     type Outputs = SimplifiedOutputs;
 
     fn info() -> &'static ModelInfo {
@@ -251,8 +249,8 @@ impl EnginePlant for Simplified {
         out.brake_torque
     }
 
-    fn write_outputs(out: &SimplifiedOutputs, _stalled: bool, values: &mut Values) {
-        values.set_real(GOVERNOR_OUTPUT, out.governor_output);
+    fn table() -> &'static [Row] {
+        TABLE
     }
 }
 

@@ -20,8 +20,9 @@ pub const X_SPEED: usize = 5;
 /// Number of states.
 pub const DIM: usize = 6;
 
-/// The governor, actuator and torque limit.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The governor, actuator and torque limit (the default is all zeros: the
+/// FMU fills every field from its parameters).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SimplifiedGovernor {
     /// Torque of 1 per unit, N.m.
     pub max_torque: f64,

@@ -22,9 +22,12 @@ them instead of copying a loop:
 * `TimeGrid` -- communication points counted in integer nanoseconds, exactly as
   libcosim counts them, so a trace from this master and one from libcosim hand
   the FMU the same doubles;
-* `run_coupled` -- the communication loop for N instances with their
-  connections, recording a `Trace` of the inputs it sets and every output;
-  `simulate` -- one FMU on it, from initialization to the end. Inputs come
+* `Participant`, `run_coupled`, `Recorder` -- the communication loop for N
+  participants (instances, or adapters around another tool's model such as
+  `spool.microgrid.MachineAdapter`) with their connections, Jacobi or
+  Gauss-Seidel, with an optional stop condition, recording a `Trace` of the
+  inputs it sets and every output; `simulate` -- one FMU on it, from
+  initialization to the end. Inputs come
   from a callback ``inputs(t, outputs)`` evaluated before each step from the
   outputs at the step's start: a time table (a load ramp) and a feedback law
   (a constant-power generator load) are the same thing to it.
@@ -42,7 +45,7 @@ import tempfile
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Protocol, Sequence
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
@@ -127,7 +130,17 @@ class LogMessage:
         return f"[{status}] {self.instance} ({self.category}): {self.message}"
 
 
-class FmuError(RuntimeError):
+class ParticipantError(Exception):
+    """A participant of a coupled run failed: an FMU (`FmuError`) or another tool's model.
+
+    `run_coupled` sets `trace` to what it recorded before the failure, so
+    that a caller sees how the run got there whichever simulator stopped it.
+    """
+
+    trace = None
+
+
+class FmuError(ParticipantError, RuntimeError):
     """An FMI call returned fmi2Error (or worse), or Instantiate returned NULL.
 
     `messages` are the log messages the FMU sent during that call; the
@@ -282,6 +295,9 @@ _GETTERS = {"Real": "fmi2GetReal", "Integer": "fmi2GetInteger", "Enumeration": "
             "Boolean": "fmi2GetBoolean", "String": "fmi2GetString"}
 _CTYPES = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Enumeration": ctypes.c_int,
            "Boolean": ctypes.c_int, "String": ctypes.c_char_p}
+
+#: The types `Instance.outputs` reads (and a trace records): the numeric ones.
+_NUMERIC_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
 
 #: Marker for "let fmpy build the resource location" (``file:///.../resources``).
 DEFAULT_RESOURCES = object()
@@ -486,11 +502,21 @@ class Instance:
                 out[v.name] = value
         return {name: out[name] for name in names}
 
+    @property
+    def output_names(self) -> list[str]:
+        """The outputs `outputs` reads, in modelDescription order: the instance's trace columns."""
+        return self.fmu.names("output", _NUMERIC_TYPES)
+
+    @property
+    def units(self) -> dict[str, str | None]:
+        """The declared unit of every variable, by name (a trace's units come from here)."""
+        return {name: v.unit for name, v in self.fmu.variables.items()}
+
     def outputs(self) -> dict[str, object]:
         """Every output of the FMU (Real, Integer, Boolean), read with preallocated buffers."""
         if self._output_plan is None:
             plan = []
-            for type_name in ("Real", "Integer", "Enumeration", "Boolean"):
+            for type_name in _NUMERIC_TYPES:
                 vs = [self.fmu.variables[n] for n in self.fmu.names("output", [type_name])]
                 if vs:
                     n = len(vs)
@@ -536,13 +562,42 @@ class Instance:
 # Coupled instances
 # --------------------------------------------------------------------------
 
+class Participant(Protocol):
+    """What `run_coupled` needs of one simulator: an `Instance`, or an adapter
+    around another tool's model (`spool.microgrid.MachineAdapter`).
+
+    `outputs()` gives its values at the current communication point: at least
+    `output_names`, its columns in the trace, in that order (more for a
+    connection or a stop condition to read is fine). `set` takes inputs for
+    the next step, `do_step(t, h)` advances from t to t + h. `units` names
+    the unit of what it knows by name; `warnings` and `log` go into the
+    trace. A failure is a `ParticipantError`.
+    """
+
+    name: str
+    warnings: list[str]
+    log: list[LogMessage]
+
+    @property
+    def output_names(self) -> Sequence[str]: ...
+
+    @property
+    def units(self) -> Mapping[str, str | None]: ...
+
+    def outputs(self) -> Mapping[str, object]: ...
+
+    def set(self, values: Mapping[str, object]) -> None: ...
+
+    def do_step(self, t: float, h: float) -> object: ...
+
+
 @dataclass(frozen=True)
 class Connection:
-    """An output of one instance that feeds an input of another."""
+    """An output of one participant that feeds an input of another."""
 
-    source: Instance
+    source: Participant
     output: str
-    target: Instance
+    target: Participant
     input: str
 
 
@@ -692,57 +747,117 @@ def simulate(fmu: Fmu, stop_time: float, step: float = 0.01, *, inputs: InputFun
     return trace
 
 
-#: ``inputs(t, outputs)`` -> for each instance, the values to set before the
-#: step that starts at t; `outputs` holds each instance's outputs at t.
+#: ``inputs(t, outputs)`` -> for each participant, the values to set before the
+#: step that starts at t; `outputs` holds each participant's outputs at t.
 CoupledInputs = Callable[[float, Sequence[Mapping[str, object]]], Sequence[Mapping[str, float]]]
 
+#: ``until(t, outputs)`` -> True to stop the run after the row of t.
+StopCondition = Callable[[float, Sequence[Mapping[str, object]]], bool]
 
-def run_coupled(grid: TimeGrid, instances: Sequence[Instance], inputs: CoupledInputs, *,
-                connections: Sequence[Connection] = (), recorded: Sequence[str] = ()) -> Trace:
-    """The communication loop of every FMU master here, for N initialized instances (Jacobi: each
-    steps from the values at the start of the step).
 
-    At each point t_k: each instance's inputs for the step (what `inputs` gives
-    and, for each connection, its source's output at t_k), one trace row (t_k,
-    the `recorded` inputs, then every output of every instance at t_k), then
-    each instance's set and doStep. The caller initializes the instances (for
-    a coupled start, `coupled_start`) and frees them. Raises `FmuError` with
-    the partial trace in `.trace`.
+class Recorder:
+    """The rows of a run as they happen: time, the recorded inputs, then each participant's outputs.
+
+    Apart from the loop so that a failure can still hand on the rows so far.
     """
-    index = {id(inst): i for i, inst in enumerate(instances)}
-    outputs = [inst.fmu.names("output", ["Real", "Integer", "Enumeration", "Boolean"]) for inst in instances]
-    names = ["time", *recorded] + [n for names in outputs for n in names]
-    if len(set(names)) != len(names):
-        raise ValueError(f"the trace would repeat a column: {names}")
-    units = {"time": "s"}
-    for inst in instances:
-        units.update({n: inst.fmu.variables[n].unit for n in names if n in inst.fmu.variables and n not in units})
-    data = np.full((grid.steps + 1, len(names)), np.nan)
 
-    def trace(rows: int) -> Trace:
-        return Trace(names, data[:rows], units, [w for i in instances for w in i.warnings],
-                     [m for i in instances for m in i.log])
+    def __init__(self, rows: int, participants: Sequence[Participant], recorded: Sequence[str]):
+        self.participants = list(participants)
+        self.recorded = list(recorded)
+        self.columns = [list(p.output_names) for p in self.participants]
+        self.names = ["time", *self.recorded] + [n for columns in self.columns for n in columns]
+        if len(set(self.names)) != len(self.names):
+            raise ValueError(f"the trace would repeat a column: {self.names}")
+        self.units: dict[str, str | None] = {"time": "s"}
+        for p in self.participants:
+            known = p.units
+            self.units.update({n: known[n] for n in self.names if n in known and n not in self.units})
+        self.data = np.full((rows, len(self.names)), np.nan)
+        self.rows = 0
 
-    k = 0
+    def record(self, t: float, inputs: Mapping[str, float], outputs: Sequence[Mapping[str, object]]):
+        """One row: t, the `recorded` inputs (NaN for one never set), every participant's columns."""
+        self.data[self.rows] = [t] + [inputs.get(n, np.nan) for n in self.recorded] + \
+            [float(y[n]) for y, columns in zip(outputs, self.columns) for n in columns]
+        self.rows += 1
+
+    def trace(self) -> Trace:
+        ps = self.participants
+        return Trace(self.names, self.data[:self.rows], self.units, [w for p in ps for w in p.warnings],
+                     [m for p in ps for m in p.log])
+
+
+class _Inputs:
+    """What a run sets: the master's inputs and the connections' values; `held` is each input
+    as last set (zero-order hold), which is what the trace records."""
+
+    def __init__(self, connections: Sequence[Connection]):
+        self.connections = list(connections)
+        self.held: dict[str, float] = {}
+
+    def set(self, target: Participant, values: Mapping[str, float]):
+        if values:
+            target.set(values)
+            self.held.update(values)
+
+    def feed(self, sources: Sequence[Participant], outputs: Sequence[Mapping[str, object]], t: float):
+        """Each connection from one of `sources` sets its target's input to that source's output at t."""
+        for source, y in zip(sources, outputs):
+            for c in self.connections:
+                if c.source is source:
+                    value = float(y[c.output])
+                    try:
+                        self.set(c.target, {c.input: value})
+                    except FmuError as e:
+                        e.args = (f"at t = {t:.6g} s {source.name}'s {c.output}, set as {c.target.name}'s "
+                                  f"{c.input}: {e}",)
+                        raise
+
+
+def run_coupled(grid: TimeGrid, participants: Sequence[Participant], inputs: CoupledInputs, *,
+                connections: Sequence[Connection] = (), recorded: Sequence[str] = (),
+                gauss_seidel: bool = False, until: StopCondition | None = None) -> Trace:
+    """The communication loop of every master here, for N initialized participants.
+
+    Jacobi (the default): at each t_k every connection sets its target's input
+    to its source's output at t_k, and all participants step from those values.
+    Gauss-Seidel: the participants step in the order given, and a connection
+    sets its target's input as soon as its source has stepped; a target that
+    steps later takes the source's value at the end of the step (an engine's
+    new torque into the machine model that owns the rotor), one that stepped
+    before holds it for the next step (that machine's new speed into the
+    engine), and its outputs are read after it.
+
+    At each point t_k: the inputs `inputs(t_k, outputs)` gives are set, one
+    trace row is recorded (t_k, the `recorded` inputs as last set, every
+    participant's outputs at t_k), and the run stops if this was the last
+    point or `until(t_k, outputs)` holds; then the step. The caller
+    initializes the participants (for a coupled start, `coupled_start`) and
+    frees them. A `ParticipantError` is raised with the partial trace in `.trace`.
+    """
+    recorder = Recorder(grid.steps + 1, participants, recorded)
+    given = _Inputs(connections)
     try:
-        ys = [inst.outputs() for inst in instances]
+        ys = [p.outputs() for p in participants]
+        if gauss_seidel:  # before the first step every connection carries its source's start
+            given.feed(participants, ys, grid.time(0))
+            ys = [p.outputs() for p in participants]
         for k in range(grid.steps + 1):
             t = grid.time(k)
-            us = [dict(u) for u in inputs(t, ys)]
-            for c in connections:
-                us[index[id(c.target)]][c.input] = float(ys[index[id(c.source)]][c.output])
-            given = {n: v for u in us for n, v in u.items()}
-            data[k] = [t] + [given.get(n, np.nan) for n in recorded] + \
-                [float(y[n]) for y, names_i in zip(ys, outputs) for n in names_i]
-            if k == grid.steps:
+            if not gauss_seidel:
+                given.feed(participants, ys, t)
+            for p, u in zip(participants, inputs(t, ys)):
+                given.set(p, u)
+            recorder.record(t, given.held, ys)
+            if k == grid.steps or (until is not None and until(t, ys)):
                 break
-            h = grid.time(k + 1) - t
-            for inst, u in zip(instances, us):
-                inst.set(u)
-            for inst in instances:
-                inst.do_step(t, h)
-            ys = [inst.outputs() for inst in instances]
-    except FmuError as e:
-        e.trace = trace(k)
+            t_next = grid.time(k + 1)
+            for p in participants:
+                p.do_step(t, t_next - t)
+                if gauss_seidel:
+                    given.feed([p], [p.outputs()], t_next)
+            ys = [p.outputs() for p in participants]
+    except ParticipantError as e:
+        e.trace = recorder.trace()
         raise
-    return trace(grid.steps + 1)
+    return recorder.trace()

@@ -5,9 +5,10 @@ the engine FMU runs in ``shaft_mode`` 1: the master imposes the machine's speed
 on ``shaft_speed`` and hands the engine's ``brake_torque`` back to the machine
 as its mechanical torque. This module is that master, in three pieces:
 
-* `couple` -- the exchange loop over a `cosim.TimeGrid`, for any object with
-  the small `Machine` interface below. It never invents a speed: whatever the
-  machine model says goes to the FMU, and an FMU refusal (a machine speed of
+* `couple` -- the engine's `Instance` and the machine (through
+  `MachineAdapter`) on `cosim.run_coupled` over a `cosim.TimeGrid`, for any
+  object with the small `Machine` interface below. It never invents a speed:
+  whatever the machine model says goes to the FMU, and an FMU refusal (a machine speed of
   zero, negative or NaN is out of ``shaft_speed``'s range) comes back as
   `FmuError` with the FMU's own message and the time of the step;
 * `AndesIsland` -- a `Machine` that is an islanded grid in ANDES (PyPI
@@ -31,7 +32,9 @@ M d(omega)/dt = tm - te).
 The exchange each communication step t_k -> t_k+1 (Gauss-Seidel, engine first):
 read the machine speed at t_k, set it as ``shaft_speed``, step the engine over
 [t_k, t_k+1] with the speed held, read its torque at t_k+1 and give it to the
-machine, step the machine. ANDES's trapezoidal rule then averages the old and
+machine, step the machine. That is `run_coupled`'s Gauss-Seidel order with
+the engine first: a connection's target takes the source's value as soon as
+the source has stepped. ANDES's trapezoidal rule then averages the old and
 the new torque over the step, which is why the nadir converges quickly with the
 step (docs/grid-port.md has the convergence numbers).
 """
@@ -47,9 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Protocol
 
-import numpy as np
-
-from .cosim import Fmu, FmuError, Instance, TimeGrid, Trace
+from .cosim import Connection, Fmu, Instance, LogMessage, ParticipantError, TimeGrid, Trace, run_coupled
 from .units import W_PER_KW, rpm_to_rads
 
 #: Below this machine speed (per unit) the island has collapsed and the run
@@ -83,7 +84,7 @@ class Machine(Protocol):
     def observe(self) -> Mapping[str, float]: ...
 
 
-class GridError(ValueError):
+class GridError(ParticipantError, ValueError):
     """The power-system side failed: its case did not initialise, or a step did not converge.
 
     Carries ANDES's own messages (`grid_messages`), the engine's outputs at
@@ -115,8 +116,13 @@ ENGINE_STATE_OUTPUTS = ("engine_speed", "brake_torque", "mechanical_power", "fue
                         "intake_manifold_pressure", "throttle_position", "stalled")
 
 
+def engine_state(outputs: Mapping[str, object]) -> dict:
+    """The engine outputs a `GridError` quotes, of those the FMU has."""
+    return {k: outputs[k] for k in ENGINE_STATE_OUTPUTS if k in outputs}
+
+
 # --------------------------------------------------------------------------
-# The exchange loop
+# The engine and the machine on the coupled loop
 # --------------------------------------------------------------------------
 
 @dataclass
@@ -128,6 +134,39 @@ class CoupledRun:
     warnings: list[str] = field(default_factory=list)
 
 
+class MachineAdapter:
+    """A `Machine` as a participant of `cosim.run_coupled`, beside the engine's `Instance`.
+
+    Outputs: the machine's ``speed`` in the engine's rad/s (for
+    ``shaft_speed``), ``speed_pu`` (for the collapse check) and its own
+    columns, the only ones the trace records (their names carry their units).
+    Input: ``torque`` [N.m], the engine's brake torque.
+    """
+
+    name = "the machine model"
+    units: Mapping[str, str | None] = {}
+
+    def __init__(self, machine: Machine, rated_speed: float):
+        self.machine = machine
+        self.rated_speed = rated_speed
+        self.output_names = tuple(machine.columns)
+        self.warnings: list[str] = []
+        self.log: list[LogMessage] = []
+
+    def outputs(self) -> dict[str, float]:
+        w = self.machine.speed_pu()
+        return {"speed": w * self.rated_speed, "speed_pu": w, **self.machine.observe()}
+
+    def set(self, values: Mapping[str, float]):
+        for name, value in values.items():
+            if name != "torque":
+                raise KeyError(f"{self.name} has no input {name!r} (only torque)")
+            self.machine.set_torque(value)
+
+    def do_step(self, t: float, h: float):
+        self.machine.advance(t + h)  # t_k+1 to the bit on a grid from 0: t_k+1 - t_k is exact (Sterbenz)
+
+
 def couple(fmu: Fmu, machine: Machine, grid: TimeGrid, speed_setpoint: float, *,
            parameters: Mapping[str, object] | None = None, collapse_speed_pu: float = COLLAPSE_SPEED_PU,
            instance_name: str | None = None) -> CoupledRun:
@@ -136,67 +175,38 @@ def couple(fmu: Fmu, machine: Machine, grid: TimeGrid, speed_setpoint: float, *,
     `speed_setpoint` [rad/s] is the engine's commanded speed and the machine's
     rated speed (1 per unit). The engine is initialized trimmed to the torque
     the machine asks for at its starting speed (the start value of
-    ``load_torque`` in mode 1). Row k of the trace holds t_k, the inputs set
-    for the step starting at t_k (``shaft_speed`` is the machine's speed at
-    t_k), the engine's outputs at t_k and the machine's columns at t_k.
+    ``load_torque`` in mode 1). The two run on `cosim.run_coupled`,
+    Gauss-Seidel with the engine first (the module docstring has the
+    exchange), and stop early once the machine's speed is below
+    `collapse_speed_pu`. Row k of the trace holds t_k, the inputs set for the
+    step starting at t_k (``shaft_speed`` is the machine's speed at t_k), the
+    engine's outputs at t_k and the machine's columns at t_k.
 
     Raises `FmuError` (with the partial trace) when the FMU refuses a value,
-    `GridError` when the machine model fails.
+    `GridError` (with the partial trace and the engine's state) when the
+    machine model fails.
     """
     t0 = grid.time(0)
     speed0_pu, torque0 = machine.start(t0)
-    params = {**(parameters or {}), "shaft_mode": 1}
-    u = {"speed_setpoint": speed_setpoint, "shaft_speed": speed0_pu * speed_setpoint}
-    output_names = fmu.names("output", ["Real", "Integer", "Enumeration", "Boolean"])
-    names = ["time", "speed_setpoint", "shaft_speed"] + output_names + list(machine.columns)
-    units = {"time": "s", **{n: fmu.variables[n].unit for n in names if n in fmu.variables}}
-    data = np.full((grid.steps + 1, len(names)), np.nan)
     inst = Instance(fmu, instance_name or f"{fmu.model_identifier}-grid-port")
-    rows = 0
-    collapsed = None
-    y: dict = {}
-
-    def trace(n: int) -> Trace:
-        return Trace(names, data[:n], units, inst.warnings, inst.log)
-
-    def engine_state() -> dict:
-        return {k: y[k] for k in ENGINE_STATE_OUTPUTS if k in y}
-
+    port = MachineAdapter(machine, speed_setpoint)
     try:
-        inst.initialize(parameters=params, inputs={**u, "load_torque": torque0}, start_time=t0,
-                        stop_time=grid.time(grid.steps))
-        for k in range(grid.steps + 1):
-            t = grid.time(k)
-            w = machine.speed_pu()
-            u["shaft_speed"] = w * speed_setpoint
-            try:
-                inst.set({"shaft_speed": u["shaft_speed"]})
-            except FmuError as e:
-                e.args = (f"at t = {t:.6g} s the machine model's speed is {w!r} pu: {e}",)
-                raise
-            y = inst.outputs()
-            data[k] = [t, speed_setpoint, u["shaft_speed"]] + [float(y[n]) for n in output_names] + \
-                [float(v) for v in machine.observe().values()]
-            rows = k + 1
-            if k == grid.steps:
-                break
-            if w < collapse_speed_pu:
-                collapsed = t
-                break
-            inst.do_step(t, grid.time(k + 1) - t)
-            machine.set_torque(float(inst.get(["brake_torque"])["brake_torque"]))
-            try:
-                machine.advance(grid.time(k + 1))
-            except GridError as e:
-                y = inst.outputs()
-                raise GridError(e.what, e.grid_messages, engine_state(), trace(rows)) from None
+        inst.initialize(parameters={**(parameters or {}), "shaft_mode": 1},
+                        inputs={"speed_setpoint": speed_setpoint, "shaft_speed": speed0_pu * speed_setpoint,
+                                "load_torque": torque0},
+                        start_time=t0, stop_time=grid.time(grid.steps))
+        trace = run_coupled(grid, [inst, port], lambda t, ys: [{"speed_setpoint": speed_setpoint}, {}],
+                            connections=[Connection(inst, "brake_torque", port, "torque"),
+                                         Connection(port, "speed", inst, "shaft_speed")],
+                            recorded=["speed_setpoint", "shaft_speed"], gauss_seidel=True,
+                            until=lambda t, ys: ys[1]["speed_pu"] < collapse_speed_pu)
         inst.terminate()
-    except FmuError as e:
-        e.trace = trace(rows)
-        raise
+    except GridError as e:
+        raise GridError(e.what, e.grid_messages, engine_state(inst.outputs()), e.trace) from None
     finally:
         inst.free()
-    return CoupledRun(trace(rows), collapsed, list(inst.warnings))
+    collapsed = float(trace.time[-1]) if len(trace.time) <= grid.steps else None
+    return CoupledRun(trace, collapsed, list(inst.warnings))
 
 
 # --------------------------------------------------------------------------

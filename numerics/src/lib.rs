@@ -1,8 +1,10 @@
 //! Spool's numerics, shared by the physics and the FMUs and knowing neither:
 //! the ODE integrator (diffsol's BDF and ESDIRK34 behind one interface, with
-//! event location and bit-exact snapshots), lookup tables, and the reading of
-//! JSON maps with errors that name the file and the field.
+//! event location and bit-exact snapshots), the steady-state solvers, lookup
+//! tables, and the reading of JSON maps with errors that name the file and the
+//! field.
 
 pub mod integrator;
 pub mod json;
+pub mod steady;
 pub mod table;

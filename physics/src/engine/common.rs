@@ -1,8 +1,9 @@
 //! Wiring the engine plants share (dissertation chapters 2, 3 and 5), written
 //! once: the parameter and steady-state error types, the turbocharger train
 //! (one stage, or two in series with interstage plenums: Appendix II
-//! permutations 1-4), the steady-state solver, and the chapter-5 matching of
-//! the generic non-dimensional maps to an engine (equations 56-65).
+//! permutations 1-4), and the chapter-5 matching of the generic
+//! non-dimensional maps to an engine (equations 56-65). The steady-state
+//! solvers they use are `spool_numerics::steady`.
 //!
 //! Nothing here knows which engine uses it: the diesel feeds the
 //! high-pressure compressor into its intake manifold, the gas engine into its
@@ -14,8 +15,8 @@ use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::rotor::Rotor;
 use crate::engine::components::turbine::{Turbine, TurbineFlow, TurbineMap};
-use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use spool_numerics::steady::bisect;
 use std::fmt;
 
 pub use spool_units::{NM_PER_LBFFT as LBFT, RAD_S_PER_RPM as RPM};
@@ -391,221 +392,6 @@ impl TurboTrain {
     }
 }
 
-// ------------------------------------------------------------ load loop
-
-/// The fixed point `l = g(l)` by secant steps on `g(l) - l` from `l0`, with a
-/// fixed number of evaluations of `g` so that the right-hand side stays a
-/// smooth, deterministic function of the state. Both plants solve their load
-/// loop with it (the load L = tau_B / tau_max indexes the volumetric- and
-/// thermal-efficiency maps that determine tau_B, eqs. 21-26; the maps are
-/// piecewise bilinear, so a few secant steps converge).
-pub fn secant_fixed_point(g: impl Fn(f64) -> f64, l0: f64, evaluations: usize) -> f64 {
-    let (mut a, mut fa) = (l0, g(l0) - l0);
-    let mut b = a + fa;
-    for _ in 1..evaluations {
-        let fb = g(b) - b;
-        let slope = (fb - fa) / (b - a);
-        let next = if slope.is_finite() && slope.abs() > 1e-12 {
-            b - fb / slope
-        } else {
-            b + fb
-        };
-        (a, fa, b) = (b, fb, next);
-    }
-    b
-}
-
-// ------------------------------------------------------------ steady state
-
-/// Solve rhs(y) = 0 from `y0`: pseudo-transient continuation (implicit Euler
-/// with a growing pseudo time step) ending in plain Newton iterations, with a
-/// finite-difference Jacobian and nalgebra's LU, in variables scaled by
-/// `scale`. States flagged in `positive` are kept positive (steps are cut so
-/// none loses more than half its value). Returns the state, or the scaled
-/// residual reached when it does not converge to `tol`.
-pub fn solve_steady(
-    y0: Vec<f64>,
-    scale: &[f64],
-    positive: &[bool],
-    tol: f64,
-    mut rhs: impl FnMut(&[f64], &mut [f64]),
-) -> Result<Vec<f64>, f64> {
-    let n = y0.len();
-    let mut y = y0;
-    let mut f = vec![0.0; n];
-    let mut f_new = vec![0.0; n];
-    let mut jac = DMatrix::<f64>::zeros(n, n);
-    let norm = |f: &[f64]| -> f64 {
-        f.iter()
-            .zip(scale.iter())
-            .map(|(a, s)| (a / s).abs())
-            .fold(0.0, f64::max)
-    };
-    rhs(&y, &mut f);
-    let mut r = norm(&f);
-    let mut dt = 1e-3;
-    for _iter in 0..400 {
-        if !r.is_finite() || r < tol {
-            break;
-        }
-        let mut yp = y.clone();
-        let mut fp = vec![0.0; n];
-        for j in 0..n {
-            let h = 1e-7 * y[j].abs().max(scale[j]);
-            yp[j] = y[j] + h;
-            rhs(&yp, &mut fp);
-            for i in 0..n {
-                jac[(i, j)] = (fp[i] - f[i]) / h;
-            }
-            yp[j] = y[j];
-        }
-        // (I/dt - J) delta = f, in scaled variables
-        let mut a = DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            for j in 0..n {
-                a[(i, j)] = -jac[(i, j)] * scale[j] / scale[i];
-            }
-            a[(i, i)] += 1.0 / dt;
-        }
-        let b = DVector::from_iterator(n, (0..n).map(|i| f[i] / scale[i]));
-        let Some(dz) = a.lu().solve(&b) else {
-            dt *= 0.1;
-            continue;
-        };
-        let mut lambda: f64 = 1.0;
-        for i in (0..n).filter(|&i| positive[i]) {
-            let d = dz[i] * scale[i];
-            if d < -0.5 * y[i].abs() {
-                lambda = lambda.min(0.5 * y[i].abs() / -d);
-            }
-        }
-        let y_new: Vec<f64> = (0..n).map(|i| y[i] + lambda * dz[i] * scale[i]).collect();
-        rhs(&y_new, &mut f_new);
-        let r_new = norm(&f_new);
-        if r_new.is_finite() && (r_new < r || dt < 1e3 && r_new < 10.0 * r) {
-            let growth = (r / r_new.max(1e-300)).clamp(0.5, 10.0);
-            y = y_new;
-            std::mem::swap(&mut f, &mut f_new);
-            r = r_new;
-            dt = (dt * growth).min(1e12);
-        } else {
-            dt *= 0.2;
-            if dt < 1e-12 {
-                break;
-            }
-        }
-    }
-    if r.is_finite() && r < tol {
-        Ok(y)
-    } else {
-        Err(r)
-    }
-}
-
-/// Solve rhs(y) = 0 by following the physical transient: implicit Euler in
-/// time, each step solved by Newton iterations (finite-difference Jacobian,
-/// nalgebra's LU), the step growing while Newton converges quickly and
-/// shrinking when it does not, until the scaled residual is below `tol` or
-/// `t_max` seconds of model time have passed. Slower than [`solve_steady`]
-/// but it goes wherever the dynamics go (through kinks of the maps where a
-/// Newton iteration on rhs = 0 alone can cycle). Returns the state, or the
-/// scaled residual reached.
-pub fn settle_steady(
-    y0: Vec<f64>,
-    scale: &[f64],
-    tol: f64,
-    t_max: f64,
-    rhs: impl FnMut(&[f64], &mut [f64]),
-) -> Result<Vec<f64>, f64> {
-    let (y, r) = settle_transient(y0, scale, tol, t_max, rhs);
-    if r.is_finite() && r < tol {
-        Ok(y)
-    } else {
-        Err(r)
-    }
-}
-
-/// [`settle_steady`]'s transient: the state reached and its scaled residual,
-/// converged or not (a caller can then tell why the transient did not come
-/// to rest, e.g. a saturated controller holding the speed off its setpoint).
-pub fn settle_transient(
-    y0: Vec<f64>,
-    scale: &[f64],
-    tol: f64,
-    t_max: f64,
-    mut rhs: impl FnMut(&[f64], &mut [f64]),
-) -> (Vec<f64>, f64) {
-    let n = y0.len();
-    let norm = |f: &[f64]| -> f64 {
-        f.iter()
-            .zip(scale.iter())
-            .map(|(a, s)| (a / s).abs())
-            .fold(0.0, f64::max)
-    };
-    let mut y = y0;
-    let mut f = vec![0.0; n];
-    let mut fz = vec![0.0; n];
-    let mut fp = vec![0.0; n];
-    rhs(&y, &mut f);
-    let mut r = norm(&f);
-    let mut t = 0.0;
-    let mut dt = 1e-3;
-    let mut jac = DMatrix::<f64>::zeros(n, n);
-    while t < t_max && r.is_finite() && r >= tol {
-        // Newton on z - y - dt f(z) = 0, in scaled variables
-        let mut z = y.clone();
-        let mut ok = false;
-        for _ in 0..8 {
-            rhs(&z, &mut fz);
-            let g: Vec<f64> = (0..n)
-                .map(|i| (z[i] - y[i] - dt * fz[i]) / scale[i])
-                .collect();
-            if g.iter().all(|v| v.abs() < 1e-10) {
-                ok = true;
-                break;
-            }
-            let mut zp = z.clone();
-            for j in 0..n {
-                let h = 1e-7 * z[j].abs().max(scale[j]);
-                zp[j] = z[j] + h;
-                rhs(&zp, &mut fp);
-                for i in 0..n {
-                    jac[(i, j)] = (fp[i] - fz[i]) / h;
-                }
-                zp[j] = z[j];
-            }
-            let mut a = DMatrix::<f64>::zeros(n, n);
-            for i in 0..n {
-                for j in 0..n {
-                    a[(i, j)] = -dt * jac[(i, j)] * scale[j] / scale[i];
-                }
-                a[(i, i)] += 1.0;
-            }
-            let b = DVector::from_iterator(n, g.iter().map(|v| -v));
-            let Some(dz) = a.lu().solve(&b) else { break };
-            for i in 0..n {
-                z[i] += dz[i] * scale[i];
-            }
-            if !z.iter().all(|v| v.is_finite()) {
-                break;
-            }
-        }
-        if ok {
-            t += dt;
-            y = z;
-            std::mem::swap(&mut f, &mut fz);
-            r = norm(&f);
-            dt = (dt * 1.5).min(10.0);
-        } else {
-            dt *= 0.3;
-            if dt < 1e-9 {
-                break;
-            }
-        }
-    }
-    (y, r)
-}
-
 // ------------------------------------------------------- chapter 5 matching
 
 /// What a single-stage turbocharger is matched to (section 5.2).
@@ -665,23 +451,6 @@ pub struct MatchResult {
     pub turbine_inlet_pressure: f64,
     pub turbine_efficiency: f64,
     pub turbine_c0: f64,
-}
-
-fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> Option<f64> {
-    let (flo, fhi) = (f(lo), f(hi));
-    if !(flo.is_finite() && fhi.is_finite()) || flo.signum() == fhi.signum() {
-        return None;
-    }
-    let s = flo.signum();
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid).signum() == s {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(0.5 * (lo + hi))
 }
 
 /// Match the generic compressor and turbine maps to an engine by wheel

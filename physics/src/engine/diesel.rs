@@ -36,8 +36,7 @@
 //! negative included); latching `stalled` below a stall speed is the caller's.
 
 use crate::engine::common::{
-    P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL, positive, secant_fixed_point,
-    settle_transient, solve_steady,
+    P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL, positive,
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
@@ -53,6 +52,7 @@ use crate::engine::components::intercooler::IsothermalPlenum;
 use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 use serde::{Deserialize, Serialize};
+use spool_numerics::steady::{secant_fixed_point, settle_transient, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::{KILOGRAM_PER_S, NEWTON_METRE};
 use std::f64::consts::PI;

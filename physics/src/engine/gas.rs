@@ -51,14 +51,14 @@
 //!
 //! Algebraic loop: the load L = tau_B / tau_max indexes the volumetric- and
 //! thermal-efficiency maps that determine tau_B; solved by the diesel's
-//! fixed-evaluation secant iteration (`common::secant_fixed_point`).
+//! fixed-evaluation secant iteration (`spool_numerics::steady::secant_fixed_point`).
 //!
 //! Stalls: the plant keeps answering at any finite state (speeds near zero or
 //! negative included); latching `stalled` below `stall_speed` is the caller's.
 
 use crate::engine::common::{
     MatchResult, MatchTarget, P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL,
-    match_single_stage, positive, secant_fixed_point, settle_steady, solve_steady,
+    match_single_stage, positive,
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
@@ -77,6 +77,7 @@ use crate::engine::components::throttle::{OrificeRegime, Throttle, ThrottleAreaT
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 use crate::engine::components::wastegate::{BoostController, Wastegate};
 use serde::{Deserialize, Serialize};
+use spool_numerics::steady::{secant_fixed_point, settle_steady, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::NEWTON_METRE;
 use std::f64::consts::PI;
@@ -1011,7 +1012,7 @@ impl GasPlant {
     }
 
     /// Steady operating point at `inputs` for every state, the throttle PID
-    /// integrator included (`common::solve_steady`).
+    /// integrator included (`spool_numerics::steady::solve_steady`).
     ///
     /// Errors when an input is not finite, when the load exceeds the maximum
     /// torque at the commanded speed (or needs the engine to be motored), when

@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 use std::panic::catch_unwind;
 
-use spool_physics::engine::diesel::DieselMaps;
+use spool_physics::engine::diesel::{DieselMaps, MapSet};
 
 fn shipped() -> HashMap<&'static str, String> {
     let dir = spool_physics::engine::shipped_maps_dir();

@@ -21,7 +21,7 @@ use crate::normalize::{self as norm, Device, NormalizeOptions, Referred};
 use serde_json::{Value, json};
 use spool_physics::engine::components::compressor::CompressorMap;
 use spool_physics::engine::components::turbine::TurbineMap;
-use spool_physics::engine::diesel::{DieselMaps, DieselOutputs, DieselParams, DieselPlant};
+use spool_physics::engine::diesel::{DieselMaps, DieselOutputs, DieselParams, DieselPlant, MapSet};
 use spool_physics::engine::turbo_sizing::{self as sizing, SizingInputs, SizingResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

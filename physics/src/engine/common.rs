@@ -1,5 +1,6 @@
 //! Wiring the engine plants share (dissertation chapters 2, 3 and 5), written
-//! once: the parameter and steady-state error types, the turbocharger train
+//! once: the parameter and steady-state error types with the checks of a
+//! steady state's inputs, the turbocharger train
 //! (one stage, or two in series with interstage plenums: Appendix II
 //! permutations 1-4), and the chapter-5 matching of the generic
 //! non-dimensional maps to an engine (equations 56-65). The steady-state
@@ -11,6 +12,7 @@
 
 use crate::engine::components::ambient::Ambient;
 use crate::engine::components::compressor::{Compressor, CompressorFlow, CompressorMap};
+use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::rotor::Rotor;
@@ -64,6 +66,15 @@ pub fn positive(name: &str, v: f64) -> Result<(), ParamError> {
             name,
             format!("is {v}, must be a finite number > 0"),
         ))
+    }
+}
+
+/// `Ok` if `v` is finite and >= 0, else an error naming the parameter.
+pub fn non_negative(name: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(name, "must be finite and >= 0"))
     }
 }
 
@@ -131,6 +142,79 @@ impl fmt::Display for SteadyStateError {
 
 impl std::error::Error for SteadyStateError {}
 
+/// The operating point a steady state is sought at, its inputs checked; the
+/// errors of the solve name it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteadyPoint {
+    pub speed: f64,
+    pub load_torque: f64,
+    /// The maximum torque at `speed`, N.m.
+    pub max_torque: f64,
+}
+
+impl SteadyPoint {
+    /// Check, in this order, that the speed setpoint is finite and positive,
+    /// the load torque finite, the controller's inputs usable (`controller`),
+    /// and the load between the maximum torque and what friction holds with
+    /// the fuel shut off (`shut`: how, e.g. "the fuel cut").
+    pub fn check(
+        speed: f64,
+        load_torque: f64,
+        controller: impl FnOnce() -> Result<(), SteadyStateError>,
+        max_torque: impl FnOnce(f64) -> f64,
+        friction: &LinearFriction,
+        shut: &str,
+    ) -> Result<Self, SteadyStateError> {
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(SteadyStateError::InvalidInput {
+                name: "speed_setpoint",
+                value: speed,
+            });
+        }
+        if !load_torque.is_finite() {
+            return Err(SteadyStateError::InvalidInput {
+                name: "load_torque",
+                value: load_torque,
+            });
+        }
+        controller()?;
+        let point = SteadyPoint {
+            speed,
+            load_torque,
+            max_torque: max_torque(speed),
+        };
+        if load_torque > point.max_torque {
+            return Err(point.infeasible("exceeds the maximum torque"));
+        }
+        if load_torque < -friction.torque(speed) {
+            return Err(point.infeasible(format!(
+                "would drive the engine faster than its friction holds it with {shut}"
+            )));
+        }
+        Ok(point)
+    }
+
+    /// The load cannot be carried at this point, for `reason`.
+    pub fn infeasible(&self, reason: impl Into<String>) -> SteadyStateError {
+        SteadyStateError::InfeasibleLoad {
+            load_torque: self.load_torque,
+            max_torque: self.max_torque,
+            speed: self.speed,
+            reason: reason.into(),
+        }
+    }
+
+    /// The solver stopped at the scaled `residual`.
+    pub fn not_converged(&self, residual: f64) -> SteadyStateError {
+        SteadyStateError::NotConverged {
+            load_torque: self.load_torque,
+            max_torque: self.max_torque,
+            speed: self.speed,
+            residual,
+        }
+    }
+}
+
 /// One turbocharger stage: wheel diameters, units in parallel, rotor inertia.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -197,6 +281,34 @@ pub struct TurboIndices {
     /// Turbine interstage pressure and temperature.
     pub p_ti: Option<usize>,
     pub t_ti: Option<usize>,
+}
+
+impl TurboIndices {
+    /// One stage: its rotor at `omega_hp`.
+    pub const fn one_stage(omega_hp: usize) -> Self {
+        TurboIndices {
+            omega_hp,
+            omega_lp: None,
+            p_ci: None,
+            t_ci: None,
+            p_ti: None,
+            t_ti: None,
+        }
+    }
+
+    /// Two stages: the rotors at `omega_hp` and the next index, the compressor
+    /// interstage (p, T) after them, the turbine interstage (p, T) at
+    /// `turbine_interstage` (after the exhaust manifold, whose gas it takes).
+    pub const fn two_stages(omega_hp: usize, turbine_interstage: usize) -> Self {
+        TurboIndices {
+            omega_hp,
+            omega_lp: Some(omega_hp + 1),
+            p_ci: Some(omega_hp + 2),
+            t_ci: Some(omega_hp + 3),
+            p_ti: Some(turbine_interstage),
+            t_ti: Some(turbine_interstage + 1),
+        }
+    }
 }
 
 /// The train's states, read with the bounds applied (ambient and zero for an

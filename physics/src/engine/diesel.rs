@@ -36,26 +36,25 @@
 //! negative included); latching `stalled` below a stall speed is the caller's.
 
 use crate::engine::common::{
-    P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL, positive,
+    P_CEIL, RPM, SteadyPoint, T_CEIL, TurboIndices, W_CEIL, X_CEIL, positive,
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
 use crate::engine::components::combustion::{
-    CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction,
+    SpeedCurve, SpeedLoadMap, air_fuel_ratio, load_fraction,
 };
 use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
-use crate::engine::components::crankshaft::Crankshaft;
 use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::governor::{GainSchedule, Governor, GovernorGains};
 use crate::engine::components::intercooler::IsothermalPlenum;
-use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
+pub use crate::engine::maps::MapSet;
+use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
 use serde::{Deserialize, Serialize};
 use spool_numerics::steady::{secant_fixed_point, settle_transient, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::{KILOGRAM_PER_S, NEWTON_METRE};
-use std::f64::consts::PI;
 
 /// Parameters of the diesel plant. Every default says where it comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -207,46 +206,15 @@ impl DieselParams {
 
     /// Check every parameter is in range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        if self.turbo_stages != 1 && self.turbo_stages != 2 {
-            return Err(ParamError::new(
-                "turbo_stages",
-                format!("is {}, must be 1 or 2", self.turbo_stages),
-            ));
-        }
-        positive("displacement", self.displacement)?;
-        positive("lhv", self.lhv)?;
-        positive("ambient.pressure", self.ambient.pressure)?;
-        positive("ambient.temperature", self.ambient.temperature)?;
+        EngineParams::from(self).validate()?;
         positive(
             "intake_manifold_temperature",
             self.intake_manifold_temperature,
         )?;
-        positive(
-            "volume_compressor_interstage",
-            self.volume_compressor_interstage,
-        )?;
         positive("volume_intake", self.volume_intake)?;
-        positive("volume_exhaust", self.volume_exhaust)?;
-        positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
-        self.hp.validate("hp")?;
-        self.lp.validate("lp")?;
-        self.single.validate("single")?;
-        self.friction
-            .validate()
-            .map_err(|m| ParamError::new("friction", m))?;
-        positive("crank_inertia", self.crank_inertia)?;
-        positive("speed_floor", self.speed_floor)?;
-        positive("stall_speed", self.stall_speed)?;
-        if !(self.compressor_restriction.is_finite() && self.compressor_restriction >= 0.0) {
-            return Err(ParamError::new(
-                "compressor_restriction",
-                "must be finite and >= 0",
-            ));
-        }
         self.governor()
             .validate()
-            .map_err(|m| ParamError::new("governor", m))?;
-        Ok(())
+            .map_err(|m| ParamError::new("governor", m))
     }
 
     fn governor(&self) -> Governor {
@@ -283,12 +251,10 @@ impl DieselMaps {
         "max_fueling.json",
         "gain_schedule.json",
     ];
+}
 
-    /// Load every map through `read(file_name)`, which returns the file's
-    /// text or a message saying why it could not be read. Errors name the file
-    /// and the field.
-    pub fn load(mut read: impl FnMut(&str) -> Result<String, String>) -> Result<Self, MapError> {
-        let mut text = |name: &str| read(name).map_err(|m| MapError::new(name, "(file)", m));
+impl MapSet for DieselMaps {
+    fn read(text: &mut dyn FnMut(&str) -> Result<String, MapError>) -> Result<Self, MapError> {
         let [cm, tm, ve, th, tx, mt, mf, gs] = Self::FILES;
         Ok(DieselMaps {
             compressor: CompressorMap::from_json(cm, &text(cm)?)?,
@@ -300,21 +266,6 @@ impl DieselMaps {
             max_fueling: SpeedCurve::from_json(mf, &text(mf)?, KILOGRAM_PER_S, 1e-6, 100.0)?,
             gain_schedule: GainSchedule::from_json(gs, &text(gs)?)?,
         })
-    }
-
-    /// Load every map from a folder (an FMU's `resources/`).
-    pub fn from_dir(dir: &std::path::Path) -> Result<Self, MapError> {
-        Self::load(|name| {
-            let path = dir.join(name);
-            std::fs::read_to_string(&path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))
-        })
-    }
-
-    /// The maps as shipped in the repository's `fmu-engine/resources/`
-    /// (tests and tools; an FMU reads its own `resources/`).
-    pub fn shipped() -> Result<Self, MapError> {
-        Self::from_dir(&super::shipped_maps_dir())
     }
 }
 
@@ -402,28 +353,29 @@ pub struct DieselOutputs {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StateLayout {
     pub omega_e: usize,
-    pub omega_hp: usize,
-    pub omega_lp: Option<usize>,
-    pub p1: Option<usize>,
-    pub t1: Option<usize>,
+    /// The turbocharger train's: rotors `omega_hp`, `omega_lp`, compressor
+    /// interstage `p1`, `t1`, turbine interstage `p4`, `t4`.
+    pub turbo: TurboIndices,
     pub p2: usize,
     pub p3: usize,
     pub t3: usize,
-    pub p4: Option<usize>,
-    pub t4: Option<usize>,
     pub x_i: usize,
     pub x_d: usize,
     pub dim: usize,
 }
 
-const NAMES_2: [&str; 12] = [
-    "omega_e", "omega_hp", "omega_lp", "p1", "t1", "p2", "p3", "t3", "p4", "t4", "x_i", "x_d",
-];
-const NAMES_1: [&str; 7] = ["omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d"];
-const NOMINAL_2: [f64; 12] = [
-    100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0,
-];
-const NOMINAL_1: [f64; 7] = [100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0];
+const STATES_2: StateTable = StateTable {
+    names: &[
+        "omega_e", "omega_hp", "omega_lp", "p1", "t1", "p2", "p3", "t3", "p4", "t4", "x_i", "x_d",
+    ],
+    nominal: &[
+        100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0,
+    ],
+};
+const STATES_1: StateTable = StateTable {
+    names: &["omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d"],
+    nominal: &[100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0],
+};
 
 /// Evaluations of the load loop inside the right-hand side (secant steps on
 /// the fixed point; the maps are piecewise bilinear, so it converges in a few).
@@ -438,16 +390,11 @@ pub struct DieselPlant {
     params: DieselParams,
     maps: DieselMaps,
     layout: StateLayout,
-    /// The turbocharger train into the intake manifold (shared wiring,
-    /// `common::TurboTrain`).
-    turbo: TurboTrain,
-    /// Where the train's states live in `layout`.
-    turbo_ix: TurboIndices,
+    states: StateTable,
+    /// The turbocharger train into the intake manifold, the exhaust
+    /// manifold, the cylinders and the crankshaft (shared wiring).
+    core: EngineCore,
     intake: IsothermalPlenum,
-    exhaust_manifold: AdiabaticPlenum,
-    intake_port: CombustorIntake,
-    exhaust_port: CombustorExhaust,
-    crankshaft: Crankshaft,
     governor: Governor,
 }
 
@@ -455,91 +402,39 @@ impl DieselPlant {
     /// Build the plant from validated parameters and loaded maps.
     pub fn new(params: DieselParams, maps: DieselMaps) -> Result<Self, ParamError> {
         params.validate()?;
-        let air = GasProperties::AIR;
-        let exh = GasProperties::EXHAUST;
-        let two = params.turbo_stages == 2;
-        let hp_p = if two { params.hp } else { params.single };
-        let layout = if two {
-            StateLayout {
+        let (layout, states) = if params.turbo_stages == 2 {
+            let layout = StateLayout {
                 omega_e: 0,
-                omega_hp: 1,
-                omega_lp: Some(2),
-                p1: Some(3),
-                t1: Some(4),
+                turbo: TurboIndices::two_stages(1, 8),
                 p2: 5,
                 p3: 6,
                 t3: 7,
-                p4: Some(8),
-                t4: Some(9),
                 x_i: 10,
                 x_d: 11,
                 dim: 12,
-            }
+            };
+            (layout, STATES_2)
         } else {
-            StateLayout {
+            let layout = StateLayout {
                 omega_e: 0,
-                omega_hp: 1,
-                omega_lp: None,
-                p1: None,
-                t1: None,
+                turbo: TurboIndices::one_stage(1),
                 p2: 2,
                 p3: 3,
                 t3: 4,
-                p4: None,
-                t4: None,
                 x_i: 5,
                 x_d: 6,
                 dim: 7,
-            }
-        };
-        let turbo = TurboTrain::new(
-            params.ambient,
-            &maps.compressor,
-            &maps.turbine,
-            &hp_p,
-            two.then_some((
-                &params.lp,
-                params.volume_compressor_interstage,
-                params.volume_turbine_interstage,
-            )),
-            air,
-            exh,
-            params.compressor_restriction,
-        );
-        let turbo_ix = TurboIndices {
-            omega_hp: layout.omega_hp,
-            omega_lp: layout.omega_lp,
-            p_ci: layout.p1,
-            t_ci: layout.t1,
-            p_ti: layout.p4,
-            t_ti: layout.t4,
+            };
+            (layout, STATES_1)
         };
         Ok(DieselPlant {
             layout,
-            turbo,
-            turbo_ix,
+            states,
+            core: EngineCore::new(&EngineParams::from(&params), EngineMaps::from(&maps)),
             intake: IsothermalPlenum {
                 volume: params.volume_intake,
                 temperature: params.intake_manifold_temperature,
-                gas: air,
-            },
-            exhaust_manifold: AdiabaticPlenum {
-                volume: params.volume_exhaust,
-                gas: exh,
-            },
-            intake_port: CombustorIntake {
-                displacement: params.displacement,
-                revolutions_per_cycle: 2.0,
-                volumetric_efficiency: maps.volumetric_efficiency.clone(),
-            },
-            exhaust_port: CombustorExhaust {
-                lhv: params.lhv,
-                thermal_efficiency: maps.thermal_efficiency.clone(),
-                exhaust_temperature: maps.exhaust_temperature.clone(),
-                speed_floor: params.speed_floor,
-            },
-            crankshaft: Crankshaft {
-                inertia: params.crank_inertia,
+                gas: GasProperties::AIR,
             },
             governor: params.governor(),
             params,
@@ -572,20 +467,12 @@ impl DieselPlant {
 
     /// State names, in state-vector order.
     pub fn state_names(&self) -> &'static [&'static str] {
-        if self.layout.dim == 12 {
-            &NAMES_2
-        } else {
-            &NAMES_1
-        }
+        self.states.names
     }
 
     /// A typical magnitude of each state (for error-control tolerances).
     pub fn state_nominal(&self) -> &'static [f64] {
-        if self.layout.dim == 12 {
-            &NOMINAL_2
-        } else {
-            &NOMINAL_1
-        }
+        self.states.nominal
     }
 
     /// Maximum brake torque at engine speed `omega`, N.m (Table 8-9).
@@ -614,30 +501,23 @@ impl DieselPlant {
     /// finite state. `y` and `dy` must have `dim()` elements (shorter slices
     /// leave `dy` untouched).
     pub fn rhs(&self, y: &[f64], inputs: &DieselInputs, dy: &mut [f64]) {
-        let n = self.layout.dim;
-        if y.len() < n || dy.len() < n {
-            return;
-        }
-        self.evaluate(y, inputs, Some(dy), &self.governor);
+        self.rhs_outputs(y, inputs, dy);
     }
 
     /// Right-hand side and the outputs at the same state, in one evaluation
     /// (the FMU layer needs the brake torque and load inside its own
     /// right-hand side).
     pub fn rhs_outputs(&self, y: &[f64], inputs: &DieselInputs, dy: &mut [f64]) -> DieselOutputs {
-        let n = self.layout.dim;
-        if y.len() < n || dy.len() < n {
-            return DieselOutputs::default();
-        }
-        self.evaluate(y, inputs, Some(dy), &self.governor)
+        evaluate_checked(self.layout.dim, y, Some(dy), |dy| {
+            self.evaluate(y, inputs, dy, &self.governor)
+        })
     }
 
     /// Outputs at a state.
     pub fn outputs(&self, y: &[f64], inputs: &DieselInputs) -> DieselOutputs {
-        if y.len() < self.layout.dim {
-            return DieselOutputs::default();
-        }
-        self.evaluate(y, inputs, None, &self.governor)
+        evaluate_checked(self.layout.dim, y, None, |dy| {
+            self.evaluate(y, inputs, dy, &self.governor)
+        })
     }
 
     fn evaluate(
@@ -659,8 +539,9 @@ impl DieselPlant {
 
         // --- turbocharging (compressors into the intake manifold, turbines
         // from the exhaust manifold, interstage plenums) ---
-        let ts = self.turbo.state(y, &self.turbo_ix);
-        let tf = self.turbo.evaluate(&ts, p2, p3, t3);
+        let c = &self.core;
+        let ts = c.turbo.state(y, &l.turbo);
+        let tf = c.turbo.evaluate(&ts, p2, p3, t3);
         let hpc = tf.hp_compressor;
 
         // --- combustion, friction, governor (load loop) ---
@@ -673,10 +554,10 @@ impl DieselPlant {
         // One pass of the loop: the load the maps are read at -> the load
         // that results.
         let pass = |load: f64| {
-            let air = self.intake_port.air_mass_flow(rho2, w, load);
+            let air = c.intake_port.air_mass_flow(rho2, w, load);
             let limits = governor.limits(air, mf_curve);
             let gov = governor.output(&inputs.gains, error, x_i, w, x_d, &limits);
-            let tau_i = self.exhaust_port.indicated_torque(gov.fuel, w, load);
+            let tau_i = c.exhaust_port.indicated_torque(gov.fuel, w, load);
             (
                 load_fraction(tau_i - tau_f, tau_max),
                 air,
@@ -690,15 +571,15 @@ impl DieselPlant {
         load = next;
         let fuel = gov.fuel;
         let tau_b = tau_i - tau_f;
-        let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);
-        let t_exh = self.exhaust_port.exhaust_temperature(w, load);
+        let m_exh = c.exhaust_port.exhaust_mass_flow(air, fuel);
+        let t_exh = c.exhaust_port.exhaust_temperature(w, load);
 
         if let Some(dy) = dy {
-            dy[l.omega_e] = self.crankshaft.acceleration(tau_b, inputs.load_torque);
-            self.turbo.write_rates(&tf, &self.turbo_ix, dy);
+            dy[l.omega_e] = c.crankshaft.acceleration(tau_b, inputs.load_torque);
+            c.turbo.write_rates(&tf, &l.turbo, dy);
             dy[l.p2] = self.intake.pressure_rate(hpc.mass_flow, air);
             let (dp3, dt3) =
-                self.exhaust_manifold
+                c.exhaust_manifold
                     .derivatives(p3, t3, m_exh, t_exh, tf.hp_turbine.mass_flow);
             dy[l.p3] = dp3;
             dy[l.t3] = dt3;
@@ -714,11 +595,7 @@ impl DieselPlant {
             fuel_mass_flow: fuel,
             air_mass_flow: air,
             exhaust_mass_flow: m_exh,
-            air_fuel_ratio: if fuel > 1e-9 {
-                (air / fuel).min(1000.0)
-            } else {
-                1000.0
-            },
+            air_fuel_ratio: air_fuel_ratio(air, fuel),
             load_fraction: load,
             max_torque: tau_max,
             intake_manifold_pressure: p2,
@@ -750,19 +627,21 @@ impl DieselPlant {
     pub fn initial_guess(&self, inputs: &DieselInputs) -> Vec<f64> {
         let l = &self.layout;
         let amb = self.params.ambient;
+        let c = &self.core;
         let w = inputs.speed_setpoint;
-        let tau_max = self.max_torque(w);
-        let load = (inputs.load_torque / tau_max).clamp(0.0, 1.0);
+        let load = (inputs.load_torque / self.max_torque(w)).clamp(0.0, 1.0);
         let tau_f = self.params.friction.torque(w);
-        let eta = self.maps.thermal_efficiency.eval(w, load);
-        let fuel = ((inputs.load_torque + tau_f) * w / (eta * self.params.lhv)).max(0.0);
+        let fuel = c
+            .exhaust_port
+            .fuel_for(inputs.load_torque + tau_f, w, load)
+            .max(0.0);
         let afr = 45.0 - 20.0 * load;
         let air = (afr * fuel).max(1e-3);
-        let ev = self.maps.volumetric_efficiency.eval(w, load);
-        let cyl = ev * self.params.displacement * w
-            / (4.0 * PI)
-            / (GasProperties::AIR.r * self.params.intake_manifold_temperature);
-        let p2 = (air / cyl.max(1e-9)).max(1.05 * amb.pressure);
+        let t2 = self.params.intake_manifold_temperature;
+        let p2 = c
+            .intake_port
+            .manifold_pressure_for(air, w, load, t2)
+            .max(1.05 * amb.pressure);
         let t_exh = self.maps.exhaust_temperature.eval(w, load);
         let p3 = (0.9 * p2).max(1.1 * amb.pressure);
         let mut y = vec![0.0; l.dim];
@@ -772,7 +651,7 @@ impl DieselPlant {
         y[l.t3] = t_exh;
         y[l.x_i] = fuel;
         y[l.x_d] = w;
-        self.turbo.guess(p2, p3, t_exh, &self.turbo_ix, &mut y);
+        c.turbo.guess(p2, p3, t_exh, &l.turbo, &mut y);
         y
     }
 
@@ -788,50 +667,14 @@ impl DieselPlant {
     /// load and the maximum torque at that speed.
     pub fn steady_state(&self, inputs: &DieselInputs) -> Result<Vec<f64>, SteadyStateError> {
         let w = inputs.speed_setpoint;
-        let load = inputs.load_torque;
-        if !(w.is_finite() && w > 0.0) {
-            return Err(SteadyStateError::InvalidInput {
-                name: "speed_setpoint",
-                value: w,
-            });
-        }
-        if !load.is_finite() {
-            return Err(SteadyStateError::InvalidInput {
-                name: "load_torque",
-                value: load,
-            });
-        }
-        for (name, v) in [
-            ("gains.kp", inputs.gains.kp),
-            ("gains.ki", inputs.gains.ki),
-            ("gains.kd", inputs.gains.kd),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(SteadyStateError::InvalidInput { name, value: v });
-            }
-        }
-        if inputs.gains.ki <= 0.0 {
-            return Err(SteadyStateError::InvalidInput {
-                name: "gains.ki",
-                value: inputs.gains.ki,
-            });
-        }
-        let tau_max = self.max_torque(w);
-        let infeasible = |reason: &str| SteadyStateError::InfeasibleLoad {
-            load_torque: load,
-            max_torque: tau_max,
-            speed: w,
-            reason: reason.to_string(),
-        };
-        if load > tau_max {
-            return Err(infeasible("exceeds the maximum torque"));
-        }
-        let tau_f = self.params.friction.torque(w);
-        if load < -tau_f {
-            return Err(infeasible(
-                "would drive the engine faster than its friction holds it with the fuel cut",
-            ));
-        }
+        let point = SteadyPoint::check(
+            w,
+            inputs.load_torque,
+            || check_gains(&inputs.gains),
+            |w| self.max_torque(w),
+            &self.params.friction,
+            "the fuel cut",
+        )?;
 
         let n = self.layout.dim;
         let positive: Vec<bool> = (0..n).map(|i| i != self.layout.x_i).collect();
@@ -868,12 +711,7 @@ impl DieselPlant {
                     // the limits allow (reported below), not a solver failure.
                     let out = self.outputs(&y, inputs);
                     if !(out.fuel_limited && out.engine_speed < w) {
-                        return Err(SteadyStateError::NotConverged {
-                            load_torque: load,
-                            max_torque: tau_max,
-                            speed: w,
-                            residual: rs.min(r),
-                        });
+                        return Err(point.not_converged(rs.min(r)));
                     }
                     y
                 }
@@ -886,16 +724,32 @@ impl DieselPlant {
             } else {
                 "needs more fuel than the maximum-fueling curve allows"
             };
-            return Err(infeasible(why));
+            return Err(point.infeasible(why));
         }
         if (out.engine_speed - w).abs() > 1e-6 * w {
-            return Err(SteadyStateError::NotConverged {
-                load_torque: load,
-                max_torque: tau_max,
-                speed: w,
-                residual: (out.engine_speed - w).abs() / w,
-            });
+            return Err(point.not_converged((out.engine_speed - w).abs() / w));
         }
         Ok(y)
     }
+}
+
+/// The governor gains a steady state is solved with: finite and >= 0, and an
+/// integral gain > 0 (without one the integrator has no steady value).
+fn check_gains(gains: &GovernorGains) -> Result<(), SteadyStateError> {
+    for (name, v) in [
+        ("gains.kp", gains.kp),
+        ("gains.ki", gains.ki),
+        ("gains.kd", gains.kd),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(SteadyStateError::InvalidInput { name, value: v });
+        }
+    }
+    if gains.ki <= 0.0 {
+        return Err(SteadyStateError::InvalidInput {
+            name: "gains.ki",
+            value: gains.ki,
+        });
+    }
+    Ok(())
 }

@@ -57,16 +57,15 @@
 //! negative included); latching `stalled` below `stall_speed` is the caller's.
 
 use crate::engine::common::{
-    MatchResult, MatchTarget, P_CEIL, RPM, T_CEIL, TurboIndices, TurboTrain, W_CEIL, X_CEIL,
+    MatchResult, MatchTarget, P_CEIL, RPM, SteadyPoint, T_CEIL, TurboIndices, W_CEIL, X_CEIL,
     match_single_stage, positive,
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
 use crate::engine::components::combustion::{
-    CombustorExhaust, CombustorIntake, SpeedCurve, SpeedLoadMap, load_fraction,
+    SpeedCurve, SpeedLoadMap, air_fuel_ratio, load_fraction,
 };
 use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
-use crate::engine::components::crankshaft::Crankshaft;
 use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::fuel_valve::FuelValve;
 use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
@@ -76,6 +75,8 @@ use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::throttle::{OrificeRegime, Throttle, ThrottleAreaTable};
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 use crate::engine::components::wastegate::{BoostController, Wastegate};
+pub use crate::engine::maps::MapSet;
+use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
 use serde::{Deserialize, Serialize};
 use spool_numerics::steady::{secant_fixed_point, settle_steady, solve_steady};
 use spool_numerics::table::MapError;
@@ -353,42 +354,12 @@ impl GasParams {
 
     /// Check every parameter is in range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        if self.turbo_stages != 1 && self.turbo_stages != 2 {
-            return Err(ParamError::new(
-                "turbo_stages",
-                format!("is {}, must be 1 or 2", self.turbo_stages),
-            ));
-        }
-        positive("displacement", self.displacement)?;
-        positive("lhv", self.lhv)?;
-        positive("ambient.pressure", self.ambient.pressure)?;
-        positive("ambient.temperature", self.ambient.temperature)?;
+        EngineParams::from(self).validate()?;
         positive("intercooler_temperature", self.intercooler_temperature)?;
         positive("volume_intercooler", self.volume_intercooler)?;
         positive("volume_intake_manifold", self.volume_intake_manifold)?;
-        positive("volume_exhaust", self.volume_exhaust)?;
-        positive(
-            "volume_compressor_interstage",
-            self.volume_compressor_interstage,
-        )?;
-        positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
-        self.single.validate("single")?;
-        self.hp.validate("hp")?;
-        self.lp.validate("lp")?;
         positive("throttle_diameter", self.throttle_diameter)?;
-        positive("crank_inertia", self.crank_inertia)?;
-        positive("speed_floor", self.speed_floor)?;
-        positive("stall_speed", self.stall_speed)?;
         positive("max_torque_scale", self.max_torque_scale)?;
-        if !(self.compressor_restriction.is_finite() && self.compressor_restriction >= 0.0) {
-            return Err(ParamError::new(
-                "compressor_restriction",
-                "must be finite and >= 0",
-            ));
-        }
-        self.friction
-            .validate()
-            .map_err(|m| ParamError::new("friction", m))?;
         self.fuel_valve()
             .validate()
             .map_err(|m| ParamError::new("fuel_valve", m))?;
@@ -462,12 +433,10 @@ impl GasMaps {
         "gas_max_torque.json",
         "gas_throttle_area.json",
     ];
+}
 
-    /// Load every map through `read(file_name)`, which returns the file's
-    /// text or a message saying why it could not be read. Errors name the file
-    /// and the field.
-    pub fn load(mut read: impl FnMut(&str) -> Result<String, String>) -> Result<Self, MapError> {
-        let mut text = |name: &str| read(name).map_err(|m| MapError::new(name, "(file)", m));
+impl MapSet for GasMaps {
+    fn read(text: &mut dyn FnMut(&str) -> Result<String, MapError>) -> Result<Self, MapError> {
         let [cm, tm, ve, th, tx, mt, ta] = Self::FILES;
         Ok(GasMaps {
             compressor: CompressorMap::from_json(cm, &text(cm)?)?,
@@ -478,20 +447,6 @@ impl GasMaps {
             max_torque: SpeedCurve::from_json(mt, &text(mt)?, NEWTON_METRE, 1.0, 1e7)?,
             throttle_area: ThrottleAreaTable::from_json(ta, &text(ta)?)?,
         })
-    }
-
-    /// Load every map from a folder (an FMU's `resources/`).
-    pub fn from_dir(dir: &std::path::Path) -> Result<Self, MapError> {
-        Self::load(|name| {
-            let path = dir.join(name);
-            std::fs::read_to_string(&path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))
-        })
-    }
-
-    /// The maps as shipped in the repository's `fmu-engine/resources/`.
-    pub fn shipped() -> Result<Self, MapError> {
-        Self::from_dir(&super::shipped_maps_dir())
     }
 }
 
@@ -598,17 +553,21 @@ pub struct GasStateLayout {
     pub dim: usize,
 }
 
-const NAMES_1: [&str; 10] = [
-    "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg",
-];
-const NAMES_2: [&str; 15] = [
-    "omega_e", "omega_hp", "omega_lp", "p_ci", "t_ci", "p1", "p2", "t2", "p3", "t3", "p4", "t4",
-    "x_i", "x_d", "x_wg",
-];
-const NOMINAL_1: [f64; 10] = [100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1];
-const NOMINAL_2: [f64; 15] = [
-    100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1,
-];
+const STATES_1: StateTable = StateTable {
+    names: &[
+        "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg",
+    ],
+    nominal: &[100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1],
+};
+const STATES_2: StateTable = StateTable {
+    names: &[
+        "omega_e", "omega_hp", "omega_lp", "p_ci", "t_ci", "p1", "p2", "t2", "p3", "t3", "p4",
+        "t4", "x_i", "x_d", "x_wg",
+    ],
+    nominal: &[
+        100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1,
+    ],
+};
 
 /// Evaluations of the load loop inside the right-hand side (secant steps on
 /// the fixed point, as the diesel).
@@ -620,14 +579,13 @@ pub struct GasPlant {
     params: GasParams,
     maps: GasMaps,
     layout: GasStateLayout,
-    turbo: TurboTrain,
+    states: StateTable,
+    /// The turbocharger train into the intercooler, the exhaust manifold,
+    /// the cylinders and the crankshaft (shared wiring).
+    core: EngineCore,
     intercooler: IsothermalPlenum,
     throttle: Throttle,
     intake_manifold: AdiabaticPlenum,
-    exhaust_manifold: AdiabaticPlenum,
-    intake_port: CombustorIntake,
-    exhaust_port: CombustorExhaust,
-    crankshaft: Crankshaft,
     governor: ThrottleGovernor,
     fuel_valve: FuelValve,
     wastegate: Wastegate,
@@ -639,18 +597,10 @@ impl GasPlant {
         params.validate()?;
         let air = GasProperties::AIR;
         let exh = GasProperties::EXHAUST;
-        let two = params.turbo_stages == 2;
-        let layout = if two {
-            GasStateLayout {
+        let (layout, states) = if params.turbo_stages == 2 {
+            let layout = GasStateLayout {
                 omega_e: 0,
-                turbo: TurboIndices {
-                    omega_hp: 1,
-                    omega_lp: Some(2),
-                    p_ci: Some(3),
-                    t_ci: Some(4),
-                    p_ti: Some(10),
-                    t_ti: Some(11),
-                },
+                turbo: TurboIndices::two_stages(1, 10),
                 p1: 5,
                 p2: 6,
                 t2: 7,
@@ -660,18 +610,12 @@ impl GasPlant {
                 x_d: 13,
                 x_wg: 14,
                 dim: 15,
-            }
+            };
+            (layout, STATES_2)
         } else {
-            GasStateLayout {
+            let layout = GasStateLayout {
                 omega_e: 0,
-                turbo: TurboIndices {
-                    omega_hp: 1,
-                    omega_lp: None,
-                    p_ci: None,
-                    t_ci: None,
-                    p_ti: None,
-                    t_ti: None,
-                },
+                turbo: TurboIndices::one_stage(1),
                 p1: 2,
                 p2: 3,
                 t2: 4,
@@ -681,23 +625,9 @@ impl GasPlant {
                 x_d: 8,
                 x_wg: 9,
                 dim: 10,
-            }
+            };
+            (layout, STATES_1)
         };
-        let hp = if two { &params.hp } else { &params.single };
-        let turbo = TurboTrain::new(
-            params.ambient,
-            &maps.compressor,
-            &maps.turbine,
-            hp,
-            two.then_some((
-                &params.lp,
-                params.volume_compressor_interstage,
-                params.volume_turbine_interstage,
-            )),
-            air,
-            exh,
-            params.compressor_restriction,
-        );
         let throttle = Throttle {
             area: maps.throttle_area.clone(),
             max_area: PI / 4.0 * params.throttle_diameter * params.throttle_diameter,
@@ -717,7 +647,8 @@ impl GasPlant {
         .map_err(|m| ParamError::new("wastegate", m))?;
         Ok(GasPlant {
             layout,
-            turbo,
+            states,
+            core: EngineCore::new(&EngineParams::from(&params), EngineMaps::from(&maps)),
             intercooler: IsothermalPlenum {
                 volume: params.volume_intercooler,
                 temperature: params.intercooler_temperature,
@@ -727,24 +658,6 @@ impl GasPlant {
             intake_manifold: AdiabaticPlenum {
                 volume: params.volume_intake_manifold,
                 gas: air,
-            },
-            exhaust_manifold: AdiabaticPlenum {
-                volume: params.volume_exhaust,
-                gas: exh,
-            },
-            intake_port: CombustorIntake {
-                displacement: params.displacement,
-                revolutions_per_cycle: 2.0,
-                volumetric_efficiency: maps.volumetric_efficiency.clone(),
-            },
-            exhaust_port: CombustorExhaust {
-                lhv: params.lhv,
-                thermal_efficiency: maps.thermal_efficiency.clone(),
-                exhaust_temperature: maps.exhaust_temperature.clone(),
-                speed_floor: params.speed_floor,
-            },
-            crankshaft: Crankshaft {
-                inertia: params.crank_inertia,
             },
             governor: params.governor(),
             fuel_valve: params.fuel_valve(),
@@ -779,20 +692,12 @@ impl GasPlant {
 
     /// State names, in state-vector order.
     pub fn state_names(&self) -> &'static [&'static str] {
-        if self.layout.dim == 15 {
-            &NAMES_2
-        } else {
-            &NAMES_1
-        }
+        self.states.names
     }
 
     /// A typical magnitude of each state (for error-control tolerances).
     pub fn state_nominal(&self) -> &'static [f64] {
-        if self.layout.dim == 15 {
-            &NOMINAL_2
-        } else {
-            &NOMINAL_1
-        }
+        self.states.nominal
     }
 
     /// Maximum brake torque at engine speed `omega`, N.m (eq. 21).
@@ -812,28 +717,19 @@ impl GasPlant {
     /// finite state. `y` and `dy` must have `dim()` elements (shorter slices
     /// leave `dy` untouched).
     pub fn rhs(&self, y: &[f64], inputs: &GasInputs, dy: &mut [f64]) {
-        let n = self.layout.dim;
-        if y.len() < n || dy.len() < n {
-            return;
-        }
-        self.evaluate(y, inputs, Some(dy));
+        self.rhs_outputs(y, inputs, dy);
     }
 
     /// The right-hand side and the outputs at the same state in one pass.
     pub fn rhs_outputs(&self, y: &[f64], inputs: &GasInputs, dy: &mut [f64]) -> GasOutputs {
-        let n = self.layout.dim;
-        if y.len() < n || dy.len() < n {
-            return GasOutputs::default();
-        }
-        self.evaluate(y, inputs, Some(dy))
+        evaluate_checked(self.layout.dim, y, Some(dy), |dy| {
+            self.evaluate(y, inputs, dy)
+        })
     }
 
     /// Outputs at a state.
     pub fn outputs(&self, y: &[f64], inputs: &GasInputs) -> GasOutputs {
-        if y.len() < self.layout.dim {
-            return GasOutputs::default();
-        }
-        self.evaluate(y, inputs, None)
+        evaluate_checked(self.layout.dim, y, None, |dy| self.evaluate(y, inputs, dy))
     }
 
     fn evaluate(&self, y: &[f64], inputs: &GasInputs, dy: Option<&mut [f64]>) -> GasOutputs {
@@ -865,7 +761,8 @@ impl GasPlant {
         let thr = self.throttle.evaluate(gov.output, p1, t1, p2, t2);
 
         // --- turbocharging into the intercooler ---
-        let ts = self.turbo.state(y, &l.turbo);
+        let c = &self.core;
+        let ts = c.turbo.state(y, &l.turbo);
 
         // --- cylinders: speed-density air, fuel valve, torque (load loop) ---
         let wa = w.abs();
@@ -875,19 +772,19 @@ impl GasPlant {
         // One pass of the loop: the load the maps are read at -> the load
         // that results.
         let pass = |load: f64| {
-            let air = self.intake_port.air_mass_flow(rho2, w, load);
+            let air = c.intake_port.air_mass_flow(rho2, w, load);
             let valve = self.fuel_valve.fuel(air);
-            let tau_i = self.exhaust_port.indicated_torque(valve.fuel, w, load);
+            let tau_i = c.exhaust_port.indicated_torque(valve.fuel, w, load);
             (load_fraction(tau_i - tau_f, tau_max), air, valve, tau_i)
         };
         let load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
         let (load, air, valve, tau_i) = pass(load);
         let fuel = valve.fuel;
         let tau_b = tau_i - tau_f;
-        let m_exh = self.exhaust_port.exhaust_mass_flow(air, fuel);
-        let t_exh = self.exhaust_port.exhaust_temperature(w, load);
+        let m_exh = c.exhaust_port.exhaust_mass_flow(air, fuel);
+        let t_exh = c.exhaust_port.exhaust_temperature(w, load);
 
-        let tf = self.turbo.evaluate(&ts, p1, p3, t3);
+        let tf = c.turbo.evaluate(&ts, p1, p3, t3);
         // --- wastegate: exhaust manifold to the stack, around the turbine(s) ---
         let amb = self.params.ambient;
         let wg = self
@@ -895,8 +792,8 @@ impl GasPlant {
             .evaluate(p1, p2, x_wg, p3, t3, amb.pressure, amb.temperature);
 
         if let Some(dy) = dy {
-            dy[l.omega_e] = self.crankshaft.acceleration(tau_b, load_torque);
-            self.turbo.write_rates(&tf, &l.turbo, dy);
+            dy[l.omega_e] = c.crankshaft.acceleration(tau_b, load_torque);
+            c.turbo.write_rates(&tf, &l.turbo, dy);
             // intercooler: compressor in, throttle out (eq. 20)
             dy[l.p1] = self
                 .intercooler
@@ -925,7 +822,7 @@ impl GasPlant {
                 };
                 (m_in, t_in, tf.hp_turbine.mass_flow)
             };
-            let (dp3, dt3) = self.exhaust_manifold.derivatives(p3, t3, m_in, t_in, m_out);
+            let (dp3, dt3) = c.exhaust_manifold.derivatives(p3, t3, m_in, t_in, m_out);
             dy[l.p3] = dp3;
             dy[l.t3] = dt3;
             dy[l.x_i] = self.governor.integrator_rate(error, &gov);
@@ -941,11 +838,7 @@ impl GasPlant {
             fuel_mass_flow: fuel,
             air_mass_flow: air,
             exhaust_mass_flow: m_exh,
-            air_fuel_ratio: if fuel > 1e-9 {
-                (air / fuel).min(1000.0)
-            } else {
-                1000.0
-            },
+            air_fuel_ratio: air_fuel_ratio(air, fuel),
             load_fraction: load,
             max_torque: tau_max,
             throttle_position: gov.output,
@@ -983,17 +876,20 @@ impl GasPlant {
     pub fn initial_guess(&self, inputs: &GasInputs) -> Vec<f64> {
         let l = &self.layout;
         let amb = self.params.ambient;
+        let c = &self.core;
         let w = inputs.speed_setpoint;
-        let tau_max = self.max_torque(w);
-        let load = (inputs.load_torque / tau_max).clamp(0.02, 1.0);
+        let load = (inputs.load_torque / self.max_torque(w)).clamp(0.02, 1.0);
         let tau_f = self.params.friction.torque(w);
-        let eta = self.maps.thermal_efficiency.eval(w, load);
-        let fuel = ((inputs.load_torque + tau_f) * w / (eta * self.params.lhv)).max(1e-4);
+        let fuel = c
+            .exhaust_port
+            .fuel_for(inputs.load_torque + tau_f, w, load)
+            .max(1e-4);
         let air = self.params.air_fuel_ratio * fuel;
-        let ev = self.maps.volumetric_efficiency.eval(w, load);
         let t2 = self.params.intercooler_temperature;
-        let cyl = ev * self.params.displacement * w / (4.0 * PI) / (GasProperties::AIR.r * t2);
-        let p2 = (air / cyl.max(1e-9)).max(0.2 * amb.pressure);
+        let p2 = c
+            .intake_port
+            .manifold_pressure_for(air, w, load, t2)
+            .max(0.2 * amb.pressure);
         let p1 = (1.05 * p2).max(1.02 * amb.pressure);
         let t_exh = self.maps.exhaust_temperature.eval(w, load);
         let p3 = (0.9 * p1).max(1.1 * amb.pressure);
@@ -1007,7 +903,7 @@ impl GasPlant {
         y[l.x_i] = 0.5;
         y[l.x_d] = w;
         y[l.x_wg] = 0.3;
-        self.turbo.guess(p1, p3, t_exh, &l.turbo, &mut y);
+        c.turbo.guess(p1, p3, t_exh, &l.turbo, &mut y);
         y
     }
 
@@ -1024,35 +920,14 @@ impl GasPlant {
     pub fn steady_state(&self, inputs: &GasInputs) -> Result<Vec<f64>, SteadyStateError> {
         let w = inputs.speed_setpoint;
         let load = inputs.load_torque;
-        if !(w.is_finite() && w > 0.0) {
-            return Err(SteadyStateError::InvalidInput {
-                name: "speed_setpoint",
-                value: w,
-            });
-        }
-        if !load.is_finite() {
-            return Err(SteadyStateError::InvalidInput {
-                name: "load_torque",
-                value: load,
-            });
-        }
-        let tau_max = self.max_torque(w);
-        let infeasible = |reason: String| SteadyStateError::InfeasibleLoad {
-            load_torque: load,
-            max_torque: tau_max,
-            speed: w,
-            reason,
-        };
-        if load > tau_max {
-            return Err(infeasible("exceeds the maximum torque".into()));
-        }
-        let tau_f = self.params.friction.torque(w);
-        if load < -tau_f {
-            return Err(infeasible(
-                "would drive the engine faster than its friction holds it with the throttle closed"
-                    .into(),
-            ));
-        }
+        let point = SteadyPoint::check(
+            w,
+            load,
+            || Ok(()),
+            |w| self.max_torque(w),
+            &self.params.friction,
+            "the throttle closed",
+        )?;
         let l = self.layout;
         let n = l.dim;
         let scale = self.state_nominal();
@@ -1102,7 +977,7 @@ impl GasPlant {
             }
         });
         let beyond_wot = |wot: Option<f64>| {
-            infeasible(match wot {
+            point.infeasible(match wot {
                 Some(t) => format!(
                     "would need the throttle to open beyond wide open (wide open, the turbocharger supplies air for {t:.0} N.m at that speed)"
                 ),
@@ -1117,20 +992,15 @@ impl GasPlant {
                     return Err(beyond_wot(wot().map(|(_, o)| o.brake_torque)));
                 }
                 if out.fuel_limited {
-                    return Err(infeasible(
-                        "needs more fuel than the fuel valve's maximum fueling limit".into(),
+                    return Err(point.infeasible(
+                        "needs more fuel than the fuel valve's maximum fueling limit",
                     ));
                 }
                 Ok(y)
             }
             Err(residual) => match wot().map(|(_, o)| o.brake_torque) {
                 Some(t) if load > t => Err(beyond_wot(Some(t))),
-                _ => Err(SteadyStateError::NotConverged {
-                    load_torque: load,
-                    max_torque: tau_max,
-                    speed: w,
-                    residual,
-                }),
+                _ => Err(point.not_converged(residual)),
             },
         }
     }

@@ -1,12 +1,15 @@
 //! The engines: their components, what both state-based plants wire the same
-//! way (`common`), the two-stage diesel (`diesel`, chapter 2), the lean-burn
-//! gas engine (`gas`, chapter 3), the transfer-function diesel of power-system
-//! studies (`simplified`, Figure 2-1) and the turbocharger sizing of chapter 5.
+//! way (`common`) and how they read their maps (`maps`), the two-stage diesel
+//! (`diesel`, chapter 2), the lean-burn gas engine (`gas`, chapter 3), the
+//! transfer-function diesel of power-system studies (`simplified`, Figure
+//! 2-1) and the turbocharger sizing of chapter 5.
 
 pub mod common;
 pub mod components;
 pub mod diesel;
 pub mod gas;
+pub mod maps;
+pub mod plant;
 pub mod simplified;
 pub mod turbo_sizing;
 

@@ -7,7 +7,7 @@
 //! (eqs. 21-22); the maps are indexed by speed and load and clamp at their
 //! edges (a load below the first breakpoint reads the first row, and so on).
 
-use super::gas::T_FLOOR;
+use super::gas::{GasProperties, T_FLOOR};
 use spool_numerics::json;
 use spool_numerics::table::{MapError, Table1D, Table2D};
 use spool_units::{RAD_PER_S, Unit};
@@ -138,6 +138,17 @@ impl CombustorIntake {
         let ev = self.volumetric_efficiency.eval(w, load);
         ev * density.max(0.0) * self.displacement * w / (2.0 * PI * self.revolutions_per_cycle)
     }
+
+    /// The manifold pressure at which the cylinders draw `air` kg/s at
+    /// `omega`, `load` and manifold temperature `temperature` (eq. 73
+    /// inverted, the density taken as air's): a starting guess of the boost.
+    pub fn manifold_pressure_for(&self, air: f64, omega: f64, load: f64, temperature: f64) -> f64 {
+        let ev = self.volumetric_efficiency.eval(omega, load);
+        let per_pascal = ev * self.displacement * omega
+            / (2.0 * PI * self.revolutions_per_cycle)
+            / (GasProperties::AIR.r * temperature);
+        air / per_pascal.max(1e-9)
+    }
 }
 
 /// Combustor exhaust: exhaust flow and temperature and the indicated torque
@@ -176,10 +187,29 @@ impl CombustorExhaust {
         let eta = self.thermal_efficiency.eval(omega.abs(), load);
         eta * fuel * self.lhv / omega.abs().max(self.speed_floor)
     }
+
+    /// The fuel flow, kg/s, that yields `torque` at `omega` and `load` by the
+    /// thermal-efficiency map (eq. 26 inverted): a starting guess of the
+    /// fuel.
+    pub fn fuel_for(&self, torque: f64, omega: f64, load: f64) -> f64 {
+        let eta = self.thermal_efficiency.eval(omega, load);
+        torque * omega / (eta * self.lhv)
+    }
 }
 
 /// Engine load L = tau_B / tau_max(N) (eqs. 21-22).
 #[inline]
 pub fn load_fraction(brake_torque: f64, max_torque: f64) -> f64 {
     brake_torque / max_torque.max(1.0)
+}
+
+/// Air-fuel ratio m_a / m_f, capped at 1000 (and 1000 with the fuel cut) so
+/// it stays finite and plottable.
+#[inline]
+pub fn air_fuel_ratio(air: f64, fuel: f64) -> f64 {
+    if fuel > 1e-9 {
+        (air / fuel).min(1000.0)
+    } else {
+        1000.0
+    }
 }

@@ -1,0 +1,188 @@
+//! The skeleton both state-based plants share (dissertation sections 2.2 and
+//! 3.1), written once: the parameters and maps they have by the same names,
+//! the components they build from them the same way (the turbocharger train,
+//! the exhaust manifold, the cylinders' intake and exhaust ports, the
+//! crankshaft), their state tables and the length guard on every evaluation.
+//! What differs (the diesel's fuel governor; the gas engine's throttle, fuel
+//! valve and wastegate) stays in `diesel` and `gas`.
+
+use crate::engine::common::{ParamError, TurboStageParams, TurboTrain, non_negative, positive};
+use crate::engine::components::ambient::Ambient;
+use crate::engine::components::combustion::{CombustorExhaust, CombustorIntake, SpeedLoadMap};
+use crate::engine::components::compressor::CompressorMap;
+use crate::engine::components::crankshaft::Crankshaft;
+use crate::engine::components::friction::LinearFriction;
+use crate::engine::components::gas::GasProperties;
+use crate::engine::components::plenum::AdiabaticPlenum;
+use crate::engine::components::turbine::TurbineMap;
+use crate::engine::diesel::{DieselMaps, DieselParams};
+use crate::engine::gas::{GasMaps, GasParams};
+
+/// The parameters both plants have by the same names, copied out of either
+/// (`EngineParams::from(&params)`). The plants' own structs stay flat: their
+/// field paths and JSON are what the FMUs and tools set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineParams {
+    turbo_stages: u32,
+    displacement: f64,
+    lhv: f64,
+    ambient: Ambient,
+    volume_exhaust: f64,
+    volume_compressor_interstage: f64,
+    volume_turbine_interstage: f64,
+    single: TurboStageParams,
+    hp: TurboStageParams,
+    lp: TurboStageParams,
+    friction: LinearFriction,
+    crank_inertia: f64,
+    speed_floor: f64,
+    compressor_restriction: f64,
+    stall_speed: f64,
+}
+
+/// The maps both plants read, copied out of either's set
+/// (`EngineMaps::from(&maps)`).
+#[derive(Debug, Clone)]
+pub struct EngineMaps {
+    compressor: CompressorMap,
+    turbine: TurbineMap,
+    volumetric_efficiency: SpeedLoadMap,
+    thermal_efficiency: SpeedLoadMap,
+    exhaust_temperature: SpeedLoadMap,
+}
+
+/// `From<&T>` for a view that copies the fields it names out of each plant's
+/// `T`: the list is written once per view, whichever plant's struct.
+macro_rules! shared_view {
+    ($view:ident from [$($t:ident),+] $fields:tt) => {
+        $(shared_view!(@one $view, $t, $fields);)+
+    };
+    (@one $view:ident, $t:ident, { $($f:ident),+ $(,)? }) => {
+        impl From<&$t> for $view {
+            fn from(p: &$t) -> Self {
+                $view { $($f: Clone::clone(&p.$f)),+ }
+            }
+        }
+    };
+}
+
+shared_view!(EngineParams from [DieselParams, GasParams] {
+    turbo_stages, displacement, lhv, ambient, volume_exhaust,
+    volume_compressor_interstage, volume_turbine_interstage, single, hp, lp,
+    friction, crank_inertia, speed_floor, compressor_restriction, stall_speed,
+});
+shared_view!(EngineMaps from [DieselMaps, GasMaps] {
+    compressor, turbine, volumetric_efficiency, thermal_efficiency, exhaust_temperature,
+});
+
+impl EngineParams {
+    /// Check the shared parameters are in range; a plant checks its own after.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.turbo_stages != 1 && self.turbo_stages != 2 {
+            return Err(ParamError::new(
+                "turbo_stages",
+                format!("is {}, must be 1 or 2", self.turbo_stages),
+            ));
+        }
+        positive("displacement", self.displacement)?;
+        positive("lhv", self.lhv)?;
+        positive("ambient.pressure", self.ambient.pressure)?;
+        positive("ambient.temperature", self.ambient.temperature)?;
+        positive("volume_exhaust", self.volume_exhaust)?;
+        positive(
+            "volume_compressor_interstage",
+            self.volume_compressor_interstage,
+        )?;
+        positive("volume_turbine_interstage", self.volume_turbine_interstage)?;
+        self.single.validate("single")?;
+        self.hp.validate("hp")?;
+        self.lp.validate("lp")?;
+        self.friction
+            .validate()
+            .map_err(|m| ParamError::new("friction", m))?;
+        positive("crank_inertia", self.crank_inertia)?;
+        positive("speed_floor", self.speed_floor)?;
+        positive("stall_speed", self.stall_speed)?;
+        non_negative("compressor_restriction", self.compressor_restriction)
+    }
+}
+
+/// The components both plants build the same way: the turbocharger train
+/// (`single` alone, or `hp` and `lp` with the interstage plenums), the
+/// exhaust manifold, the four-stroke cylinders' intake and exhaust ports,
+/// and the crankshaft.
+#[derive(Debug, Clone)]
+pub struct EngineCore {
+    pub turbo: TurboTrain,
+    pub exhaust_manifold: AdiabaticPlenum,
+    pub intake_port: CombustorIntake,
+    pub exhaust_port: CombustorExhaust,
+    pub crankshaft: Crankshaft,
+}
+
+impl EngineCore {
+    pub fn new(p: &EngineParams, maps: EngineMaps) -> Self {
+        let exh = GasProperties::EXHAUST;
+        let two = p.turbo_stages == 2;
+        let hp = if two { &p.hp } else { &p.single };
+        let lp = (
+            &p.lp,
+            p.volume_compressor_interstage,
+            p.volume_turbine_interstage,
+        );
+        EngineCore {
+            turbo: TurboTrain::new(
+                p.ambient,
+                &maps.compressor,
+                &maps.turbine,
+                hp,
+                two.then_some(lp),
+                GasProperties::AIR,
+                exh,
+                p.compressor_restriction,
+            ),
+            exhaust_manifold: AdiabaticPlenum {
+                volume: p.volume_exhaust,
+                gas: exh,
+            },
+            intake_port: CombustorIntake {
+                displacement: p.displacement,
+                revolutions_per_cycle: 2.0,
+                volumetric_efficiency: maps.volumetric_efficiency,
+            },
+            exhaust_port: CombustorExhaust {
+                lhv: p.lhv,
+                thermal_efficiency: maps.thermal_efficiency,
+                exhaust_temperature: maps.exhaust_temperature,
+                speed_floor: p.speed_floor,
+            },
+            crankshaft: Crankshaft {
+                inertia: p.crank_inertia,
+            },
+        }
+    }
+}
+
+/// A plant's state names and typical magnitudes (for error-control
+/// tolerances), in state-vector order: one table per turbocharger train.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateTable {
+    pub names: &'static [&'static str],
+    pub nominal: &'static [f64],
+}
+
+/// A plant's evaluation at `y` (its rates into `dy` when given), or the
+/// default outputs with `dy` untouched when `y` or `dy` holds fewer than
+/// `dim` states: a caller's short slice is answered, never indexed past.
+#[inline]
+pub fn evaluate_checked<O: Default>(
+    dim: usize,
+    y: &[f64],
+    dy: Option<&mut [f64]>,
+    evaluate: impl FnOnce(Option<&mut [f64]>) -> O,
+) -> O {
+    if y.len() < dim || dy.as_ref().is_some_and(|dy| dy.len() < dim) {
+        return O::default();
+    }
+    evaluate(dy)
+}

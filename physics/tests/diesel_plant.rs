@@ -2,6 +2,7 @@
 //! 2 and 6; issues 3 and 6).
 #[path = "engine_common/mod.rs"]
 mod common;
+use common::checks::{assert_at_rest, wild_states};
 use common::corners::*;
 use common::*;
 use spool_physics::engine::components::combustion::SpeedCurve;
@@ -310,13 +311,8 @@ fn mass_and_power_balances_close_at_steady_state() {
             assert!(rel(o.engine_speed, rpm * RPM) < 1e-9);
             assert!(rel(o.brake_torque, inp.load_torque) < 1e-6);
             assert!(rel(y[p.layout().x_i], o.fuel_mass_flow) < 1e-6);
-            for (i, d) in dy.iter().enumerate() {
-                assert!(
-                    (d / p.state_nominal()[i]).abs() < 1e-8,
-                    "state {} not at rest: {d}",
-                    p.state_names()[i]
-                );
-            }
+            let at = format!("{stages} stages, {rpm} rpm {frac}");
+            assert_at_rest(&dy, p.state_nominal(), p.state_names(), 1e-8, &at);
         }
     }
 }
@@ -383,26 +379,8 @@ fn one_stage_engine_reaches_a_plausible_steady_state() {
 fn rhs_is_finite_for_any_finite_state() {
     let p = qsk50();
     let (y0, inp, _) = steady(&p, 1800.0, 3000.0);
-    let n = p.dim();
-    let mut dy = vec![0.0; n];
-    let mut seed = 12345u64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let specials = [0.0, -0.0, 1e-300, -1.0, -1e6, 1e12, -1e12, 1e300, -1e300];
-    for _ in 0..20_000 {
-        let mut y = y0.clone();
-        for v in y.iter_mut() {
-            let r = rnd();
-            *v = if r < 0.2 {
-                specials[(rnd() * specials.len() as f64) as usize % specials.len()]
-            } else {
-                *v * (rnd() * 4.0 - 1.0)
-            };
-        }
+    let mut dy = vec![0.0; p.dim()];
+    for y in wild_states(&y0, 20_000) {
         p.rhs(&y, &inp, &mut dy);
         let o = p.outputs(&y, &inp);
         assert!(

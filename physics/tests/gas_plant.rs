@@ -1,7 +1,8 @@
 //! Validation of the gas engine plant (SPEC section 5 item 4; issue 4).
 #[path = "engine_common/mod.rs"]
 mod common;
-use common::{LBFT, RPM, Rk4};
+use common::checks::{assert_at_rest, wild_states};
+use common::{LBFT, RAMP_START, RPM, Rk4, SpeedWatch, ramp_load};
 use spool_physics::engine::gas::*;
 
 fn qsk60g() -> GasPlant {
@@ -37,14 +38,7 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
     let mut y = p.steady_state(&inp).unwrap_or_else(|e| panic!("{e}"));
     let n = p.dim();
     let mut rk4 = Rk4::new(n);
-    let t0 = 1.0;
-    let load_at = |t: f64| {
-        if t < t0 {
-            from
-        } else {
-            (from + (t - t0) * rate).min(to)
-        }
-    };
+    let load_at = ramp_load(from, to, rate);
     let steps = (t_end / h).round() as usize;
     let mut r = GasRamp {
         min_rpm: f64::INFINITY,
@@ -60,7 +54,7 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
         min_afr: f64::INFINITY,
         max_afr: 0.0,
     };
-    let mut last_out: Option<f64> = None;
+    let mut watch = SpeedWatch::new(w_set);
     let at = |l: f64| p.inputs(w_set, l);
     let trace = std::env::var("TRACE").is_ok();
     for k in 0..steps {
@@ -77,7 +71,7 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
         if trace && k % (0.25 / h).round() as usize == 0 {
             println!(
                 "t {:5.2} rpm {:6.0} load {:4.2} x {:.3} wg {:.3} p1 {:.3} p2 {:.3} p3 {:.3} turbo {:6.0} rpm",
-                tn - t0,
+                tn - RAMP_START,
                 w / RPM,
                 load_at(tn) / p.max_torque(w_set),
                 o.throttle_position,
@@ -90,18 +84,14 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
         }
         if w / RPM < r.min_rpm {
             r.min_rpm = w / RPM;
-            r.t_min_s = tn - t0;
+            r.t_min_s = tn - RAMP_START;
         }
         r.peak_turbo = r.peak_turbo.max(o.turbo_speed);
         r.end_turbo = o.turbo_speed;
-        if tn >= t0 {
-            let dev = (w_set - w) / w_set;
-            r.max_dev_pct = r.max_dev_pct.max(100.0 * dev);
-            if dev.abs() > 0.01 {
-                last_out = Some(tn);
-            }
+        if tn >= RAMP_START {
+            watch.record(tn, w);
             if o.throttle_wide_open {
-                r.wot_s.get_or_insert(tn - t0);
+                r.wot_s.get_or_insert(tn - RAMP_START);
                 r.min_dp_wot = r
                     .min_dp_wot
                     .min(o.compressor_outlet_pressure - o.intake_manifold_pressure);
@@ -111,16 +101,13 @@ pub fn ramp(p: &GasPlant, rpm: f64, from: f64, to: f64, rate: f64, t_end: f64, h
         }
         if w < p.params().stall_speed {
             r.stalled = true;
-            r.stall_s = Some(tn - t0);
+            r.stall_s = Some(tn - RAMP_START);
             break;
         }
     }
+    r.max_dev_pct = watch.max_dev_pct();
     if !r.stalled {
-        r.recovery_s = match last_out {
-            None => Some(0.0),
-            Some(t) if t < t_end - 0.5 => Some(t - t0),
-            _ => None,
-        };
+        r.recovery_s = watch.recovery(t_end);
     }
     r
 }
@@ -226,13 +213,8 @@ fn rates_vanish_and_balances_close_at_steady_state() {
                 (o.intake_manifold_temperature - 323.0).abs() < 1e-6,
                 "isenthalpic throttle"
             );
-            for (i, d) in dy.iter().enumerate() {
-                assert!(
-                    (d / p.state_nominal()[i]).abs() < 1e-7,
-                    "{stages} stages, {rpm} rpm {frac}: state {} not at rest: {d}",
-                    p.state_names()[i]
-                );
-            }
+            let at = format!("{stages} stages, {rpm} rpm {frac}");
+            assert_at_rest(&dy, p.state_nominal(), p.state_names(), 1e-7, &at);
         }
     }
 }
@@ -316,26 +298,8 @@ fn throttle_map_errors_name_the_file() {
 fn rhs_is_finite_for_any_finite_state() {
     let p = qsk60g();
     let (y0, inp, _) = steady(&p, 1800.0, pct(&p, 0.4));
-    let n = p.dim();
-    let mut dy = vec![0.0; n];
-    let mut seed = 12345u64;
-    let mut rnd = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let specials = [0.0, -0.0, 1e-300, -1.0, -1e6, 1e12, -1e12, 1e300, -1e300];
-    for _ in 0..20_000 {
-        let mut y = y0.clone();
-        for v in y.iter_mut() {
-            let r = rnd();
-            *v = if r < 0.2 {
-                specials[(rnd() * specials.len() as f64) as usize % specials.len()]
-            } else {
-                *v * (rnd() * 4.0 - 1.0)
-            };
-        }
+    let mut dy = vec![0.0; p.dim()];
+    for y in wild_states(&y0, 20_000) {
         let o = p.rhs_outputs(&y, &inp, &mut dy);
         assert!(
             dy.iter().all(|d| d.is_finite()),

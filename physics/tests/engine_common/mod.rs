@@ -28,19 +28,10 @@ pub fn ramp(
     let mut y = p.steady_state(&inp).expect("steady state");
     let n = p.dim();
     let mut rk4 = Rk4::new(n);
-    let t0 = 1.0;
-    let load_at = |t: f64| {
-        if t < t0 {
-            from
-        } else {
-            let l = from + rate.signum() * (t - t0) * rate.abs();
-            if from <= to { l.min(to) } else { l.max(to) }
-        }
-    };
+    let load_at = ramp_load(from, to, rate);
     let steps = (t_end / h).round() as usize;
     let gov_every = (0.01 / h).round().max(1.0) as usize;
-    let mut max_dev: f64 = 0.0;
-    let mut last_out: Option<f64> = None;
+    let mut watch = SpeedWatch::new(w_set);
     let mut min_w = f64::INFINITY;
     let mut stalled = false;
     let mut smoke = 0.0;
@@ -65,12 +56,8 @@ pub fn ramp(
             "state not finite at t = {tn}"
         );
         min_w = min_w.min(w);
-        if tn >= t0 {
-            let dev = (w_set - w) / w_set;
-            max_dev = max_dev.max(dev);
-            if dev.abs() > 0.01 {
-                last_out = Some(tn);
-            }
+        if tn >= RAMP_START {
+            watch.record(tn, w);
             let o = p.outputs(&y, &i4);
             if o.smoke_limited {
                 smoke += h;
@@ -82,25 +69,74 @@ pub fn ramp(
             break;
         }
     }
-    let recovery = if stalled {
-        None
-    } else {
-        match last_out {
-            None => Some(0.0),
-            Some(t) if t < t_end - 0.5 => Some(t - t0),
-            _ => None,
-        }
-    };
     RampResult {
-        max_dev_pct: 100.0 * max_dev,
-        recovery_s: recovery,
+        max_dev_pct: watch.max_dev_pct(),
+        recovery_s: if stalled { None } else { watch.recovery(t_end) },
         min_rpm: min_w / RPM,
         stalled,
         smoke_time_s: smoke,
         min_afr,
     }
 }
+pub mod checks;
 pub mod corners;
+
+/// When a ramp starts, s (the plant at its steady state before).
+pub const RAMP_START: f64 = 1.0;
+
+/// The load torque at time `t` of a ramp from `from` towards `to` at `rate`
+/// N.m/s (negative for a ramp down) from `RAMP_START`.
+pub fn ramp_load(from: f64, to: f64, rate: f64) -> impl Fn(f64) -> f64 {
+    move |t| {
+        if t < RAMP_START {
+            return from;
+        }
+        let l = from + (t - RAMP_START) * rate;
+        if from <= to { l.min(to) } else { l.max(to) }
+    }
+}
+
+/// What a ramp does to the engine speed: its largest dip below the setpoint
+/// and the last time it was more than 1 % off.
+pub struct SpeedWatch {
+    w_set: f64,
+    max_dev: f64,
+    last_out: Option<f64>,
+}
+
+impl SpeedWatch {
+    pub fn new(w_set: f64) -> Self {
+        SpeedWatch {
+            w_set,
+            max_dev: 0.0,
+            last_out: None,
+        }
+    }
+
+    /// Records the speed `w` at time `t` (during the ramp).
+    pub fn record(&mut self, t: f64, w: f64) {
+        let dev = (self.w_set - w) / self.w_set;
+        self.max_dev = self.max_dev.max(dev);
+        if dev.abs() > 0.01 {
+            self.last_out = Some(t);
+        }
+    }
+
+    /// The largest dip below the setpoint, % of it.
+    pub fn max_dev_pct(&self) -> f64 {
+        100.0 * self.max_dev
+    }
+
+    /// Time from the ramp start until the speed stayed within 1 % (0 if it
+    /// never left), or `None` if it was still off 0.5 s before `t_end`.
+    pub fn recovery(&self, t_end: f64) -> Option<f64> {
+        match self.last_out {
+            None => Some(0.0),
+            Some(t) if t < t_end - 0.5 => Some(t - RAMP_START),
+            _ => None,
+        }
+    }
+}
 
 /// Scratch vectors of one classical RK4 step on an `n`-state system.
 pub struct Rk4 {

@@ -28,9 +28,10 @@
 //!
 //! Algebraic loop: the load L = tau_B / tau_max indexes the thermal- and
 //! volumetric-efficiency maps that determine tau_B; the right-hand side solves
-//! it by a fixed number of fixed-point passes (a contraction: the thermal
-//! efficiency varies slowly with load), so `rhs` stays a smooth,
-//! allocation-free function of the state.
+//! it by a fixed number of secant steps on the fixed point (a contraction:
+//! the thermal efficiency varies slowly with load;
+//! `plant::EngineCore::cylinders`), so `rhs` stays a smooth, allocation-free
+//! function of the state.
 //!
 //! Stalls: the plant keeps answering at any finite state (speeds near zero or
 //! negative included); latching `stalled` below a stall speed is the caller's.
@@ -40,9 +41,7 @@ use crate::engine::common::{
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
-use crate::engine::components::combustion::{
-    SpeedCurve, SpeedLoadMap, air_fuel_ratio, load_fraction,
-};
+use crate::engine::components::combustion::{SpeedCurve, SpeedLoadMap, air_fuel_ratio};
 use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
 use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
@@ -52,7 +51,7 @@ use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
 use serde::{Deserialize, Serialize};
-use spool_numerics::steady::{secant_fixed_point, settle_transient, solve_steady};
+use spool_numerics::steady::{settle_transient, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::{KILOGRAM_PER_S, NEWTON_METRE};
 
@@ -377,10 +376,6 @@ const STATES_1: StateTable = StateTable {
     nominal: &[100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0],
 };
 
-/// Evaluations of the load loop inside the right-hand side (secant steps on
-/// the fixed point; the maps are piecewise bilinear, so it converges in a few).
-const LOAD_PASSES: usize = 4;
-
 /// Scaled-residual tolerance of the steady-state solve.
 const STEADY_TOL: f64 = 1e-9;
 
@@ -547,32 +542,17 @@ impl DieselPlant {
         // --- combustion, friction, governor (load loop) ---
         let wa = w.abs();
         let tau_max = self.maps.max_torque.eval(wa);
-        let tau_f = self.params.friction.torque(w);
         let mf_curve = self.maps.max_fueling.eval(wa);
-        let rho2 = self.intake.density(p2);
         let error = inputs.speed_setpoint - w;
-        // One pass of the loop: the load the maps are read at -> the load
-        // that results.
-        let pass = |load: f64| {
-            let air = c.intake_port.air_mass_flow(rho2, w, load);
+        let cyl = c.cylinders(self.intake.density(p2), w, tau_max, |air| {
             let limits = governor.limits(air, mf_curve);
             let gov = governor.output(&inputs.gains, error, x_i, w, x_d, &limits);
-            let tau_i = c.exhaust_port.indicated_torque(gov.fuel, w, load);
-            (
-                load_fraction(tau_i - tau_f, tau_max),
-                air,
-                limits,
-                gov,
-                tau_i,
-            )
-        };
-        let mut load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
-        let (next, air, limits, gov, tau_i) = pass(load);
-        load = next;
-        let fuel = gov.fuel;
-        let tau_b = tau_i - tau_f;
-        let m_exh = c.exhaust_port.exhaust_mass_flow(air, fuel);
-        let t_exh = c.exhaust_port.exhaust_temperature(w, load);
+            (gov.fuel, (limits, gov))
+        });
+        let (limits, gov) = cyl.control;
+        let (load, air, fuel) = (cyl.load, cyl.air, cyl.fuel);
+        let (tau_i, tau_f, tau_b) = (cyl.indicated_torque, cyl.friction_torque, cyl.brake_torque);
+        let (m_exh, t_exh) = (cyl.exhaust_mass_flow, cyl.exhaust_temperature);
 
         if let Some(dy) = dy {
             dy[l.omega_e] = c.crankshaft.acceleration(tau_b, inputs.load_torque);
@@ -630,11 +610,7 @@ impl DieselPlant {
         let c = &self.core;
         let w = inputs.speed_setpoint;
         let load = (inputs.load_torque / self.max_torque(w)).clamp(0.0, 1.0);
-        let tau_f = self.params.friction.torque(w);
-        let fuel = c
-            .exhaust_port
-            .fuel_for(inputs.load_torque + tau_f, w, load)
-            .max(0.0);
+        let fuel = c.fuel_guess(inputs.load_torque, w, load).max(0.0);
         let afr = 45.0 - 20.0 * load;
         let air = (afr * fuel).max(1e-3);
         let t2 = self.params.intake_manifold_temperature;
@@ -642,8 +618,7 @@ impl DieselPlant {
             .intake_port
             .manifold_pressure_for(air, w, load, t2)
             .max(1.05 * amb.pressure);
-        let t_exh = self.maps.exhaust_temperature.eval(w, load);
-        let p3 = (0.9 * p2).max(1.1 * amb.pressure);
+        let (p3, t_exh) = c.exhaust_guess(w, load, p2);
         let mut y = vec![0.0; l.dim];
         y[l.omega_e] = w;
         y[l.p2] = p2;
@@ -672,7 +647,7 @@ impl DieselPlant {
             inputs.load_torque,
             || check_gains(&inputs.gains),
             |w| self.max_torque(w),
-            &self.params.friction,
+            &self.core.friction,
             "the fuel cut",
         )?;
 

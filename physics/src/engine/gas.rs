@@ -50,8 +50,8 @@
 //! needs no governor period.
 //!
 //! Algebraic loop: the load L = tau_B / tau_max indexes the volumetric- and
-//! thermal-efficiency maps that determine tau_B; solved by the diesel's
-//! fixed-evaluation secant iteration (`spool_numerics::steady::secant_fixed_point`).
+//! thermal-efficiency maps that determine tau_B; solved as the diesel's, by
+//! the fixed-evaluation secant iteration of `plant::EngineCore::cylinders`.
 //!
 //! Stalls: the plant keeps answering at any finite state (speeds near zero or
 //! negative included); latching `stalled` below `stall_speed` is the caller's.
@@ -62,9 +62,7 @@ use crate::engine::common::{
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
-use crate::engine::components::combustion::{
-    SpeedCurve, SpeedLoadMap, air_fuel_ratio, load_fraction,
-};
+use crate::engine::components::combustion::{SpeedCurve, SpeedLoadMap, air_fuel_ratio};
 use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
 use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::fuel_valve::FuelValve;
@@ -78,7 +76,7 @@ use crate::engine::components::wastegate::{BoostController, Wastegate};
 pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
 use serde::{Deserialize, Serialize};
-use spool_numerics::steady::{secant_fixed_point, settle_steady, solve_steady};
+use spool_numerics::steady::{settle_steady, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::NEWTON_METRE;
 use std::f64::consts::PI;
@@ -569,10 +567,6 @@ const STATES_2: StateTable = StateTable {
     ],
 };
 
-/// Evaluations of the load loop inside the right-hand side (secant steps on
-/// the fixed point, as the diesel).
-const LOAD_PASSES: usize = 4;
-
 /// The turbocharged lean-burn gas plant.
 #[derive(Debug, Clone)]
 pub struct GasPlant {
@@ -765,24 +759,16 @@ impl GasPlant {
         let ts = c.turbo.state(y, &l.turbo);
 
         // --- cylinders: speed-density air, fuel valve, torque (load loop) ---
-        let wa = w.abs();
-        let tau_max = self.params.max_torque_scale * self.maps.max_torque.eval(wa);
-        let tau_f = self.params.friction.torque(w);
+        let tau_max = self.params.max_torque_scale * self.maps.max_torque.eval(w.abs());
         let rho2 = p2 / (GasProperties::AIR.r * t2);
-        // One pass of the loop: the load the maps are read at -> the load
-        // that results.
-        let pass = |load: f64| {
-            let air = c.intake_port.air_mass_flow(rho2, w, load);
+        let cyl = c.cylinders(rho2, w, tau_max, |air| {
             let valve = self.fuel_valve.fuel(air);
-            let tau_i = c.exhaust_port.indicated_torque(valve.fuel, w, load);
-            (load_fraction(tau_i - tau_f, tau_max), air, valve, tau_i)
-        };
-        let load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
-        let (load, air, valve, tau_i) = pass(load);
-        let fuel = valve.fuel;
-        let tau_b = tau_i - tau_f;
-        let m_exh = c.exhaust_port.exhaust_mass_flow(air, fuel);
-        let t_exh = c.exhaust_port.exhaust_temperature(w, load);
+            (valve.fuel, valve)
+        });
+        let valve = cyl.control;
+        let (load, air, fuel) = (cyl.load, cyl.air, cyl.fuel);
+        let (tau_i, tau_f, tau_b) = (cyl.indicated_torque, cyl.friction_torque, cyl.brake_torque);
+        let (m_exh, t_exh) = (cyl.exhaust_mass_flow, cyl.exhaust_temperature);
 
         let tf = c.turbo.evaluate(&ts, p1, p3, t3);
         // --- wastegate: exhaust manifold to the stack, around the turbine(s) ---
@@ -879,11 +865,7 @@ impl GasPlant {
         let c = &self.core;
         let w = inputs.speed_setpoint;
         let load = (inputs.load_torque / self.max_torque(w)).clamp(0.02, 1.0);
-        let tau_f = self.params.friction.torque(w);
-        let fuel = c
-            .exhaust_port
-            .fuel_for(inputs.load_torque + tau_f, w, load)
-            .max(1e-4);
+        let fuel = c.fuel_guess(inputs.load_torque, w, load).max(1e-4);
         let air = self.params.air_fuel_ratio * fuel;
         let t2 = self.params.intercooler_temperature;
         let p2 = c
@@ -891,8 +873,7 @@ impl GasPlant {
             .manifold_pressure_for(air, w, load, t2)
             .max(0.2 * amb.pressure);
         let p1 = (1.05 * p2).max(1.02 * amb.pressure);
-        let t_exh = self.maps.exhaust_temperature.eval(w, load);
-        let p3 = (0.9 * p1).max(1.1 * amb.pressure);
+        let (p3, t_exh) = c.exhaust_guess(w, load, p1);
         let mut y = vec![0.0; l.dim];
         y[l.omega_e] = w;
         y[l.p1] = p1;
@@ -925,7 +906,7 @@ impl GasPlant {
             load,
             || Ok(()),
             |w| self.max_torque(w),
-            &self.params.friction,
+            &self.core.friction,
             "the throttle closed",
         )?;
         let l = self.layout;

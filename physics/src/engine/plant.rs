@@ -2,13 +2,16 @@
 //! 3.1), written once: the parameters and maps they have by the same names,
 //! the components they build from them the same way (the turbocharger train,
 //! the exhaust manifold, the cylinders' intake and exhaust ports, the
-//! crankshaft), their state tables and the length guard on every evaluation.
+//! crankshaft and its friction), the cylinders' load loop and starting
+//! guesses, their state tables and the length guard on every evaluation.
 //! What differs (the diesel's fuel governor; the gas engine's throttle, fuel
 //! valve and wastegate) stays in `diesel` and `gas`.
 
 use crate::engine::common::{ParamError, TurboStageParams, TurboTrain, non_negative, positive};
 use crate::engine::components::ambient::Ambient;
-use crate::engine::components::combustion::{CombustorExhaust, CombustorIntake, SpeedLoadMap};
+use crate::engine::components::combustion::{
+    CombustorExhaust, CombustorIntake, SpeedLoadMap, load_fraction,
+};
 use crate::engine::components::compressor::CompressorMap;
 use crate::engine::components::crankshaft::Crankshaft;
 use crate::engine::components::friction::LinearFriction;
@@ -17,11 +20,12 @@ use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::turbine::TurbineMap;
 use crate::engine::diesel::{DieselMaps, DieselParams};
 use crate::engine::gas::{GasMaps, GasParams};
+use spool_numerics::steady::secant_fixed_point;
 
 /// The parameters both plants have by the same names, copied out of either
 /// (`EngineParams::from(&params)`). The plants' own structs stay flat: their
 /// field paths and JSON are what the FMUs and tools set.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub struct EngineParams {
     turbo_stages: u32,
     displacement: f64,
@@ -107,10 +111,15 @@ impl EngineParams {
     }
 }
 
+/// Evaluations of the load loop inside a right-hand side (secant steps on
+/// the fixed point; the maps are piecewise bilinear, so it converges in a
+/// few).
+const LOAD_PASSES: usize = 4;
+
 /// The components both plants build the same way: the turbocharger train
 /// (`single` alone, or `hp` and `lp` with the interstage plenums), the
 /// exhaust manifold, the four-stroke cylinders' intake and exhaust ports,
-/// and the crankshaft.
+/// the crankshaft and its friction.
 #[derive(Debug, Clone)]
 pub struct EngineCore {
     pub turbo: TurboTrain,
@@ -118,6 +127,27 @@ pub struct EngineCore {
     pub intake_port: CombustorIntake,
     pub exhaust_port: CombustorExhaust,
     pub crankshaft: Crankshaft,
+    pub friction: LinearFriction,
+}
+
+/// The cylinders at one state (eqs. 21-26): the load loop solved, and what
+/// follows from the load.
+#[derive(Debug, Clone, Copy)]
+pub struct Cylinders<C> {
+    /// Load fraction L the maps are read at (and that results).
+    pub load: f64,
+    /// Air drawn into the cylinders, kg/s (eq. 23).
+    pub air: f64,
+    /// Fuel injected, kg/s, and what the fuel controller reported with it.
+    pub fuel: f64,
+    pub control: C,
+    /// Indicated, friction and brake torque, N.m (eqs. 26-27).
+    pub indicated_torque: f64,
+    pub friction_torque: f64,
+    pub brake_torque: f64,
+    /// Exhaust mass flow, kg/s, and temperature, K, leaving the cylinders.
+    pub exhaust_mass_flow: f64,
+    pub exhaust_temperature: f64,
 }
 
 impl EngineCore {
@@ -159,7 +189,65 @@ impl EngineCore {
             crankshaft: Crankshaft {
                 inertia: p.crank_inertia,
             },
+            friction: p.friction,
         }
+    }
+
+    /// The cylinders at intake density `density` (kg/m^3) and crankshaft
+    /// speed `omega` with a maximum torque `max_torque` there: the load L =
+    /// tau_B / tau_max indexes the volumetric- and thermal-efficiency maps
+    /// that determine tau_B, so the loop is solved by a fixed number of
+    /// secant steps (the right-hand side stays smooth and deterministic).
+    /// `fuel(air)` is the fuel controller: its fuel flow for the cylinders'
+    /// air flow, with what it reports.
+    #[inline]
+    pub fn cylinders<C>(
+        &self,
+        density: f64,
+        omega: f64,
+        max_torque: f64,
+        fuel: impl Fn(f64) -> (f64, C),
+    ) -> Cylinders<C> {
+        let tau_f = self.friction.torque(omega);
+        // One pass of the loop: the load the maps are read at -> the load
+        // that results.
+        let pass = |load: f64| {
+            let air = self.intake_port.air_mass_flow(density, omega, load);
+            let (m_f, control) = fuel(air);
+            let tau_i = self.exhaust_port.indicated_torque(m_f, omega, load);
+            let next = load_fraction(tau_i - tau_f, max_torque);
+            (next, air, m_f, control, tau_i)
+        };
+        let load = secant_fixed_point(|l| pass(l).0, 0.5, LOAD_PASSES);
+        let (load, air, fuel, control, tau_i) = pass(load);
+        Cylinders {
+            load,
+            air,
+            fuel,
+            control,
+            indicated_torque: tau_i,
+            friction_torque: tau_f,
+            brake_torque: tau_i - tau_f,
+            exhaust_mass_flow: self.exhaust_port.exhaust_mass_flow(air, fuel),
+            exhaust_temperature: self.exhaust_port.exhaust_temperature(omega, load),
+        }
+    }
+
+    /// A starting guess of the fuel flow that holds `load_torque` against
+    /// friction at `omega` and load fraction `load`.
+    pub fn fuel_guess(&self, load_torque: f64, omega: f64, load: f64) -> f64 {
+        let tau_f = self.friction.torque(omega);
+        self.exhaust_port.fuel_for(load_torque + tau_f, omega, load)
+    }
+
+    /// A starting guess of the exhaust manifold (pressure, temperature) at
+    /// `omega` and `load` downstream of a boost pressure `p_boost`: the
+    /// cylinders' exhaust temperature, a little below the boost (a turbine
+    /// taking the pressure drop), above ambient.
+    pub fn exhaust_guess(&self, omega: f64, load: f64, p_boost: f64) -> (f64, f64) {
+        let t_exh = self.exhaust_port.exhaust_temperature.eval(omega, load);
+        let p3 = (0.9 * p_boost).max(1.1 * self.turbo.ambient.pressure);
+        (p3, t_exh)
     }
 }
 

@@ -2,7 +2,7 @@
 //! 2 and 6; issues 3 and 6).
 #[path = "engine_common/mod.rs"]
 mod common;
-use common::checks::{assert_at_rest, wild_states};
+use common::checks::{assert_at_rest, assert_finite_rates, wild_states};
 use common::corners::*;
 use common::*;
 use spool_physics::engine::components::combustion::SpeedCurve;
@@ -383,10 +383,7 @@ fn rhs_is_finite_for_any_finite_state() {
     for y in wild_states(&y0, 20_000) {
         p.rhs(&y, &inp, &mut dy);
         let o = p.outputs(&y, &inp);
-        assert!(
-            dy.iter().all(|d| d.is_finite()),
-            "rhs not finite at {y:?}: {dy:?}"
-        );
+        assert_finite_rates(&dy, &y);
         assert!(
             o.brake_torque.is_finite()
                 && o.air_fuel_ratio.is_finite()

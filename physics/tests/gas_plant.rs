@@ -1,7 +1,7 @@
 //! Validation of the gas engine plant (SPEC section 5 item 4; issue 4).
 #[path = "engine_common/mod.rs"]
 mod common;
-use common::checks::{assert_at_rest, wild_states};
+use common::checks::{assert_at_rest, assert_finite_rates, wild_states};
 use common::{LBFT, RAMP_START, RPM, Rk4, SpeedWatch, ramp_load};
 use spool_physics::engine::gas::*;
 
@@ -301,10 +301,7 @@ fn rhs_is_finite_for_any_finite_state() {
     let mut dy = vec![0.0; p.dim()];
     for y in wild_states(&y0, 20_000) {
         let o = p.rhs_outputs(&y, &inp, &mut dy);
-        assert!(
-            dy.iter().all(|d| d.is_finite()),
-            "rhs not finite at {y:?}: {dy:?}"
-        );
+        assert_finite_rates(&dy, &y);
         assert!(
             o.brake_torque.is_finite()
                 && o.throttle_position.is_finite()

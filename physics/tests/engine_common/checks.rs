@@ -38,3 +38,11 @@ pub fn assert_at_rest(dy: &[f64], nominal: &[f64], names: &[&str], tol: f64, at:
         );
     }
 }
+
+/// Asserts the right-hand side `dy` at the state `y` is finite.
+pub fn assert_finite_rates(dy: &[f64], y: &[f64]) {
+    assert!(
+        dy.iter().all(|d| d.is_finite()),
+        "rhs not finite at {y:?}: {dy:?}"
+    );
+}

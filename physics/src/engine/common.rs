@@ -1,8 +1,10 @@
 //! Wiring the engine plants share (dissertation chapters 2, 3 and 5), written
-//! once: the parameter and steady-state error types, the turbocharger train
+//! once: the parameter and steady-state error types with the checks of a
+//! steady state's inputs, the turbocharger train
 //! (one stage, or two in series with interstage plenums: Appendix II
-//! permutations 1-4), the steady-state solver, and the chapter-5 matching of
-//! the generic non-dimensional maps to an engine (equations 56-65).
+//! permutations 1-4), and the chapter-5 matching of the generic
+//! non-dimensional maps to an engine (equations 56-65). The steady-state
+//! solvers they use are `spool_numerics::steady`.
 //!
 //! Nothing here knows which engine uses it: the diesel feeds the
 //! high-pressure compressor into its intake manifold, the gas engine into its
@@ -10,12 +12,13 @@
 
 use crate::engine::components::ambient::Ambient;
 use crate::engine::components::compressor::{Compressor, CompressorFlow, CompressorMap};
+use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::rotor::Rotor;
 use crate::engine::components::turbine::{Turbine, TurbineFlow, TurbineMap};
-use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
+use spool_numerics::steady::bisect;
 use std::fmt;
 
 pub use spool_units::{NM_PER_LBFFT as LBFT, RAD_S_PER_RPM as RPM};
@@ -63,6 +66,15 @@ pub fn positive(name: &str, v: f64) -> Result<(), ParamError> {
             name,
             format!("is {v}, must be a finite number > 0"),
         ))
+    }
+}
+
+/// `Ok` if `v` is finite and >= 0, else an error naming the parameter.
+pub fn non_negative(name: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(name, "must be finite and >= 0"))
     }
 }
 
@@ -130,6 +142,79 @@ impl fmt::Display for SteadyStateError {
 
 impl std::error::Error for SteadyStateError {}
 
+/// The operating point a steady state is sought at, its inputs checked; the
+/// errors of the solve name it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteadyPoint {
+    pub speed: f64,
+    pub load_torque: f64,
+    /// The maximum torque at `speed`, N.m.
+    pub max_torque: f64,
+}
+
+impl SteadyPoint {
+    /// Check, in this order, that the speed setpoint is finite and positive,
+    /// the load torque finite, the controller's inputs usable (`controller`),
+    /// and the load between the maximum torque and what friction holds with
+    /// the fuel shut off (`shut`: how, e.g. "the fuel cut").
+    pub fn check(
+        speed: f64,
+        load_torque: f64,
+        controller: impl FnOnce() -> Result<(), SteadyStateError>,
+        max_torque: impl FnOnce(f64) -> f64,
+        friction: &LinearFriction,
+        shut: &str,
+    ) -> Result<Self, SteadyStateError> {
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(SteadyStateError::InvalidInput {
+                name: "speed_setpoint",
+                value: speed,
+            });
+        }
+        if !load_torque.is_finite() {
+            return Err(SteadyStateError::InvalidInput {
+                name: "load_torque",
+                value: load_torque,
+            });
+        }
+        controller()?;
+        let point = SteadyPoint {
+            speed,
+            load_torque,
+            max_torque: max_torque(speed),
+        };
+        if load_torque > point.max_torque {
+            return Err(point.infeasible("exceeds the maximum torque"));
+        }
+        if load_torque < -friction.torque(speed) {
+            return Err(point.infeasible(format!(
+                "would drive the engine faster than its friction holds it with {shut}"
+            )));
+        }
+        Ok(point)
+    }
+
+    /// The load cannot be carried at this point, for `reason`.
+    pub fn infeasible(&self, reason: impl Into<String>) -> SteadyStateError {
+        SteadyStateError::InfeasibleLoad {
+            load_torque: self.load_torque,
+            max_torque: self.max_torque,
+            speed: self.speed,
+            reason: reason.into(),
+        }
+    }
+
+    /// The solver stopped at the scaled `residual`.
+    pub fn not_converged(&self, residual: f64) -> SteadyStateError {
+        SteadyStateError::NotConverged {
+            load_torque: self.load_torque,
+            max_torque: self.max_torque,
+            speed: self.speed,
+            residual,
+        }
+    }
+}
+
 /// One turbocharger stage: wheel diameters, units in parallel, rotor inertia.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -196,6 +281,34 @@ pub struct TurboIndices {
     /// Turbine interstage pressure and temperature.
     pub p_ti: Option<usize>,
     pub t_ti: Option<usize>,
+}
+
+impl TurboIndices {
+    /// One stage: its rotor at `omega_hp`.
+    pub const fn one_stage(omega_hp: usize) -> Self {
+        TurboIndices {
+            omega_hp,
+            omega_lp: None,
+            p_ci: None,
+            t_ci: None,
+            p_ti: None,
+            t_ti: None,
+        }
+    }
+
+    /// Two stages: the rotors at `omega_hp` and the next index, the compressor
+    /// interstage (p, T) after them, the turbine interstage (p, T) at
+    /// `turbine_interstage` (after the exhaust manifold, whose gas it takes).
+    pub const fn two_stages(omega_hp: usize, turbine_interstage: usize) -> Self {
+        TurboIndices {
+            omega_hp,
+            omega_lp: Some(omega_hp + 1),
+            p_ci: Some(omega_hp + 2),
+            t_ci: Some(omega_hp + 3),
+            p_ti: Some(turbine_interstage),
+            t_ti: Some(turbine_interstage + 1),
+        }
+    }
 }
 
 /// The train's states, read with the bounds applied (ambient and zero for an
@@ -391,221 +504,6 @@ impl TurboTrain {
     }
 }
 
-// ------------------------------------------------------------ load loop
-
-/// The fixed point `l = g(l)` by secant steps on `g(l) - l` from `l0`, with a
-/// fixed number of evaluations of `g` so that the right-hand side stays a
-/// smooth, deterministic function of the state. Both plants solve their load
-/// loop with it (the load L = tau_B / tau_max indexes the volumetric- and
-/// thermal-efficiency maps that determine tau_B, eqs. 21-26; the maps are
-/// piecewise bilinear, so a few secant steps converge).
-pub fn secant_fixed_point(g: impl Fn(f64) -> f64, l0: f64, evaluations: usize) -> f64 {
-    let (mut a, mut fa) = (l0, g(l0) - l0);
-    let mut b = a + fa;
-    for _ in 1..evaluations {
-        let fb = g(b) - b;
-        let slope = (fb - fa) / (b - a);
-        let next = if slope.is_finite() && slope.abs() > 1e-12 {
-            b - fb / slope
-        } else {
-            b + fb
-        };
-        (a, fa, b) = (b, fb, next);
-    }
-    b
-}
-
-// ------------------------------------------------------------ steady state
-
-/// Solve rhs(y) = 0 from `y0`: pseudo-transient continuation (implicit Euler
-/// with a growing pseudo time step) ending in plain Newton iterations, with a
-/// finite-difference Jacobian and nalgebra's LU, in variables scaled by
-/// `scale`. States flagged in `positive` are kept positive (steps are cut so
-/// none loses more than half its value). Returns the state, or the scaled
-/// residual reached when it does not converge to `tol`.
-pub fn solve_steady(
-    y0: Vec<f64>,
-    scale: &[f64],
-    positive: &[bool],
-    tol: f64,
-    mut rhs: impl FnMut(&[f64], &mut [f64]),
-) -> Result<Vec<f64>, f64> {
-    let n = y0.len();
-    let mut y = y0;
-    let mut f = vec![0.0; n];
-    let mut f_new = vec![0.0; n];
-    let mut jac = DMatrix::<f64>::zeros(n, n);
-    let norm = |f: &[f64]| -> f64 {
-        f.iter()
-            .zip(scale.iter())
-            .map(|(a, s)| (a / s).abs())
-            .fold(0.0, f64::max)
-    };
-    rhs(&y, &mut f);
-    let mut r = norm(&f);
-    let mut dt = 1e-3;
-    for _iter in 0..400 {
-        if !r.is_finite() || r < tol {
-            break;
-        }
-        let mut yp = y.clone();
-        let mut fp = vec![0.0; n];
-        for j in 0..n {
-            let h = 1e-7 * y[j].abs().max(scale[j]);
-            yp[j] = y[j] + h;
-            rhs(&yp, &mut fp);
-            for i in 0..n {
-                jac[(i, j)] = (fp[i] - f[i]) / h;
-            }
-            yp[j] = y[j];
-        }
-        // (I/dt - J) delta = f, in scaled variables
-        let mut a = DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            for j in 0..n {
-                a[(i, j)] = -jac[(i, j)] * scale[j] / scale[i];
-            }
-            a[(i, i)] += 1.0 / dt;
-        }
-        let b = DVector::from_iterator(n, (0..n).map(|i| f[i] / scale[i]));
-        let Some(dz) = a.lu().solve(&b) else {
-            dt *= 0.1;
-            continue;
-        };
-        let mut lambda: f64 = 1.0;
-        for i in (0..n).filter(|&i| positive[i]) {
-            let d = dz[i] * scale[i];
-            if d < -0.5 * y[i].abs() {
-                lambda = lambda.min(0.5 * y[i].abs() / -d);
-            }
-        }
-        let y_new: Vec<f64> = (0..n).map(|i| y[i] + lambda * dz[i] * scale[i]).collect();
-        rhs(&y_new, &mut f_new);
-        let r_new = norm(&f_new);
-        if r_new.is_finite() && (r_new < r || dt < 1e3 && r_new < 10.0 * r) {
-            let growth = (r / r_new.max(1e-300)).clamp(0.5, 10.0);
-            y = y_new;
-            std::mem::swap(&mut f, &mut f_new);
-            r = r_new;
-            dt = (dt * growth).min(1e12);
-        } else {
-            dt *= 0.2;
-            if dt < 1e-12 {
-                break;
-            }
-        }
-    }
-    if r.is_finite() && r < tol {
-        Ok(y)
-    } else {
-        Err(r)
-    }
-}
-
-/// Solve rhs(y) = 0 by following the physical transient: implicit Euler in
-/// time, each step solved by Newton iterations (finite-difference Jacobian,
-/// nalgebra's LU), the step growing while Newton converges quickly and
-/// shrinking when it does not, until the scaled residual is below `tol` or
-/// `t_max` seconds of model time have passed. Slower than [`solve_steady`]
-/// but it goes wherever the dynamics go (through kinks of the maps where a
-/// Newton iteration on rhs = 0 alone can cycle). Returns the state, or the
-/// scaled residual reached.
-pub fn settle_steady(
-    y0: Vec<f64>,
-    scale: &[f64],
-    tol: f64,
-    t_max: f64,
-    rhs: impl FnMut(&[f64], &mut [f64]),
-) -> Result<Vec<f64>, f64> {
-    let (y, r) = settle_transient(y0, scale, tol, t_max, rhs);
-    if r.is_finite() && r < tol {
-        Ok(y)
-    } else {
-        Err(r)
-    }
-}
-
-/// [`settle_steady`]'s transient: the state reached and its scaled residual,
-/// converged or not (a caller can then tell why the transient did not come
-/// to rest, e.g. a saturated controller holding the speed off its setpoint).
-pub fn settle_transient(
-    y0: Vec<f64>,
-    scale: &[f64],
-    tol: f64,
-    t_max: f64,
-    mut rhs: impl FnMut(&[f64], &mut [f64]),
-) -> (Vec<f64>, f64) {
-    let n = y0.len();
-    let norm = |f: &[f64]| -> f64 {
-        f.iter()
-            .zip(scale.iter())
-            .map(|(a, s)| (a / s).abs())
-            .fold(0.0, f64::max)
-    };
-    let mut y = y0;
-    let mut f = vec![0.0; n];
-    let mut fz = vec![0.0; n];
-    let mut fp = vec![0.0; n];
-    rhs(&y, &mut f);
-    let mut r = norm(&f);
-    let mut t = 0.0;
-    let mut dt = 1e-3;
-    let mut jac = DMatrix::<f64>::zeros(n, n);
-    while t < t_max && r.is_finite() && r >= tol {
-        // Newton on z - y - dt f(z) = 0, in scaled variables
-        let mut z = y.clone();
-        let mut ok = false;
-        for _ in 0..8 {
-            rhs(&z, &mut fz);
-            let g: Vec<f64> = (0..n)
-                .map(|i| (z[i] - y[i] - dt * fz[i]) / scale[i])
-                .collect();
-            if g.iter().all(|v| v.abs() < 1e-10) {
-                ok = true;
-                break;
-            }
-            let mut zp = z.clone();
-            for j in 0..n {
-                let h = 1e-7 * z[j].abs().max(scale[j]);
-                zp[j] = z[j] + h;
-                rhs(&zp, &mut fp);
-                for i in 0..n {
-                    jac[(i, j)] = (fp[i] - fz[i]) / h;
-                }
-                zp[j] = z[j];
-            }
-            let mut a = DMatrix::<f64>::zeros(n, n);
-            for i in 0..n {
-                for j in 0..n {
-                    a[(i, j)] = -dt * jac[(i, j)] * scale[j] / scale[i];
-                }
-                a[(i, i)] += 1.0;
-            }
-            let b = DVector::from_iterator(n, g.iter().map(|v| -v));
-            let Some(dz) = a.lu().solve(&b) else { break };
-            for i in 0..n {
-                z[i] += dz[i] * scale[i];
-            }
-            if !z.iter().all(|v| v.is_finite()) {
-                break;
-            }
-        }
-        if ok {
-            t += dt;
-            y = z;
-            std::mem::swap(&mut f, &mut fz);
-            r = norm(&f);
-            dt = (dt * 1.5).min(10.0);
-        } else {
-            dt *= 0.3;
-            if dt < 1e-9 {
-                break;
-            }
-        }
-    }
-    (y, r)
-}
-
 // ------------------------------------------------------- chapter 5 matching
 
 /// What a single-stage turbocharger is matched to (section 5.2).
@@ -665,23 +563,6 @@ pub struct MatchResult {
     pub turbine_inlet_pressure: f64,
     pub turbine_efficiency: f64,
     pub turbine_c0: f64,
-}
-
-fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> Option<f64> {
-    let (flo, fhi) = (f(lo), f(hi));
-    if !(flo.is_finite() && fhi.is_finite()) || flo.signum() == fhi.signum() {
-        return None;
-    }
-    let s = flo.signum();
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid).signum() == s {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(0.5 * (lo + hi))
 }
 
 /// Match the generic compressor and turbine maps to an engine by wheel

@@ -257,13 +257,3 @@ impl EnginePlant for Diesel {
         TABLE
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn variable_table_is_valid() {
-        INFO.table().unwrap();
-    }
-}

@@ -160,13 +160,3 @@ impl EnginePlant for GasPlant {
         TABLE
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn variable_table_is_valid() {
-        INFO.table().unwrap();
-    }
-}

@@ -24,3 +24,15 @@ pub fn models() -> Vec<&'static ModelInfo> {
         gas_engine::GasEngine::info(),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    /// A table that fails the kit's checks (a value reference used twice, a
+    /// start outside its range) is a bug in the model's source.
+    #[test]
+    fn every_variable_table_is_valid() {
+        for info in super::models() {
+            info.table().unwrap();
+        }
+    }
+}

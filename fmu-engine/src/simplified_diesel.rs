@@ -253,14 +253,3 @@ impl EnginePlant for Simplified {
         TABLE
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use spool_fmi::model::Model;
-
-    #[test]
-    fn variable_table_is_valid() {
-        SimplifiedDiesel::info().table().unwrap();
-    }
-}

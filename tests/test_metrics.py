@@ -60,6 +60,27 @@ def test_no_excursion_means_zero_and_no_recovery_means_none():
     assert metrics.recovery_time_s(t, falling, CMD, 2.0) is None
 
 
+def test_a_speed_that_hunts_has_not_recovered():
+    """A limit cycle of +-1.2 % whose run ends while the speed is inside the band is no recovery:
+    it has been back for a moment, not for a quarter of the time it was out (the gas engine's
+    former hunting read as 'recovery 9.99 s')."""
+    t = np.linspace(0.0, 62.0, 6201)
+    speed = np.where(t < 2.0, CMD, CMD * (1 - 0.012 * np.sin(2 * np.pi * (t - 2.0) / 7.0)))
+    assert np.abs(metrics.speed_deviation_pct(speed[-1], CMD)) < 1.0  # inside the band at the end
+    assert metrics.recovery_time_s(t, speed, CMD, 2.0) is None
+    s = metrics.speed_summary(t, speed, CMD, 2.0)
+    assert s["recovery_time_s"] is None and s["settled"] is False
+    # the same dip decaying instead stays back and shows a recovery
+    t2, settled = dip_trace(depth=0.05, tau=0.5, t_end=20.0)
+    assert metrics.speed_summary(t2, settled, CMD, 2.0)["settled"] is True
+
+
+def test_a_recovery_the_run_ends_on_is_not_shown():
+    """Back in the band 1 s before the end: the run does not show a recovery."""
+    t, speed = dip_trace(depth=0.05, tau=3.0, t_end=2.0 + 3.0 * math.log(5.0) + 1.0)
+    assert metrics.recovery_time_s(t, speed, CMD, 2.0) is None
+
+
 def test_excursions_before_the_event_do_not_count():
     t, speed = dip_trace(depth=0.05, tau=0.5, t0=2.0)
     speed = np.where(t < 1.0, 0.9 * CMD, speed)

@@ -30,7 +30,7 @@ MODERATE_PCT = 35.0
 #: limits (at 35 % DieselEngine meets its smoke limit, GasEngine opens its throttle wide, and the
 #: routes' different loads, P / omega against GENROU's, are amplified by the torque ceiling).
 PORT_CHECK_PCT = 15.0
-TIMING = {"step-at-s": 0.5, "after-s": 12.0}  # the lean-burn gas engine recovers in about 8 s
+TIMING = {"step-at-s": 0.5, "after-s": 15.0}  # the lean-burn gas engine recovers in about 10 s
 ENGINES = {"simplified": "SimplifiedDiesel", "diesel": "DieselEngine", "gas": "GasEngine"}
 
 

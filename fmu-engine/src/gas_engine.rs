@@ -9,7 +9,9 @@ use std::path::Path;
 
 use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
-use spool_fmi::units::{DIMENSIONLESS, RPM_PER_RAD_S};
+use spool_fmi::units::{
+    DIMENSIONLESS, PER_RAD, PER_SECOND, RPM_PER_RAD_S, SECOND_PER_RAD, SECOND2_PER_RAD,
+};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
@@ -20,6 +22,10 @@ use crate::engine_port as port;
 const ENGINE_SIZE: IntVar = IntVar(2);
 
 type Row = Declared<GasParams, GasOutputs>;
+
+/// The defaults the parameters' start values come from (the controller's
+/// gains are the same in both engine sizes).
+const DEFAULT: GasParams = GasParams::DEFAULT;
 
 /// Every variable of the FMU, once.
 const TABLE: &[Row] = &[
@@ -58,6 +64,21 @@ const TABLE: &[Row] = &[
         .range(15.0, 50.0), |p, x| p.air_fuel_ratio = x),
     Row::param(port::ambient_pressure(RealVar(22)), |p, x| p.ambient.pressure = x),
     Row::param(port::ambient_temperature(RealVar(23)), |p, x| p.ambient.temperature = x),
+    Row::param(Var::real(RealVar(24), "governor_kp", "throttle governor proportional gain: throttle position per rad/s of speed error")
+        .fixed().unit(SECOND_PER_RAD).start(DEFAULT.governor_kp).range(0.0, 10.0), |p, x| p.governor_kp = x),
+    Row::param(Var::real(RealVar(25), "governor_ki", "throttle governor integral gain: throttle position per rad of integrated speed error")
+        .fixed().unit(PER_RAD).start(DEFAULT.governor_ki).range(1e-6, 10.0), |p, x| p.governor_ki = x),
+    Row::param(Var::real(RealVar(26), "governor_kd", "throttle governor derivative gain on the measured speed (filtered at 50 1/s): throttle position per rad/s2")
+        .fixed().unit(SECOND2_PER_RAD).start(DEFAULT.governor_kd).range(0.0, 10.0), |p, x| p.governor_kd = x),
+    Row::param(Var::real(RealVar(27), "boost_pressure_ratio_setpoint", "wastegate controller setpoint of the throttle pressure ratio p2 / p1 (1 - it is the throttle's pressure-drop reserve)")
+        .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_pressure_ratio_setpoint).range(0.5, 0.999), |p, x| p.boost_pressure_ratio_setpoint = x),
+    Row::param(Var::real(RealVar(28), "boost_kp", "wastegate controller proportional gain: valve position per unit of pressure-ratio error")
+        .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_kp).range(0.0, 100.0), |p, x| p.boost_kp = x),
+    Row::param(Var::real(RealVar(29), "boost_ki", "wastegate controller integral gain: valve position per unit of pressure-ratio error per second")
+        .fixed().unit(PER_SECOND).start(DEFAULT.boost_ki).range(0.0, 100.0), |p, x| p.boost_ki = x),
+    Row::output(Var::real(RealVar(30), "wastegate_position", "wastegate (turbine bypass) position: 0 closed .. 1 open (the boost controller's output, saturated)")
+        .output().unit(DIMENSIONLESS), |o| o.wastegate_position),
+    Row::output(port::mass_flow_output(RealVar(31), "wastegate_mass_flow", "exhaust mass flow bypassing the turbine through the wastegate"), |o| o.wastegate_mass_flow),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
@@ -79,7 +100,11 @@ static INFO: ModelInfo = ModelInfo {
     documentation: "<h2>Model</h2>\n<p>Dissertation section 3.1 and Appendix II, permutations 3 (one stage, the QSK60G-class default) and 4 (two stages). \
 The intercooler and the intake manifold are two volumes separated by the throttle: a variable-area orifice with choked, subsonic and laminar regimes \
 (eqs. 29-33), constant discharge coefficient, area from a position table (<code>gas_throttle_area.json</code>). The speed governor is a PID on the speed \
-error whose output, saturated to [0, 1] with clamping anti-windup, is the throttle position. The fuel valve holds the commanded air-fuel ratio on the \
+error (its derivative on the measured speed) whose output, saturated to [0, 1] with clamping anti-windup, is the throttle position. A wastegate \
+(turbine bypass) is positioned by a PI controller that holds the throttle pressure ratio p2 / p1 at boost_pressure_ratio_setpoint (a small pressure \
+drop kept as the throttle's reserve). The derivative action (governor_kd) is what lets the engine settle: with a PI governor the throttle, the \
+wastegate controller and the turbocharger rotor form a loop that is unstable at every steady point from 35 % to 95 % load, and a genset hunts by \
+about 1 % with a period of 4-7 s. The fuel valve holds the commanded air-fuel ratio on the \
 measured air flow, saturated between zero and its maximum. Compressor, turbine, rotors, plenums and combustion are the diesel's components \
 (chapter 2) with the gas engine's maps (<code>gas_*.json</code>) and the generic turbocharger maps of chapter 5.</p>\n\
 <p>What limits a load step is what limits the real engine: the air-fuel ratio window leaves no fuel to add without air, so torque follows the \

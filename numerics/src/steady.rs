@@ -206,6 +206,31 @@ fn scaled_norm(f: &[f64], scale: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The slowest-decaying (or fastest-growing) mode of a steady point: the
+/// eigenvalue of the Jacobian of `rhs` at `y` with the largest real part, as
+/// (real part 1/s, imaginary part rad/s). A steady point is stable when the
+/// real part is negative; its magnitude is the decay rate of what a
+/// disturbance leaves behind (the linearization holds away from the kinks of
+/// saturations and tabulated maps).
+pub fn least_damped_mode(
+    mut rhs: impl FnMut(&[f64], &mut [f64]),
+    y: &[f64],
+    scale: &[f64],
+) -> (f64, f64) {
+    let n = y.len();
+    let mut f = vec![0.0; n];
+    rhs(y, &mut f);
+    let mut jac = DMatrix::zeros(n, n);
+    jacobian(&mut rhs, y, &f, scale, &mut jac);
+    jac.complex_eigenvalues()
+        .iter()
+        .map(|e| (e.re, e.im.abs()))
+        .fold(
+            (f64::NEG_INFINITY, 0.0),
+            |a, b| if b.0 > a.0 { b } else { a },
+        )
+}
+
 /// The forward-difference Jacobian of `rhs` at `y`, where it is `f`, into
 /// `jac`: steps of 1e-7 of the state or of its scale, whichever is larger, so
 /// a state near zero still gets a step above rounding.
@@ -242,6 +267,19 @@ fn converged(y: Vec<f64>, r: f64, tol: f64) -> Result<Vec<f64>, f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn least_damped_mode_of_a_damped_oscillator() {
+        // x'' + 2 zeta w x' + w^2 x = 0: eigenvalues -zeta w +- i w sqrt(1 - zeta^2)
+        let (w, zeta) = (2.0, 0.1);
+        let rhs = |y: &[f64], dy: &mut [f64]| {
+            dy[0] = y[1];
+            dy[1] = -w * w * y[0] - 2.0 * zeta * w * y[1];
+        };
+        let (re, im) = least_damped_mode(rhs, &[0.0, 0.0], &[1.0, 1.0]);
+        assert!((re + zeta * w).abs() < 1e-6, "{re}");
+        assert!((im - w * (1.0 - zeta * zeta).sqrt()).abs() < 1e-6, "{im}");
+    }
 
     #[test]
     fn secant_finds_the_fixed_point_of_a_contraction() {

@@ -3,6 +3,7 @@
 mod common;
 use common::checks::{assert_at_rest, assert_finite_rates, wild_states};
 use common::{LBFT, RAMP_START, RPM, Rk4, SpeedWatch, ramp_load};
+use spool_numerics::steady::least_damped_mode;
 use spool_physics::engine::gas::*;
 
 fn qsk60g() -> GasPlant {
@@ -311,6 +312,50 @@ fn rhs_is_finite_for_any_finite_state() {
     }
 }
 
+// ------------------------------------------------------ closed-loop stability
+
+/// The governor, the wastegate controller and the turbocharger make one
+/// closed loop: linearized at every steady point from 35 to 95 % load (the
+/// wastegate in control), both engine sizes, 1800 and 1900 rpm, on a genset
+/// shaft (J 100 kg m^2), every mode decays. With the PI governor of the
+/// dissertation's "guess" (kd 0) the least-damped pair grew at up to
+/// 0.25 1/s, and a genset hunted by about 1 % with a period of 4-7 s.
+#[test]
+fn the_closed_loop_is_stable_at_every_loaded_steady_point() {
+    for (name, base) in [
+        ("QSK60G", GasParams::default()),
+        ("2500 hp", GasParams::frac_2500hp()),
+    ] {
+        let p = GasPlant::new(
+            GasParams {
+                crank_inertia: 100.0,
+                ..base
+            },
+            GasMaps::shipped().unwrap(),
+        )
+        .unwrap();
+        let mut worst = (f64::NEG_INFINITY, 0.0, 0.0, 0.0);
+        for rpm in [1800.0, 1900.0] {
+            for k in 7..=19 {
+                let load = 0.05 * k as f64;
+                let inp = p.inputs(rpm * RPM, load * p.max_torque(rpm * RPM));
+                let y = p.steady_state(&inp).unwrap();
+                let (re, im) = least_damped_mode(|y, dy| p.rhs(y, &inp, dy), &y, p.state_nominal());
+                if re > worst.0 {
+                    worst = (re, im, rpm, load);
+                }
+            }
+        }
+        let (re, im, rpm, load) = worst;
+        println!("{name}: least-damped mode {re:.3} +- {im:.2}i 1/s at {rpm} rpm, {load:.2} load");
+        assert!(
+            re < -0.05,
+            "{name}: the mode {re:.3} +- {im:.2}i 1/s at {rpm} rpm, {:.0} % load decays too slowly or grows",
+            100.0 * load
+        );
+    }
+}
+
 // ------------------------------------------------------ transients (3.2)
 
 #[test]
@@ -408,7 +453,7 @@ fn env_or(k: &str, d: f64) -> f64 {
 }
 
 /// The default parameters with the calibration aids' overrides from the
-/// environment: DT, DC, ITC (single rotor), ITCHP, ITCLP, STAGES, J, KP, KI,
+/// environment: DT, DC, ITC (single rotor), ITCHP, ITCLP, STAGES, J, KP, KI, KD,
 /// DTH, WGD, WGR, WGKP, WGKI.
 fn params_from_env() -> GasParams {
     let get = env_or;
@@ -419,6 +464,7 @@ fn params_from_env() -> GasParams {
     par.crank_inertia = get("J", par.crank_inertia);
     par.governor_kp = get("KP", par.governor_kp);
     par.governor_ki = get("KI", par.governor_ki);
+    par.governor_kd = get("KD", par.governor_kd);
     par.throttle_diameter = get("DTH", par.throttle_diameter);
     par.wastegate_diameter = get("WGD", par.wastegate_diameter);
     par.boost_pressure_ratio_setpoint = get("WGR", par.boost_pressure_ratio_setpoint);

@@ -9,7 +9,12 @@ compared (SPEC section 2):
 * recovery time: time from the start of the load event until the speed is back
   within 1 % of the commanded speed *for good* (Table 2-3's definition); 0 when
   it never left the band, ``None`` when it has not come back by the end of the
-  run (or the engine stalled);
+  run (or the engine stalled), and ``None`` too when the run does not show it
+  staying back: the speed must then stay in the band to the end for at least
+  `DWELL_FRACTION` of the time it took to get there and at least
+  `MIN_DWELL_S` (a speed that hunts in and out of the band, or a run that
+  ends just after it came back, has not recovered; the summary's ``settled``
+  says so);
 * frequency nadir and dip of a generator driven by the engine, and the ISO
   8528-5 performance class the response reaches.
 
@@ -27,6 +32,13 @@ from .units import frequency_hz, rads_to_rpm
 
 #: Half-width of the band the speed must settle in for the recovery time, in %.
 RECOVERY_BAND_PCT = 1.0
+
+#: How long the speed must stay in the band after it came back for the run to
+#: show a recovery: at least this many seconds, and at least this fraction of
+#: the time it was out (a limit cycle of +-1.2 % and 7 s, the gas engine's
+#: former hunting, spends about 2 s at a time inside +-1 %).
+MIN_DWELL_S = 2.0
+DWELL_FRACTION = 0.25
 
 
 def _as_arrays(t, speed, commanded):
@@ -61,8 +73,10 @@ def recovery_time_s(t, speed, commanded, t_event: float, band_pct: float = RECOV
     The crossing into the band is interpolated linearly between the last sample
     outside the band and the next one, so the result does not snap to the
     communication grid. Returns 0.0 if the speed never left the band after
-    `t_event`, and None if the last sample is still outside it (no recovery
-    within the run).
+    `t_event`, and None if the last sample is still outside it, or if the
+    speed has not stayed in the band since for `DWELL_FRACTION` of the time it
+    took to get there and at least `MIN_DWELL_S` (a recovery the run does not
+    show).
     """
     t, speed, commanded = _as_arrays(t, speed, commanded)
     dev = np.abs(speed_deviation_pct(speed, commanded))
@@ -75,7 +89,10 @@ def recovery_time_s(t, speed, commanded, t_event: float, band_pct: float = RECOV
     d0, d1 = dev[k], dev[k + 1]
     frac = (d0 - band_pct) / (d0 - d1) if d0 != d1 else 1.0
     t_cross = t[k] + frac * (t[k + 1] - t[k])
-    return float(max(t_cross - t_event, 0.0))
+    recovery = max(t_cross - t_event, 0.0)
+    if t[-1] - t_cross < max(MIN_DWELL_S, DWELL_FRACTION * recovery):
+        return None
+    return float(recovery)
 
 
 def speed_summary(t, speed, commanded, t_event: float, stalled: bool = False) -> dict:
@@ -89,6 +106,8 @@ def speed_summary(t, speed, commanded, t_event: float, stalled: bool = False) ->
     return {
         "max_speed_deviation_pct": max_speed_deviation_pct(speed, commanded),
         "recovery_time_s": recovery,
+        # back in the band for good, as far as the run shows (see recovery_time_s)
+        "settled": recovery is not None,
         "min_speed_rpm": float(rads_to_rpm(np.min(speed))),
         "stalled": bool(stalled),
         "max_overspeed_pct": max_overspeed_pct(speed, commanded),

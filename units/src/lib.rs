@@ -151,6 +151,11 @@ pub const METRE3_PER_S: Unit = Unit {
     ..unit("m3/s", 0, 3, -1, 0, 0)
 };
 pub const PER_SECOND: Unit = unit("1/s", 0, 0, -1, 0, 0);
+/// A speed governor's gains: output per rad/s of speed error (proportional),
+/// per rad of its integral (integral), per rad/s^2 of acceleration (derivative).
+pub const SECOND_PER_RAD: Unit = unit("s/rad", 0, 0, 1, 0, -1);
+pub const PER_RAD: Unit = unit("1/rad", 0, 0, 0, 0, -1);
+pub const SECOND2_PER_RAD: Unit = unit("s2/rad", 0, 0, 2, 0, -1);
 pub const NEWTON_METRE_SECOND_PER_RAD: Unit = unit("N.m.s/rad", 1, 2, -1, 0, -1);
 pub const NEWTON_METRE_PER_RAD: Unit = unit("N.m/rad", 1, 2, -2, 0, -1);
 

@@ -159,16 +159,22 @@ pub struct GasParams {
     /// Simscape pneumatic orifice default, the dissertation's [36]).
     pub throttle_laminar_ratio: f64,
     /// Throttle PID proportional gain, 1 per rad/s. Default 0.1 [Cal]: with
-    /// `governor_ki` and the boost controller on ramp A of section 3.2
-    /// (15 -> 40 % at 833 lb-ft/s, 1800 rpm: minimum 1731 rpm against the
-    /// dissertation's 1711 rpm; recovered within 1 % after 5.5 s). The
-    /// dissertation's gains are "a guess" and not printed.
+    /// `governor_ki`, `governor_kd` and the boost controller on ramp A of
+    /// section 3.2 (15 -> 40 % at 833 lb-ft/s, 1800 rpm: minimum 1733 rpm
+    /// against the dissertation's 1711 rpm) and on the closed loop's
+    /// stability. The dissertation's gains are "a guess" and not printed.
     pub governor_kp: f64,
-    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.04 [Cal],
+    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.02 [Cal],
     /// with `governor_kp`.
     pub governor_ki: f64,
-    /// Throttle PID derivative gain, 1 per rad/s^2. Default 0 (the
-    /// dissertation's "guess at the throttle controller gains" is a PI).
+    /// Throttle PID derivative gain on the measured speed, 1 per rad/s^2.
+    /// Default 0.05 [Cal]. A PI throttle governor (kd 0, the dissertation's
+    /// "guess") makes a closed loop with the wastegate controller and the
+    /// turbocharger rotor that is unstable at every steady point from 35 %
+    /// to 95 % load (linearized: least-damped pair growing at 0.01-0.25 1/s,
+    /// periods of 3-6 s, both engine sizes, 1800 and 1900 rpm, J 100 kg m^2),
+    /// so a genset hunts by +-1 % after a step; the derivative action damps
+    /// it (every such pair decays at 0.12 1/s or faster).
     pub governor_kd: f64,
     /// PID derivative filter N_f, 1/s. Default 50 (20 ms; inert with kd 0).
     pub derivative_filter: f64,
@@ -239,62 +245,68 @@ pub const MATCH_PRESSURE_INDEX: f64 = 0.75;
 
 impl Default for GasParams {
     fn default() -> Self {
-        GasParams {
-            turbo_stages: 1,
-            displacement: 0.0603,
-            lhv: 46.3e6,
-            air_fuel_ratio: 27.5,
-            fuel_max: 0.10,
-            ambient: Ambient::default(),
-            intercooler_temperature: 323.0,
-            volume_intercooler: 0.06,
-            volume_intake_manifold: 0.06,
-            volume_exhaust: 0.09,
-            volume_compressor_interstage: 0.045,
-            volume_turbine_interstage: 0.045,
-            single: TurboStageParams {
-                compressor_diameter: 0.1269,
-                turbine_diameter: 0.149,
-                parallel: 2.0,
-                inertia: 3.0e-3,
-            },
-            hp: TurboStageParams {
-                compressor_diameter: 0.11,
-                turbine_diameter: 0.14,
-                parallel: 2.0,
-                inertia: 6.0e-4,
-            },
-            lp: TurboStageParams {
-                compressor_diameter: 0.15,
-                turbine_diameter: 0.18,
-                parallel: 2.0,
-                inertia: 1.2e-3,
-            },
-            throttle_diameter: 0.14,
-            throttle_discharge_coefficient: 0.7,
-            throttle_laminar_ratio: 0.999,
-            governor_kp: 0.1,
-            governor_ki: 0.04,
-            governor_kd: 0.0,
-            derivative_filter: 50.0,
-            friction: LinearFriction {
-                power_idle: 20.0e3,
-                speed_idle: 600.0 * RPM,
-                power_rated: 100.0e3,
-                speed_rated: 1800.0 * RPM,
-            },
-            crank_inertia: 40.0,
-            speed_floor: 5.0,
-            compressor_restriction: 1.0,
-            stall_speed: 600.0 * RPM,
-            max_torque_scale: 1.0,
-            wastegate_diameter: 0.06,
-            wastegate_discharge_coefficient: 0.8,
-            boost_pressure_ratio_setpoint: 0.96,
-            boost_kp: 5.0,
-            boost_ki: 5.0,
-        }
+        GasParams::DEFAULT
     }
+}
+
+impl GasParams {
+    /// The QSK60G-class defaults (a constant, so an FMU's start values can
+    /// be read from it).
+    pub const DEFAULT: GasParams = GasParams {
+        turbo_stages: 1,
+        displacement: 0.0603,
+        lhv: 46.3e6,
+        air_fuel_ratio: 27.5,
+        fuel_max: 0.10,
+        ambient: Ambient::ISO,
+        intercooler_temperature: 323.0,
+        volume_intercooler: 0.06,
+        volume_intake_manifold: 0.06,
+        volume_exhaust: 0.09,
+        volume_compressor_interstage: 0.045,
+        volume_turbine_interstage: 0.045,
+        single: TurboStageParams {
+            compressor_diameter: 0.1269,
+            turbine_diameter: 0.149,
+            parallel: 2.0,
+            inertia: 3.0e-3,
+        },
+        hp: TurboStageParams {
+            compressor_diameter: 0.11,
+            turbine_diameter: 0.14,
+            parallel: 2.0,
+            inertia: 6.0e-4,
+        },
+        lp: TurboStageParams {
+            compressor_diameter: 0.15,
+            turbine_diameter: 0.18,
+            parallel: 2.0,
+            inertia: 1.2e-3,
+        },
+        throttle_diameter: 0.14,
+        throttle_discharge_coefficient: 0.7,
+        throttle_laminar_ratio: 0.999,
+        governor_kp: 0.1,
+        governor_ki: 0.02,
+        governor_kd: 0.05,
+        derivative_filter: 50.0,
+        friction: LinearFriction {
+            power_idle: 20.0e3,
+            speed_idle: 600.0 * RPM,
+            power_rated: 100.0e3,
+            speed_rated: 1800.0 * RPM,
+        },
+        crank_inertia: 40.0,
+        speed_floor: 5.0,
+        compressor_restriction: 1.0,
+        stall_speed: 600.0 * RPM,
+        max_torque_scale: 1.0,
+        wastegate_diameter: 0.06,
+        wastegate_discharge_coefficient: 0.8,
+        boost_pressure_ratio_setpoint: 0.96,
+        boost_kp: 5.0,
+        boost_ki: 5.0,
+    };
 }
 
 /// Brake power of the frac study's gas engine, W: the diesel's 2500 hp

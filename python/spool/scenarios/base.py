@@ -165,6 +165,13 @@ def reference_text(ref: dict | None) -> str:
     return " / ".join(parts) + f" ({ref['source']})"
 
 
+def unsettled_text(summary: dict) -> str:
+    """Why a running engine shows no recovery: it has not stayed back in the band by the end."""
+    if summary["stalled"] or summary["settled"]:
+        return ""
+    return " (not settled: the speed has not stayed in the band by the end of the run)"
+
+
 def combine(cases: list[Case]) -> dict:
     """Worst case over several cases (largest deviation, slowest recovery, ...), plus each case."""
     summaries = [c.summary for c in cases]
@@ -172,6 +179,7 @@ def combine(cases: list[Case]) -> dict:
     return {
         "max_speed_deviation_pct": max(s["max_speed_deviation_pct"] for s in summaries),
         "recovery_time_s": None if any(r is None for r in recoveries) else max(recoveries),
+        "settled": all(s["settled"] for s in summaries),
         "min_speed_rpm": min(s["min_speed_rpm"] for s in summaries),
         "stalled": any(s["stalled"] for s in summaries),
         "max_overspeed_pct": max(s["max_overspeed_pct"] for s in summaries),
@@ -344,7 +352,8 @@ class Scenario:
 
     def line(self, cases: list[Case], summary: dict) -> str:
         parts = [f"{c.name}: dev {fmt_pct(c.summary['max_speed_deviation_pct'])}, "
-                 f"recovery {fmt_s(c.summary['recovery_time_s'])}" + limits_text(c.summary) for c in cases]
+                 f"recovery {fmt_s(c.summary['recovery_time_s'])}{unsettled_text(c.summary)}" + limits_text(c.summary)
+                 for c in cases]
         stall = "STALLED" if summary["stalled"] else "no stall"
         return f"{self.name} ({cases[0].fmu.model_identifier}): " + "; ".join(parts) + \
             f"; min {summary['min_speed_rpm']:.0f} rpm; {stall}"
@@ -375,6 +384,6 @@ def frequency_line(scenario: str, case: Case, machine: str) -> str:
     return (f"{scenario} ({case.fmu.model_identifier}, {s['from_kw']:g} -> {s['to_kw']:g} kW at "
             f"{s['rpm']:g} rpm, {machine}): nadir {s['frequency_nadir_hz']:.2f} Hz "
             f"(dip {fmt_pct(s['frequency_dip_pct'])}), recovery to +-{metrics.RECOVERY_BAND_PCT:g} % "
-            f"{fmt_s(s['recovery_time_s'])}, {cls}; {stall}")
+            f"{fmt_s(s['recovery_time_s'])}{unsettled_text(s)}, {cls}; {stall}")
 
 

@@ -12,13 +12,17 @@ pub struct Ambient {
     pub temperature: f64,
 }
 
-impl Default for Ambient {
+impl Ambient {
     /// ISO 3046 / SAE J1349 standard reference conditions: 100 kPa, 298 K
     /// (the reference the QSK50 data sheets are quoted at).
+    pub const ISO: Ambient = Ambient {
+        pressure: 100_000.0,
+        temperature: 298.0,
+    };
+}
+
+impl Default for Ambient {
     fn default() -> Self {
-        Ambient {
-            pressure: 100_000.0,
-            temperature: 298.0,
-        }
+        Ambient::ISO
     }
 }

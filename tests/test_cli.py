@@ -73,11 +73,12 @@ def test_unknown_option_is_a_usage_error(tmp_path):
 
 def _help_commands():
     yield ("--help",)
-    for command in ("run", "sweep", "demo", "turbo"):
+    for command in ("run", "sweep", "sensitivity", "demo", "turbo"):
         yield (command, "--help")
     for name in SCENARIOS:
         yield ("run", name, "--help")
         yield ("sweep", name, "--help")
+        yield ("sensitivity", name, "--help")
     for tool in ("normalize", "size", "points", "plot"):
         yield ("turbo", tool, "--help")
 

@@ -23,6 +23,16 @@ const ENGINE_SIZE: IntVar = IntVar(2);
 
 type Row = Declared<GasParams, GasOutputs>;
 
+/// A multiplier on a value each engine size sets its own way (the start value
+/// is the size's own: 1).
+const fn factor(v: RealVar, name: &'static str, description: &'static str) -> Var {
+    Var::real(v, name, description)
+        .fixed()
+        .unit(DIMENSIONLESS)
+        .start(1.0)
+        .range(0.1, 10.0)
+}
+
 /// The defaults the parameters' start values come from (the controller's
 /// gains are the same in both engine sizes).
 const DEFAULT: GasParams = GasParams::DEFAULT;
@@ -70,8 +80,8 @@ const TABLE: &[Row] = &[
         .fixed().unit(PER_RAD).start(DEFAULT.governor_ki).range(1e-6, 10.0), |p, x| p.governor_ki = x),
     Row::param(Var::real(RealVar(26), "governor_kd", "throttle governor derivative gain on the measured speed (filtered at 50 1/s): throttle position per rad/s2")
         .fixed().unit(SECOND2_PER_RAD).start(DEFAULT.governor_kd).range(0.0, 10.0), |p, x| p.governor_kd = x),
-    Row::param(Var::real(RealVar(27), "boost_pressure_ratio_setpoint", "wastegate controller setpoint of the throttle pressure ratio p2 / p1 (1 - it is the throttle's pressure-drop reserve)")
-        .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_pressure_ratio_setpoint).range(0.5, 0.999), |p, x| p.boost_pressure_ratio_setpoint = x),
+    Row::param(Var::real(RealVar(27), "throttle_pressure_reserve", "pressure drop across the throttle the wastegate controller holds, as a fraction of the compressor outlet pressure: 1 - p2 / p1 (its setpoint of p2 / p1 is 1 - this)")
+        .fixed().unit(DIMENSIONLESS).start(1.0 - DEFAULT.boost_pressure_ratio_setpoint).range(0.001, 0.5), |p, x| p.boost_pressure_ratio_setpoint = 1.0 - x),
     Row::param(Var::real(RealVar(28), "boost_kp", "wastegate controller proportional gain: valve position per unit of pressure-ratio error")
         .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_kp).range(0.0, 100.0), |p, x| p.boost_kp = x),
     Row::param(Var::real(RealVar(29), "boost_ki", "wastegate controller integral gain: valve position per unit of pressure-ratio error per second")
@@ -79,6 +89,22 @@ const TABLE: &[Row] = &[
     Row::output(Var::real(RealVar(30), "wastegate_position", "wastegate (turbine bypass) position: 0 closed .. 1 open (the boost controller's output, saturated)")
         .output().unit(DIMENSIONLESS), |o| o.wastegate_position),
     Row::output(port::mass_flow_output(RealVar(31), "wastegate_mass_flow", "exhaust mass flow bypassing the turbine through the wastegate"), |o| o.wastegate_mass_flow),
+    Row::param(factor(RealVar(32), "throttle_diameter_factor", "multiplies the engine size's throttle bore (a calibrated estimate; engine_size 1 scales it with the square root of the power)"),
+        |p, x| p.throttle_diameter *= x),
+    Row::param(factor(RealVar(33), "rotor_inertia_factor", "multiplies the engine size's turbocharger rotor inertias (the wheel-radius scaling of the modeling notes, a factor of 3 uncertain)"),
+        |p, x| {
+            p.single.inertia *= x;
+            p.hp.inertia *= x;
+            p.lp.inertia *= x;
+        }),
+    Row::param(factor(RealVar(34), "manifold_volume_factor", "multiplies the engine size's intercooler, intake manifold, exhaust manifold and interstage volumes (estimates from the displacement)"),
+        |p, x| {
+            p.volume_intercooler *= x;
+            p.volume_intake_manifold *= x;
+            p.volume_exhaust *= x;
+            p.volume_compressor_interstage *= x;
+            p.volume_turbine_interstage *= x;
+        }),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()

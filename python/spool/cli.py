@@ -1,5 +1,5 @@
-"""The `spool` command: `spool run SCENARIO ...`, `spool sweep SCENARIO ...`, `spool demo`,
-`spool turbo ...` (SPEC sections 2 and 6).
+"""The `spool` command: `spool run SCENARIO ...`, `spool sweep SCENARIO ...`,
+`spool sensitivity SCENARIO ...`, `spool demo`, `spool turbo ...` (SPEC sections 2 and 6).
 
 Each scenario's options come from its `Option` table in `spool.scenarios`, so
 the command line, the sweep grid keys and the Python API accept the same
@@ -19,6 +19,8 @@ from .cosim import FmuError
 from .demo import run_demo
 from .results import write_result
 from .scenarios import SCENARIOS, Scenario, run_scenario
+from .sensitivity import DEFAULT_REL, run_sensitivity
+from .sensitivity import summary_line as sensitivity_line
 from .sweep import parse_grid, run_sweep, summary_line
 from .turbo import add_turbo_parser, run_turbo
 
@@ -42,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spool",
         description="Run Spool's engine FMUs through fmpy: dissertation scenarios, metrics, plots, sweeps.")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,demo,turbo}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,sensitivity,demo,turbo}")
     parser.scenario_parsers = {}  # (command, scenario) -> its parser, for errors in the scenario's own usage
 
     run = commands.add_parser("run", help="run one scenario; writes summary.json, trace.csv and PNGs",
@@ -52,6 +54,12 @@ def build_parser() -> argparse.ArgumentParser:
                                 description="Run a scenario over the Cartesian grid of --grid options in parallel "
                                             "on Dask distributed; writes DIR/sweep.csv and DIR/sweep.png.")
     sweep_scenarios = sweep.add_subparsers(dest="scenario", required=True, metavar="SCENARIO")
+    sensitivity = commands.add_parser(
+        "sensitivity", help="perturb FMU parameters one at a time on Dask: table and tornado chart",
+        description="Set each of --params to its nominal value times (1 -+ rel), one at a time, run the "
+                    "scenario on Dask and write DIR/sensitivity.csv and DIR/tornado.png of --metric (and "
+                    "where the outcome flips, such as a stall).")
+    sensitivity_scenarios = sensitivity.add_subparsers(dest="scenario", required=True, metavar="SCENARIO")
 
     for scenario in SCENARIOS.values():
         desc = (scenario.help[:1].upper() + scenario.help[1:] + ". " + scenario.description).strip()
@@ -73,6 +81,21 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also write each case's summary, trace and plots under DIR/cases/")
         _add_scenario_options(s, scenario)
         s.add_argument("--out", type=Path, default=None, help="output folder (default: out/sweep-SCENARIO)")
+
+        t = sensitivity_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc +
+                                             " Options given apply to every case.")
+        parser.scenario_parsers[("sensitivity", scenario.name)] = t
+        t.add_argument("--params", required=True, metavar="NAME1,NAME2,...",
+                       help="FMU Real parameters to perturb, comma-separated (see the FMU's documentation)")
+        t.add_argument("--metric", required=True, metavar="KEY",
+                       help="summary.json field to report, e.g. min_speed_rpm or max_speed_deviation_pct")
+        t.add_argument("--rel", type=float, default=DEFAULT_REL,
+                       help=_help(f"relative perturbation, in (0, 1) (default: {DEFAULT_REL}, i.e. +-10 %)"))
+        t.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="address of a running Dask scheduler (default: a LocalCluster of worker processes)")
+        t.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: CPUs)")
+        _add_scenario_options(t, scenario)
+        t.add_argument("--out", type=Path, default=None, help="output folder (default: out/sensitivity-SCENARIO)")
     demo = commands.add_parser("demo", help="every scenario whose FMU is built, into out/, with a summary table",
                                description="What `make demo` runs: each scenario's default case on every FMU "
                                            "in dist/, written to OUT/<run>/, and a summary table.")
@@ -82,7 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_META = {"command", "scenario", "out", "no_plots", "grid", "scheduler", "workers", "keep_cases"}
+_META = {"command", "scenario", "out", "no_plots", "grid", "scheduler", "workers", "keep_cases", "params", "metric",
+         "rel"}
 
 
 def _check_out(out: Path):
@@ -101,11 +125,11 @@ def _point(row: dict, keys: set) -> str:
     return ", ".join(f"{k}={v}" for k, v in row.items() if k in keys)
 
 
-def _progress_printer(keys: set):
+def _progress_printer(keys: set, command: str):
     """One line per finished case on stderr: a sweep is never silent."""
     def progress(done: int, total: int, row: dict):
         what = "failed" if row.get("error") else "done"
-        print(f"sweep: {done}/{total} cases ({what}: {_point(row, keys)})", file=sys.stderr, flush=True)
+        print(f"{command}: {done}/{total} cases ({what}: {_point(row, keys)})", file=sys.stderr, flush=True)
     return progress
 
 
@@ -129,6 +153,20 @@ def main(argv=None) -> int:
             result = run_scenario(args.scenario, options)
             write_result(result, out, plots=not args.no_plots)
             print(f"{result.line()} -> {out}")
+        elif args.command == "sensitivity":
+            out = args.out or Path("out") / f"sensitivity-{args.scenario}"
+            SCENARIOS[args.scenario].normalize(options)
+            _check_out(out)
+            names = [n.strip() for n in args.params.split(",") if n.strip()]
+            rows = run_sensitivity(args.scenario, names, args.metric, options, rel=args.rel, out_dir=out,
+                                   scheduler=args.scheduler, workers=args.workers,
+                                   progress=_progress_printer({f"param.{n}" for n in names}, "sensitivity"))
+            print(sensitivity_line(args.scenario, args.metric, rows, out))
+            failed = [r for r in rows if r.get("error")]
+            for r in failed:
+                print(f"spool: {r['parameter']}: {r['error']}", file=sys.stderr)
+            if failed:
+                return 1
         else:
             out = args.out or Path("out") / f"sweep-{args.scenario}"
             _check_out(out)
@@ -136,7 +174,7 @@ def main(argv=None) -> int:
             keys = set(grid)
             rows = run_sweep(args.scenario, grid, options, out_dir=out,
                              scheduler=args.scheduler, workers=args.workers, keep_cases=args.keep_cases,
-                             progress=_progress_printer(keys))
+                             progress=_progress_printer(keys, "sweep"))
             print(summary_line(args.scenario, rows, out))
             failed = [r for r in rows if r.get("error")]
             for r in failed:

@@ -16,6 +16,8 @@ from .metrics import largest_step_per_class, steps_worse_than_bigger
 from .plots import class_figure
 from .results import write_json, write_result
 from .scenarios import reference_text, run_scenario
+from .sensitivity import run_sensitivity
+from .sensitivity import summary_line as sensitivity_line
 from .sweep import run_sweep, summary_line
 
 #: (output folder, scenario, options, FMU it needs)
@@ -55,6 +57,34 @@ DEMO_SWEEPS = (
      {"to-lbft": [2200.0, 3000.0, 3700.0, 4500.0], "rate-lbft-s": [150.0, 294.0, 500.0, 833.0, 1050.0]},
      "DieselEngine"),
 )
+
+
+#: GasEngine's parameters that were calibrated or estimated (issue 14): how its outcomes rest on them.
+GAS_CALIBRATED = ("governor_kp", "governor_ki", "governor_kd", "throttle_pressure_reserve", "boost_kp", "boost_ki",
+                  "throttle_diameter_factor", "rotor_inertia_factor", "manifold_volume_factor")
+
+#: (output folder, scenario, options, parameters, metric, relative perturbation, FMUs it needs)
+DEMO_SENSITIVITIES = (
+    ("gas-ramp-b", "gas-ramp", {"from-pct": 40.0, "to-pct": 65.0}, GAS_CALIBRATED, "min_speed_rpm", 0.05,
+     ("GasEngine",)),
+    ("frac-shift-gas-3000psi", "frac-shift", {"engine": "gas", "pressure-psi": 3000.0}, GAS_CALIBRATED,
+     "min_speed_rpm", 0.1, ("GasEngine", "FracDriveline")),
+)
+
+
+def run_demo_sensitivities(out: Path, dist: Path, skipped: list, failed: list) -> list[str]:
+    """Each demo sensitivity into OUT/<run>/sensitivity/ (table and tornado chart)."""
+    lines = []
+    for folder, scenario, options, params, metric, rel, needs in DEMO_SENSITIVITIES:
+        missing = [n for n in needs if not (dist / f"{n}.fmu").is_file()]
+        if missing:
+            skipped.append(f"{folder} sensitivity ({', '.join(missing)}.fmu not built)")
+            continue
+        sens_dir = out / folder / "sensitivity"
+        rows = run_sensitivity(scenario, params, metric, {**options, "fmu": str(dist)}, rel=rel, out_dir=sens_dir)
+        failed.extend(f"{folder} sensitivity: {r['parameter']}: {r['error']}" for r in rows if r.get("error"))
+        lines.append(sensitivity_line(scenario, metric, rows, sens_dir) + f" (+-{100 * rel:g} %)")
+    return lines
 
 
 def run_demo_sweeps(out: Path, dist: Path, skipped: list, failed: list) -> list[str]:
@@ -156,6 +186,7 @@ def run_demo(out_dir: str | Path = "out", fmu_dir: str | None = None) -> int:
         rows.extend(_rows(folder, result.summary))
     sweep_lines = run_demo_sweeps(out, dist, skipped, failed)
     sweep_lines += run_class_sweep(out, dist, skipped, failed)
+    sweep_lines += run_demo_sensitivities(out, dist, skipped, failed)
     print(table(rows) if rows else "no scenario ran")
     for line in sweep_lines:
         print(line)

@@ -606,3 +606,42 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=7, loc="lower left", title="largest step per class", title_fontsize=7)
     return _finish(fig, path)
+
+
+def tornado_figure(rows: list[dict], metric: str, rel: float, path: Path, title: str = ""):
+    """One bar per parameter from the metric at -rel to the metric at +rel, around the nominal run's,
+    widest on top; an end where the outcome flips (a stall appears or goes) is marked and named."""
+    label = METRIC_LABELS.get(metric, metric.replace("_", " "))
+    nominal = rows[0][f"{metric}_nominal"]
+
+    def value(r, end):
+        v = r[f"{metric}_{end}"]
+        return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else math.nan
+
+    def width(r):
+        w = abs(value(r, "high") - value(r, "low"))
+        return -1.0 if math.isnan(w) else w
+
+    order = sorted(rows, key=width)
+    fig, ax = plt.subplots(figsize=(10, 2.4 + 0.5 * len(order)))
+    base = float(nominal) if isinstance(nominal, (int, float)) else 0.0
+    for y, r in enumerate(order):
+        for end, color, sign in (("low", "#4c72b0", "-"), ("high", "#dd8452", "+")):
+            v = value(r, end)
+            stalled = r[f"stalled_{end}"]
+            if math.isnan(v):
+                ax.text(base, y, f" {sign}{100 * rel:g} %: {'stalled' if stalled else 'no value'}",
+                        va="center", ha="left" if end == "high" else "right", fontsize=8, color="#c0392b")
+                continue
+            ax.barh(y, v - base, left=base, color=color, height=0.6,
+                    label=f"parameter {sign}{100 * rel:g} %" if y == 0 else None)
+            if stalled != r["stalled_nominal"]:
+                ax.text(v, y, " stalls" if stalled else " recovers", va="center", fontsize=8, color="#c0392b")
+    ax.axvline(base, color="k", lw=1, label=f"nominal run ({base:.4g})")
+    ax.set_yticks(range(len(order)))
+    ax.set_yticklabels([f"{r['parameter']} ({r['nominal']:.4g})" for r in order])
+    ax.set_xlabel(label)
+    ax.set_ylabel("parameter (nominal)")
+    ax.set_title(title or f"{label} against each parameter at +-{100 * rel:g} %")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return _finish(fig, path)

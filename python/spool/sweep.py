@@ -75,13 +75,14 @@ def run_case(scenario: str, options: Mapping, point: Mapping, out_dir: str | Non
     return row
 
 
-def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | None = None, *,
-              out_dir: str | os.PathLike, scheduler: str | None = None, workers: int | None = None,
-              keep_cases: bool = False, progress: Callable[[int, int, dict], None] | None = None) -> list[dict]:
-    """Run every grid point on Dask, write sweep.csv and sweep.png into `out_dir`, return the rows.
+def run_points(scenario: str, points: Sequence[Mapping], options: Mapping | None = None, *,
+               case_dirs: Sequence[str | None] | None = None, scheduler: str | None = None,
+               workers: int | None = None,
+               progress: Callable[[int, int, dict], None] | None = None) -> list[dict]:
+    """Run `scenario` at each of `points` (options on top of `options`) on Dask; the rows in order.
 
-    `progress(done, total, row)` is called as each case finishes (in the
-    order they finish); the rows come back in grid order.
+    The options are checked before anything starts. `progress(done, total,
+    row)` is called as each case finishes (in the order they finish).
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -90,13 +91,9 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
     options = dict(options or {})
     if options.get("fmu"):  # workers resolve it from their own cwd otherwise
         options["fmu"] = str(Path(options["fmu"]).resolve())
-    points = expand(grid)
     for point in points:  # reject unknown options and out-of-range values before starting
         SCENARIOS[scenario].normalize({**options, **point})
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    case_dirs = [str(out / "cases" / _case_dir_name(i, p)) if keep_cases else None for i, p in enumerate(points)]
-
+    case_dirs = list(case_dirs or [None] * len(points))
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -106,7 +103,7 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
-        futures = client.map(run_case, [scenario] * len(points), [options] * len(points), points, case_dirs,
+        futures = client.map(run_case, [scenario] * len(points), [options] * len(points), list(points), case_dirs,
                              pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         rows: list[dict] = [{} for _ in points]
@@ -119,7 +116,21 @@ def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | No
         client.close()
         if cluster is not None:
             cluster.close()
+    return rows
 
+
+def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | None = None, *,
+              out_dir: str | os.PathLike, scheduler: str | None = None, workers: int | None = None,
+              keep_cases: bool = False, progress: Callable[[int, int, dict], None] | None = None) -> list[dict]:
+    """Run every grid point on Dask, write sweep.csv and sweep.png into `out_dir`, return the rows
+    (in grid order; see `run_points`)."""
+    points = expand(grid)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    case_dirs = [str(out / "cases" / _case_dir_name(i, p)) if keep_cases else None for i, p in enumerate(points)]
+    rows = run_points(scenario, points, options, case_dirs=case_dirs, scheduler=scheduler, workers=workers,
+                      progress=progress)
+    options = dict(options or {})
     write_table(rows, list(grid), out / "sweep.csv")
     write_json(out / "sweep.json", {"scenario": scenario, "grid": dict(grid), "options": options, "cases": rows})
     options_table = SCENARIOS[scenario].all_options()

@@ -46,7 +46,7 @@ class Microgrid(Scenario):
         Option("rpm", float, TABLE_RPM, "commanded speed = the machine's synchronous speed [rpm] (four poles: "
                                         "1800 is 60 Hz, 1500 is 50 Hz)", above=0.0),
         Option("step-at-s", float, 1.0, "time of the load step [s] (on a communication point)", at_least=0.0),
-        Option("after-s", float, 12.0, "time simulated after the step [s]", at_least=0.0),
+        Option("after-s", float, 15.0, "time simulated after the step [s] (long enough to show a G1 recovery, 10 s, staying back)", at_least=0.0),
     )
 
     def island(self, opts: dict, fmu: Fmu, speed: float):

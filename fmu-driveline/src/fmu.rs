@@ -215,10 +215,6 @@ fn finite(v: f64) -> f64 {
     if v.is_finite() { v } else { 0.0 }
 }
 
-fn write_outputs(out: &DrivelineOutputs, values: &mut Values) {
-    declared::write_outputs(TABLE, out, values);
-}
-
 /// The FracDriveline model.
 pub struct FracDriveline {
     /// The converter and valves from `resources/`.
@@ -244,7 +240,7 @@ impl FracDriveline {
         if let Some(int) = &self.integrator {
             let sys = int.system();
             let out = sys.outputs(int.time(), int.state());
-            write_outputs(&out, values);
+            declared::write_outputs(TABLE, &out, values);
         }
     }
 }

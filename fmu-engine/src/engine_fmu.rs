@@ -133,6 +133,15 @@ struct System<P> {
 }
 
 impl<P: EnginePlant> System<P> {
+    /// Holds the port's inputs now in `values` for the next evaluations,
+    /// keeping the stall latch; returns what it holds.
+    fn hold(&self, values: &Values) -> PortHeld {
+        self.held.update(|h| {
+            *h = PortHeld::new(&port::PORT, values, h.port.stalled);
+            *h
+        })
+    }
+
     /// The plant's view of the state: in shaft_mode 1 the crankshaft turns at
     /// the imposed shaft speed (its state is held inert).
     fn view(&self, h: &PortHeld, y: &[f64]) -> [f64; MAX_STATES] {
@@ -303,10 +312,8 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             .as_mut()
             .ok_or("the model was not initialized")?;
         int.system().plant.tune(values);
-        let held = &int.system().held;
-        let was_stalled = held.get().port.stalled;
-        held.set(PortHeld::new(&p, values, was_stalled));
-        let h = held.get();
+        let h = int.system().hold(values);
+        let was_stalled = h.port.stalled;
         let stall_speed = values.real(p.stall_speed);
         let omega = int.system().plant.omega_index();
         let mut stalled_now = was_stalled;
@@ -339,11 +346,9 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     }
 
     fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
-        let p = port::PORT;
         if let Some(int) = &self.integrator {
             int.system().plant.tune(values);
-            let held = &int.system().held;
-            held.update(|h| *h = PortHeld::new(&p, values, h.port.stalled));
+            int.system().hold(values);
         }
         self.write_outputs(values)
     }

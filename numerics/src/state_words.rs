@@ -79,36 +79,41 @@ impl<'a> StateReader<'a> {
         Ok(s)
     }
 
+    /// The next word as `accept` reads it, or an error that says why not
+    /// (the position stays on the word).
+    fn word<T>(
+        &mut self,
+        accept: impl FnOnce(f64) -> Option<T>,
+        why: impl FnOnce(f64) -> String,
+    ) -> Result<T, String> {
+        let x = self.reals(1)?[0];
+        accept(x).ok_or_else(|| {
+            self.at -= 1;
+            self.corrupt(why(x))
+        })
+    }
+
     /// The next word, which must be finite.
     pub fn real(&mut self) -> Result<f64, String> {
-        let x = self.reals(1)?[0];
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            self.at -= 1;
-            Err(self.corrupt(format!("{x} is not finite")))
-        }
+        self.word(
+            |x| x.is_finite().then_some(x),
+            |x| format!("{x} is not finite"),
+        )
     }
 
     pub fn flag(&mut self) -> Result<bool, String> {
-        let x = self.reals(1)?[0];
-        if x == 0.0 || x == 1.0 {
-            Ok(x == 1.0)
-        } else {
-            self.at -= 1;
-            Err(self.corrupt(format!("flag {x} is not 0 or 1")))
-        }
+        self.word(
+            |x| (x == 0.0 || x == 1.0).then_some(x == 1.0),
+            |x| format!("flag {x} is not 0 or 1"),
+        )
     }
 
     /// A whole number in `lo..=hi`.
     pub fn whole(&mut self, lo: u64, hi: u64) -> Result<u64, String> {
-        let x = self.reals(1)?[0];
-        if x.fract() == 0.0 && x >= lo as f64 && x <= hi as f64 {
-            Ok(x as u64)
-        } else {
-            self.at -= 1;
-            Err(self.corrupt(format!("{x} is not a whole number in {lo}..={hi}")))
-        }
+        self.word(
+            |x| (x.fract() == 0.0 && x >= lo as f64 && x <= hi as f64).then_some(x as u64),
+            |x| format!("{x} is not a whole number in {lo}..={hi}"),
+        )
     }
 
     pub fn option(&mut self) -> Result<Option<f64>, String> {
@@ -117,23 +122,6 @@ impl<'a> StateReader<'a> {
         } else {
             None
         })
-    }
-
-    /// Everything not read yet (a nested encoding that knows its own length).
-    pub fn rest(&mut self) -> &'a [f64] {
-        let s = &self.data[self.at..];
-        self.at = self.data.len();
-        s
-    }
-
-    /// Words not read yet, without consuming them.
-    pub fn remaining(&self) -> &'a [f64] {
-        &self.data[self.at..]
-    }
-
-    /// Consumes `n` words read through [`Self::remaining`].
-    pub fn skip(&mut self, n: usize) -> Result<(), String> {
-        self.reals(n).map(|_| ())
     }
 
     /// Nothing may be left over: a longer buffer is another model's or

@@ -8,9 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from exercise import DIST
+from spool.cosim import Trace
+from spool.units import nm_to_lbft, rads_to_rpm
 from spool.scenarios import SCENARIOS
 
 SPOOL = Path(sys.executable).with_name("spool")
@@ -48,8 +51,31 @@ def test_genset_load_step_writes_summary_trace_and_plots(simplified_fmu, tmp_pat
         assert (out / png).stat().st_size > 10_000, png
     with open(out / "trace.csv") as f:
         header = next(csv.reader(f))
-    assert header[:3] == ["time", "speed_setpoint", "load_torque"]
-    assert {"engine_speed", "brake_torque", "stalled"} <= set(header)
+    # each heading carries its unit (a flag has none); summary.json lists the same units
+    assert header[:3] == ["time [s]", "speed_setpoint [rad/s]", "load_torque [N.m]"]
+    assert {"engine_speed [rad/s]", "brake_torque [N.m]", "stalled"} <= set(header)
+    assert summary["trace_units"]["engine_speed"] == "rad/s"
+
+
+def test_units_display_writes_the_trace_in_rpm_and_lbft(simplified_fmu, tmp_path):
+    """`--units display` converts every column with a display unit by the FMU's own factor."""
+    args = ("run", "simplified-ramp", "--from-lbft", "700", "--to-lbft", "2200", "--after-s", "2",
+            "--fmu", simplified_fmu, "--no-plots")
+    assert spool(*args, "--out", tmp_path / "si").returncode == 0
+    run = spool(*args, "--units", "display", "--out", tmp_path / "shown")
+    assert run.returncode == 0, run.stderr
+    si, shown = (Trace.read_csv(tmp_path / d / "trace.csv") for d in ("si", "shown"))
+    assert si.units["engine_speed"] == "rad/s" and shown.units["engine_speed"] == "rpm"
+    assert shown.units["load_torque"] == "lbf.ft" and shown.units["time"] == "s"
+    np.testing.assert_allclose(shown["engine_speed"], rads_to_rpm(si["engine_speed"]), rtol=1e-9)
+    np.testing.assert_allclose(shown["load_torque"], nm_to_lbft(si["load_torque"]), rtol=1e-9)
+    np.testing.assert_array_equal(shown.time, si.time)
+    summary = json.loads((tmp_path / "shown" / "summary.json").read_text())
+    assert {k: u for k, u in summary["trace_units"].items() if u} == shown.units
+    # 10 significant digits, not 17
+    with open(tmp_path / "si" / "trace.csv") as f:
+        next(f)
+        assert max(len(v.lstrip("-").replace(".", "").lstrip("0").split("e")[0]) for v in next(f).split(",")) <= 10
 
 
 def test_run_reports_a_refused_load_with_the_fmus_message(simplified_fmu, tmp_path):

@@ -16,6 +16,8 @@ whose recovery needs longer is not granted, for every step alike.
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from exercise import DIST
@@ -136,6 +138,10 @@ def test_writes_trace_summary_and_plots(steps, tmp_path):
     out = write_result(results[MODERATE_PCT], tmp_path)
     for name in ("summary.json", "trace.csv", "speed.png", "torque.png", "frequency.png", "grid.png"):
         assert (out / name).is_file(), name
+    # the machine's columns carry their units too, in the header and in the summary
+    units = json.loads((out / "summary.json").read_text())["trace_units"]
+    assert (units["frequency_hz"], units["terminal_voltage_pu"], units["electrical_power_w"]) == ("Hz", "pu", "W")
+    assert "frequency_hz [Hz]" in (out / "trace.csv").read_text().partition("\n")[0]
 
 
 def test_island_that_cannot_initialise_stops_with_andes_message(simplified):

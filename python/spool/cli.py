@@ -17,7 +17,7 @@ from pathlib import Path
 
 from .cosim import FmuError
 from .demo import run_demo
-from .results import write_result
+from .results import TRACE_UNITS, write_result
 from .scenarios import SCENARIOS, Scenario, run_scenario
 from .sensitivity import DEFAULT_REL, run_sensitivity
 from .sensitivity import summary_line as sensitivity_line
@@ -68,6 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
         _add_scenario_options(p, scenario)
         p.add_argument("--out", type=Path, default=None, help="output folder (default: out/SCENARIO)")
         p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+        p.add_argument("--units", choices=TRACE_UNITS, default="si",
+                       help="units of trace.csv: the FMUs' SI units (default) or their display units "
+                            "(rpm, lbf.ft, bar, kW, degC); the header names each column's unit")
 
         s = sweep_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc +
                                        " Options given outside --grid apply to every case.")
@@ -105,7 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_META = {"command", "scenario", "out", "no_plots", "grid", "scheduler", "workers", "keep_cases", "params", "metric",
+_META = {"command", "scenario", "out", "no_plots", "units", "grid", "scheduler", "workers", "keep_cases", "params", "metric",
          "rel"}
 
 
@@ -151,7 +154,7 @@ def main(argv=None) -> int:
             SCENARIOS[args.scenario].normalize(options)  # the options' own errors first
             _check_out(out)
             result = run_scenario(args.scenario, options)
-            write_result(result, out, plots=not args.no_plots)
+            write_result(result, out, plots=not args.no_plots, units=args.units)
             print(f"{result.line()} -> {out}")
         elif args.command == "sensitivity":
             out = args.out or Path("out") / f"sensitivity-{args.scenario}"

@@ -177,6 +177,15 @@ def _typed(type_name: str, text: str | None):
 
 
 @dataclass(frozen=True)
+class DisplayUnit:
+    """A unit engineers read a variable in: display value = factor * SI value + offset (FMI 2.0)."""
+
+    name: str
+    factor: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
 class Variable:
     """What a master needs to know of one ScalarVariable."""
 
@@ -192,6 +201,9 @@ class Variable:
     unit: str | None
     display_unit: str | None
     description: str | None
+    #: display value = factor * value + offset (FMI 2.0 DisplayUnit), for `display_unit`
+    display_factor: float = 1.0
+    display_offset: float = 0.0
 
 
 class Fmu:
@@ -226,6 +238,8 @@ class Fmu:
             display = v.displayUnit or (declared.displayUnit if declared is not None else None)
             if display is None and unit in units and units[unit].displayUnits:
                 display = units[unit].displayUnits[0].name
+            conversion = next((d for d in (units[unit].displayUnits if unit in units else ())
+                               if d.name == display), None)
             lo = v.min if v.min is not None else (declared.min if declared is not None else None)
             hi = v.max if v.max is not None else (declared.max if declared is not None else None)
             self.variables[v.name] = Variable(
@@ -239,8 +253,10 @@ class Fmu:
                 min=float(lo) if lo is not None and v.type == "Real" else (int(lo) if lo is not None else None),
                 max=float(hi) if hi is not None and v.type == "Real" else (int(hi) if hi is not None else None),
                 unit=unit,
-                display_unit=display,
+                display_unit=display if conversion is not None else None,
                 description=v.description,
+                display_factor=float(conversion.factor) if conversion is not None else 1.0,
+                display_offset=float(conversion.offset) if conversion is not None else 0.0,
             )
 
     @classmethod
@@ -512,6 +528,12 @@ class Instance:
         """The declared unit of every variable, by name (a trace's units come from here)."""
         return {name: v.unit for name, v in self.fmu.variables.items()}
 
+    @property
+    def display_units(self) -> dict[str, DisplayUnit]:
+        """The display unit of every variable that declares one, by name (rpm for rad/s, bar for Pa)."""
+        return {name: DisplayUnit(v.display_unit, v.display_factor, v.display_offset)
+                for name, v in self.fmu.variables.items() if v.display_unit}
+
     def outputs(self) -> dict[str, object]:
         """Every output of the FMU (Real, Integer, Boolean), read with preallocated buffers."""
         if self._output_plan is None:
@@ -570,8 +592,8 @@ class Participant(Protocol):
     `output_names`, its columns in the trace, in that order (more for a
     connection or a stop condition to read is fine). `set` takes inputs for
     the next step, `do_step(t, h)` advances from t to t + h. `units` names
-    the unit of what it knows by name; `warnings` and `log` go into the
-    trace. A failure is a `ParticipantError`.
+    the unit of what it knows by name, `display_units` the unit a user reads
+    it in where that differs; `warnings` and `log` go into the trace. A failure is a `ParticipantError`.
     """
 
     name: str
@@ -583,6 +605,9 @@ class Participant(Protocol):
 
     @property
     def units(self) -> Mapping[str, str | None]: ...
+
+    @property
+    def display_units(self) -> Mapping[str, DisplayUnit]: ...
 
     def outputs(self) -> Mapping[str, object]: ...
 
@@ -672,12 +697,18 @@ class TimeGrid:
         return self.step_ns / NS_PER_S
 
 
+#: Significant digits a trace file keeps: the FMUs' tolerances are 1e-6 to 1e-9 relative.
+CSV_DIGITS = 10
+
+
 @dataclass
 class Trace:
     """A recorded run: column ``time`` then the inputs then the outputs, in SI.
 
     Row k holds the time t_k, the inputs the master set for the step that
-    starts at t_k (zero-order hold), and the outputs at t_k.
+    starts at t_k (zero-order hold), and the outputs at t_k. `units` names
+    each column's unit; `display` the unit a user reads a column in where the
+    FMU declares one (`in_display_units`).
     """
 
     names: list[str]
@@ -685,6 +716,7 @@ class Trace:
     units: dict[str, str | None] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     log: list[LogMessage] = field(default_factory=list)
+    display: dict[str, DisplayUnit] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -699,19 +731,41 @@ class Trace:
     def time(self) -> np.ndarray:
         return self["time"]
 
+    def in_display_units(self) -> "Trace":
+        """The same trace with each column that has a display unit converted to it (rpm, lbf.ft, bar, kW)."""
+        data = self.data.copy()
+        units = dict(self.units)
+        for k, name in enumerate(self.names):
+            d = self.display.get(name)
+            if d is not None:
+                data[:, k] = d.factor * data[:, k] + d.offset
+                units[name] = d.name
+        return Trace(list(self.names), data, units, self.warnings, self.log)
+
+    def header(self) -> list[str]:
+        """Column headings with their units: ``engine_speed [rad/s]`` (no brackets where none is known)."""
+        return [f"{n} [{self.units[n]}]" if self.units.get(n) else n for n in self.names]
+
     def write_csv(self, path: str | os.PathLike):
-        """One header line of names (units are SI, listed in summary.json), then the rows."""
+        """One header line of names with units, then the rows to `CSV_DIGITS` significant digits."""
         with open(path, "w", newline="") as f:
             writer = csv.writer(f)
-            writer.writerow(self.names)
+            writer.writerow(self.header())
             for row in self.data:
-                writer.writerow([repr(float(x)) for x in row])
+                writer.writerow([f"{float(x):.{CSV_DIGITS}g}" for x in row])
 
     @classmethod
     def read_csv(cls, path: str | os.PathLike) -> "Trace":
+        """A trace written by `write_csv` (its names and units from the header)."""
         with open(path, newline="") as f:
             rows = list(csv.reader(f))
-        return cls(rows[0], np.array(rows[1:], dtype=float).reshape(len(rows) - 1, len(rows[0])))
+        names, units = [], {}
+        for heading in rows[0]:
+            name, _, unit = heading.partition(" [")
+            names.append(name)
+            if unit:
+                units[name] = unit.removesuffix("]")
+        return cls(names, np.array(rows[1:], dtype=float).reshape(len(rows) - 1, len(names)), units)
 
 
 #: ``inputs(t, outputs)`` -> values to set before the step that starts at t.
@@ -769,9 +823,11 @@ class Recorder:
         if len(set(self.names)) != len(self.names):
             raise ValueError(f"the trace would repeat a column: {self.names}")
         self.units: dict[str, str | None] = {"time": "s"}
+        self.display: dict[str, DisplayUnit] = {}
         for p in self.participants:
-            known = p.units
+            known, shown = p.units, p.display_units
             self.units.update({n: known[n] for n in self.names if n in known and n not in self.units})
+            self.display.update({n: shown[n] for n in self.names if n in shown and n not in self.display})
         self.data = np.full((rows, len(self.names)), np.nan)
         self.rows = 0
 
@@ -784,7 +840,7 @@ class Recorder:
     def trace(self) -> Trace:
         ps = self.participants
         return Trace(self.names, self.data[:self.rows], self.units, [w for p in ps for w in p.warnings],
-                     [m for p in ps for m in p.log])
+                     [m for p in ps for m in p.log], self.display)
 
 
 class _Inputs:

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Protocol
 
-from .cosim import Connection, Fmu, Instance, LogMessage, ParticipantError, TimeGrid, Trace, run_coupled
+from .cosim import Connection, DisplayUnit, Fmu, Instance, LogMessage, ParticipantError, TimeGrid, Trace, run_coupled
 from .units import W_PER_KW, rpm_to_rads
 
 #: Below this machine speed (per unit) the island has collapsed and the run
@@ -68,10 +68,10 @@ class Machine(Protocol):
     engine must deliver to hold it (the engine trims to it at
     initialization); `advance` integrates to `t_next` with the torque last
     given to `set_torque`; `observe` returns the machine's own columns for
-    the trace (same keys every call, SI or per unit as their names say).
+    the trace (same keys every call); `columns` names each with its unit.
     """
 
-    columns: tuple[str, ...]
+    columns: Mapping[str, str]
 
     def start(self, t0: float) -> tuple[float, float]: ...
 
@@ -139,17 +139,19 @@ class MachineAdapter:
 
     Outputs: the machine's ``speed`` in the engine's rad/s (for
     ``shaft_speed``), ``speed_pu`` (for the collapse check) and its own
-    columns, the only ones the trace records (their names carry their units).
+    columns, the only ones the trace records, with the units the machine declares.
     Input: ``torque`` [N.m], the engine's brake torque.
     """
 
     name = "the machine model"
-    units: Mapping[str, str | None] = {}
+    #: A machine's columns have no other unit to show them in.
+    display_units: Mapping[str, DisplayUnit] = {}
 
     def __init__(self, machine: Machine, rated_speed: float):
         self.machine = machine
         self.rated_speed = rated_speed
         self.output_names = tuple(machine.columns)
+        self.units: Mapping[str, str | None] = dict(machine.columns)
         self.warnings: list[str] = []
         self.log: list[LogMessage] = []
 
@@ -223,7 +225,7 @@ class RigidShaft:
     crankshaft to first order in the step.
     """
 
-    columns = ("load_torque",)
+    columns = {"load_torque": "N.m"}
 
     def __init__(self, inertia_kgm2: float, rated_speed: float, load_torque: Callable[[float], float]):
         self.inertia = float(inertia_kgm2)
@@ -366,8 +368,8 @@ class AndesIsland:
     unpack its whole stored series on every call).
     """
 
-    columns = ("frequency_hz", "machine_speed_pu", "terminal_voltage_pu", "load_voltage_pu",
-               "electrical_power_w", "electrical_torque", "load_power_w", "field_voltage_pu")
+    columns = {"frequency_hz": "Hz", "machine_speed_pu": "pu", "terminal_voltage_pu": "pu", "load_voltage_pu": "pu",
+               "electrical_power_w": "W", "electrical_torque": "N.m", "load_power_w": "W", "field_voltage_pu": "pu"}
 
     def __init__(self, spec: IslandSpec, step_s: float, stop_s: float):
         spec.check()

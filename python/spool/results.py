@@ -40,32 +40,47 @@ def write_json(path: Path, data: dict):
         f.write("\n")
 
 
-def write_result(result: Result, out_dir: str | os.PathLike, plots: bool = True) -> Path:
+#: What `--units` offers for trace.csv: the FMUs' SI units, or the unit each declares for display.
+TRACE_UNITS = ("si", "display")
+
+
+def _written(trace: Trace, units: str) -> Trace:
+    if units not in TRACE_UNITS:
+        raise ValueError(f"trace units must be one of {TRACE_UNITS}, got {units!r}")
+    return trace.in_display_units() if units == "display" else trace
+
+
+def write_result(result: Result, out_dir: str | os.PathLike, plots: bool = True, units: str = "si") -> Path:
     """Write summary.json, trace.csv and the PNGs of a result into `out_dir`.
 
     One case: everything in `out_dir`. Several (the default three ramps): one
     subfolder per case with its own files, plus in `out_dir` the combined
     summary, a trace.csv of all cases (first column `case`, the index into
-    summary.json's `cases`) and an overlay plot.
+    summary.json's `cases`) and an overlay plot. `units` "display" writes
+    each trace column in the unit its FMU declares for display (rpm, lbf.ft,
+    bar, kW, degC); each summary's `trace_units` names the units written.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    traces = [_written(case.trace, units) for case in result.cases]
+    for case, trace in zip(result.cases, traces):
+        case.summary["trace_units"] = trace.units
+    result.summary["trace_units"] = traces[0].units  # the units of the trace.csv beside it
     if len(result.cases) == 1:
         case = result.cases[0]
-        case.trace.write_csv(out / "trace.csv")
+        traces[0].write_csv(out / "trace.csv")
         if plots:
             case_figures(case, out)
     else:
-        for case in result.cases:
+        for case, trace in zip(result.cases, traces):
             sub = out / case.name
             sub.mkdir(exist_ok=True)
-            case.trace.write_csv(sub / "trace.csv")
+            trace.write_csv(sub / "trace.csv")
             write_json(sub / "summary.json", {**case.summary, "scenario": result.scenario})
             if plots:
                 case_figures(case, sub)
-        stacked = np.vstack([np.column_stack([np.full(len(c.trace.data), i), c.trace.data])
-                             for i, c in enumerate(result.cases)])
-        Trace(["case"] + result.cases[0].trace.names, stacked).write_csv(out / "trace.csv")
+        stacked = np.vstack([np.column_stack([np.full(len(t.data), i), t.data]) for i, t in enumerate(traces)])
+        Trace(["case"] + traces[0].names, stacked, traces[0].units).write_csv(out / "trace.csv")
         if plots:
             overlay_figure(result.cases, out / "ramps.png", result.scenario)
     write_json(out / "summary.json", result.summary)

@@ -369,7 +369,6 @@ def case_summary(fmu: Fmu, trace: Trace, event_time: float, speed: str = "engine
     summary.update(metrics.limit_summary(trace.time, trace, event_time, stalled))
     summary["engine"] = fmu.model_identifier
     summary["fmu"] = str(fmu.path)
-    summary["trace_units"] = trace.units
     if trace.warnings:
         summary["fmu_warnings"] = trace.warnings
     return summary

@@ -184,3 +184,35 @@ def test_demo_writes_the_simplified_results(simplified_fmu, tmp_path):
         assert (tmp_path / "simplified-ramp" / case / "speed.png").is_file()
     assert (tmp_path / "simplified-ramp" / "ramps.png").is_file()
     assert json.loads((tmp_path / "genset-load-step" / "summary.json").read_text())["engine"] == "SimplifiedDiesel"
+
+
+#: One short run of every scenario, options as a user gives them (a few seconds each).
+SHORT_RUNS = {
+    "diesel-ramp": ("--from-lbft", "700", "--to-lbft", "2200", "--after-s", "1"),
+    "simplified-ramp": ("--hold-s", "0.5", "--after-s", "1"),
+    "gas-ramp": ("--after-s", "1"),
+    "genset-load-step": ("--engine", "simplified", "--after-s", "2"),
+    "microgrid": ("--engine", "simplified", "--step-at-s", "0.5", "--after-s", "1.5"),
+    "frac-shift": ("--engine", "gas", "--stop-s", "34"),
+}
+
+
+def documented_summary_fields() -> set[str]:
+    """The backticked names in the first column of docs/summary.md's tables."""
+    text = (Path(__file__).parents[1] / "docs" / "summary.md").read_text()
+    fields = set()
+    for line in text.splitlines():
+        if line.startswith("| `"):
+            fields.update(f.strip() for f in line.split("|")[1].replace("`", "").split(","))
+    return fields
+
+
+def test_every_summary_field_a_scenario_writes_is_documented(tmp_path):
+    assert set(SHORT_RUNS) == set(SCENARIOS)
+    documented = documented_summary_fields()
+    for name, args in SHORT_RUNS.items():
+        run = spool("run", name, *args, "--fmu", DIST, "--no-plots", "--out", tmp_path / name)
+        assert run.returncode == 0, run.stderr
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        written = set(summary).union(*(set(c) for c in summary.get("cases", [])))
+        assert written <= documented, f"{name}: not in docs/summary.md: {sorted(written - documented)}"

@@ -92,6 +92,18 @@ def test_3000_psi_both_engines_complete_the_upshift(engine):
     assert s["pump_speed_held"], s["line"]
     assert s["recovery_time_s"] is not None, s["line"]
     assert "fmu_warnings" not in s, s["fmu_warnings"]
+    # the converter is open during the shift: the pump slows and pumps less, and the summary says by how much
+    assert 0.5 * s["pump_speed_before_rpm"] < s["min_pump_speed_during_shift_rpm"] < 0.95 * s["pump_speed_before_rpm"]
+    assert 0.3 * s["pump_flow_before_gpm"] < s["min_pump_flow_during_shift_gpm"] < 0.95 * s["pump_flow_before_gpm"]
+    assert s["volume_not_pumped_gal"] > 0.0
+    # the commanded speed's cut is not an overspeed: after it the engine stays near its new command
+    assert s["max_overspeed_pct"] < 3.0, s["max_overspeed_pct"]
+
+
+def test_the_gas_engines_deeper_dip_costs_more_pumped_volume_than_the_diesels():
+    diesel, gas = outcome("diesel", 3000.0), outcome("gas", 3000.0)
+    assert gas["min_engine_speed_after_shift_rpm"] < diesel["min_engine_speed_after_shift_rpm"]
+    assert gas["volume_not_pumped_gal"] > 2.0 * diesel["volume_not_pumped_gal"]
 
 
 def test_12000_psi_diesel_follows_the_commanded_speed():

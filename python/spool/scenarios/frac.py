@@ -7,23 +7,55 @@ import dataclasses
 
 import numpy as np
 
+from .. import metrics
 from ..cosim import Fmu, Trace
 from ..frac import CLUTCH_CLOSED_S, GEAR_COMMAND_S, GEAR_ENGAGED_S, MAX_RPM, PUMP_HOLD_PCT, run_frac
-from ..units import GPM_PER_M3S, nm_to_lbft, rads_to_rpm
+from ..units import GPM_PER_M3S, M3_PER_GALLON, nm_to_lbft, rads_to_rpm
 from .base import Case, Option, Scenario, case_summary
 
 
+def revolution_mean(t: np.ndarray, x: np.ndarray, pump_speed: float) -> np.ndarray:
+    """`x` averaged over one pump revolution at `pump_speed` (rad/s) centred on each sample: the pump's
+    rate without the ripple of its valve events (evenly spaced samples; NaN within half a revolution
+    of either end of the run, where no whole revolution is recorded)."""
+    n = max(1, round(2.0 * np.pi / pump_speed / (t[1] - t[0])))
+    out = np.full(x.shape, np.nan)
+    means = np.convolve(x, np.ones(n) / n, mode="valid")
+    out[(n - 1) // 2:(n - 1) // 2 + means.size] = means
+    return out
+
+
+def overspeed_after_cut_pct(t, speed, commanded) -> float:
+    """The largest overspeed over the run, in %, leaving out the commanded speed's cut at the gear
+    engagement: from the cut until the speed first comes down into the recovery band, the engine is
+    above its new command because it was told to slow down, not because it ran away."""
+    band = 1.0 + metrics.RECOVERY_BAND_PCT / 100.0
+    down = np.flatnonzero((t >= GEAR_ENGAGED_S) & (speed <= band * commanded))
+    end = t[down[0]] if down.size else np.inf
+    keep = (t < GEAR_ENGAGED_S) | (t >= end)
+    return metrics.max_overspeed_pct(speed[keep], commanded[keep])
+
+
 def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt: float) -> dict:
-    """SPEC summary fields (from the gear command on) plus the frac outcome."""
+    """SPEC summary fields (from the gear command on) plus the frac outcome (docs/summary.md)."""
     s = case_summary(eng_fmu, trace, GEAR_COMMAND_S)
     t = trace.time
     w = trace["engine_speed"]
     before = (t >= GEAR_COMMAND_S - 1.0) & (t < GEAR_COMMAND_S)
     after = t >= t[-1] - 3.0
-    pump_before = float(np.mean(trace["pump_speed"][before]))
-    pump_after = float(np.mean(trace["pump_speed"][after]))
+    pump = trace["pump_speed"]
+    pump_before = float(np.mean(pump[before]))
+    pump_after = float(np.mean(pump[after]))
     change = 100.0 * (pump_after - pump_before) / pump_before
     shift = t >= GEAR_COMMAND_S
+    flow = revolution_mean(t, trace["pump_flow_rate"], pump_before)
+    flow_before = float(np.mean(trace["pump_flow_rate"][before]))
+    # the dip in the pump's rate: from the gear command until its revolution mean is back up to the
+    # rate before (after its lowest point), or to the end of the run if it never is
+    lowest = int(np.flatnonzero(shift)[0] + np.nanargmax(-flow[shift]))
+    back = np.flatnonzero((np.arange(t.size) > lowest) & (flow >= flow_before))
+    dip = shift & (np.arange(t.size) < (back[0] if back.size else t.size))
+    not_pumped = float(np.sum((flow_before - trace["pump_flow_rate"][dip]) * dt))
     stalled = bool(s["stalled"])
     throttle = trace["throttle_position"] if "throttle_position" in trace else None
     s.update(
@@ -34,6 +66,7 @@ def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt
         gear_command_s=GEAR_COMMAND_S, gear_engaged_s=GEAR_ENGAGED_S, clutch_closed_s=CLUTCH_CLOSED_S,
         min_engine_speed_rpm=float(rads_to_rpm(np.min(w))),
         min_engine_speed_after_shift_rpm=float(rads_to_rpm(np.min(w[shift]))),
+        max_overspeed_pct=overspeed_after_cut_pct(t, w, trace["speed_setpoint"]),
         stalled=stalled,
         pump_speed_before_rpm=float(rads_to_rpm(pump_before)),
         pump_speed_after_rpm=float(rads_to_rpm(pump_after)),
@@ -41,7 +74,10 @@ def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt
         pump_speed_held=bool(not stalled and abs(change) <= PUMP_HOLD_PCT),
         peak_impeller_torque_lbft=float(nm_to_lbft(np.max(trace["impeller_torque"]))),
         impeller_torque_before_shift_lbft=float(nm_to_lbft(np.mean(trace["impeller_torque"][before]))),
-        pump_flow_before_gpm=float(np.mean(trace["pump_flow_rate"][before]) * GPM_PER_M3S),
+        pump_flow_before_gpm=flow_before * GPM_PER_M3S,
+        min_pump_speed_during_shift_rpm=float(rads_to_rpm(np.min(pump[shift]))),
+        min_pump_flow_during_shift_gpm=float(np.nanmin(flow[shift]) * GPM_PER_M3S),
+        volume_not_pumped_gal=not_pumped / M3_PER_GALLON,
         max_throttle_after_shift=None if throttle is None else float(np.max(throttle[shift])),
         wide_open_throttle_s=None if throttle is None else
         float(np.sum(throttle[shift] >= 0.999) * dt),
@@ -97,4 +133,5 @@ class FracShift(Scenario):
         return (f"{self.name} ({s['engine']}, {s['pressure_psi']:g} psi, gear {s['from_gear']} -> {s['to_gear']}): "
                 f"min {s['min_engine_speed_rpm']:.0f} rpm, peak impeller torque "
                 f"{s['peak_impeller_torque_lbft']:.0f} lb-ft, pump {s['pump_speed_before_rpm']:.1f} -> "
-                f"{s['pump_speed_after_rpm']:.1f} rpm; {out}")
+                f"{s['pump_speed_after_rpm']:.1f} rpm (min {s['min_pump_speed_during_shift_rpm']:.0f} during the shift, "
+                f"{s['volume_not_pumped_gal']:.1f} gal not pumped); {out}")

@@ -193,7 +193,7 @@ SHORT_RUNS = {
     "gas-ramp": ("--after-s", "1"),
     "genset-load-step": ("--engine", "simplified", "--after-s", "2"),
     "microgrid": ("--engine", "simplified", "--step-at-s", "0.5", "--after-s", "1.5"),
-    "frac-shift": ("--engine", "gas", "--stop-s", "34"),
+    "frac-shift": ("--engine", "gas", "--stop-s", "35"),
 }
 
 

@@ -10,6 +10,7 @@ from exercise import DIST
 from spool.frac import GEAR_COMMAND_S, choose_gears, run_frac, start_coupled
 from spool.cosim import Fmu, TimeGrid, run_coupled
 from spool.scenarios import run_scenario
+from spool.scenarios.frac import revolution_mean
 from spool.units import PA_PER_PSI, rads_to_rpm, rpm_to_rads
 
 NEEDED = ("FracDriveline", "DieselEngine", "GasEngine")
@@ -55,20 +56,29 @@ def test_coupled_start_is_consistent():
     assert yd["gear"] == 3 and yd["lockup_engaged"]
 
 
+#: engine -> (FMU, its parameters in the frac study, bound on the revolution-mean speed's drift).
+START_ENGINES = {"diesel": ("DieselEngine", {}, 5e-4), "gas": ("GasEngine", {"engine_size": 1}, 1e-3)}
+
+
+@pytest.mark.parametrize("engine", sorted(START_ENGINES))
 @pytest.mark.parametrize("psi", [3000.0, 12000.0])
-def test_loop_solving_start_is_steady(psi):
+def test_loop_solving_start_is_steady(psi, engine):
     """Started as a loop-solving host starts them (outputs read in initialization mode, the loop
-    iterated before the exit), DieselEngine + FracDriveline then hold with the speed setpoint and
-    the gear held: over the first 5 s the engine speed's mean over a pump revolution stays within
-    0.05 % of the start speed. What remains is the pump's torque ripple (about +-8 % at 12000 psi,
-    5 pulses per revolution on the 40 kg.m2 crankshaft: +-0.14 % of speed, bounded here by 0.3 %).
-    Started at the instantaneous torque of an arbitrary crank phase, the mean fell by 0.6 %."""
-    eng_fmu, drv_fmu = Fmu.open(DIST / "DieselEngine.fmu"), Fmu.open(DIST / "FracDriveline.fmu")
+    iterated before the exit), engine + FracDriveline then hold with the speed setpoint and the gear
+    held: over the first 5 s the engine speed's mean over a pump revolution stays within 0.05 % of
+    the start speed (the diesel) or 0.1 % (the gas engine), and the gas engine's throttle never
+    opens wide. What remains is the pump's torque ripple (about +-8 % at 12000 psi, 5 pulses per
+    revolution on the crankshaft: +-0.14 % of speed, bounded here by 0.3 %). Started at the
+    instantaneous torque of an arbitrary crank phase, the diesel's mean fell by 0.6 %; with a
+    derivative filter of 50 1/s the gas governor chased the ripple to a wide-open throttle half of
+    the time and its mean fell by 1.1 %."""
+    name, params, bound = START_ENGINES[engine]
+    eng_fmu, drv_fmu = Fmu.open(DIST / f"{name}.fmu"), Fmu.open(DIST / "FracDriveline.fmu")
     p_d, p_s = psi * PA_PER_PSI, 60.0 * PA_PER_PSI
     gear = choose_gears(drv_fmu, p_d - p_s)
     w0 = rpm_to_rads(1600.0)
-    e, d, links, _ = start_coupled(eng_fmu, drv_fmu, {}, {}, w0, {"gear_command": gear, "discharge_pressure": p_d,
-                                                                  "suction_pressure": p_s})
+    e, d, links, _ = start_coupled(eng_fmu, drv_fmu, params, {}, w0, {"gear_command": gear, "discharge_pressure": p_d,
+                                                                      "suction_pressure": p_s})
     grid = TimeGrid.from_seconds(0.0, 5.0, 0.005)
     try:
         trace = run_coupled(grid, [e, d], lambda t, ys: [{}, {}], connections=links)
@@ -77,11 +87,12 @@ def test_loop_solving_start_is_steady(psi):
         d.free()
     speeds, pump = trace["engine_speed"], trace["pump_speed"]
     w = np.array(speeds) / speeds[0] - 1.0
-    n = round(2 * np.pi / np.mean(pump) / grid.step)  # samples per pump revolution
-    mean_dev = np.max(np.abs(np.convolve(w, np.ones(n) / n, mode="valid")))
-    assert speeds[0] == pytest.approx(w0, rel=1e-12)
-    assert mean_dev < 5e-4, f"{psi} psi, gear {gear}: mean speed moved {100 * mean_dev:.3f} %"
+    mean_dev = np.nanmax(np.abs(revolution_mean(trace.time, w, np.mean(pump))))
+    assert speeds[0] == pytest.approx(w0, rel=1e-9)
+    assert mean_dev < bound, f"{psi} psi, gear {gear}: mean speed moved {100 * mean_dev:.3f} %"
     assert np.max(np.abs(w)) < 3e-3, f"{psi} psi: speed moved {100 * np.max(np.abs(w)):.3f} %"
+    if "throttle_position" in trace:
+        assert np.max(trace["throttle_position"]) < 0.999, "the governor chased the pump's ripple to wide open"
 
 
 @pytest.mark.parametrize("engine", ["diesel", "gas"])

@@ -78,7 +78,7 @@ const TABLE: &[Row] = &[
         .fixed().unit(SECOND_PER_RAD).start(DEFAULT.governor_kp).range(0.0, 10.0), |p, x| p.governor_kp = x),
     Row::param(Var::real(RealVar(25), "governor_ki", "throttle governor integral gain: throttle position per rad of integrated speed error")
         .fixed().unit(PER_RAD).start(DEFAULT.governor_ki).range(1e-6, 10.0), |p, x| p.governor_ki = x),
-    Row::param(Var::real(RealVar(26), "governor_kd", "throttle governor derivative gain on the measured speed (filtered at 50 1/s): throttle position per rad/s2")
+    Row::param(Var::real(RealVar(26), "governor_kd", "throttle governor derivative gain on the measured speed (filtered by governor_derivative_filter): throttle position per rad/s2")
         .fixed().unit(SECOND2_PER_RAD).start(DEFAULT.governor_kd).range(0.0, 10.0), |p, x| p.governor_kd = x),
     Row::param(Var::real(RealVar(27), "throttle_pressure_reserve", "pressure drop across the throttle the wastegate controller holds, as a fraction of the compressor outlet pressure: 1 - p2 / p1 (its setpoint of p2 / p1 is 1 - this)")
         .fixed().unit(DIMENSIONLESS).start(1.0 - DEFAULT.boost_pressure_ratio_setpoint).range(0.001, 0.5), |p, x| p.boost_pressure_ratio_setpoint = 1.0 - x),
@@ -105,6 +105,8 @@ const TABLE: &[Row] = &[
             p.volume_compressor_interstage *= x;
             p.volume_turbine_interstage *= x;
         }),
+    Row::param(Var::real(RealVar(35), "governor_derivative_filter", "bandwidth N_f of the first-order filter on the measured speed that the governor's derivative acts on")
+        .fixed().unit(PER_SECOND).start(DEFAULT.derivative_filter).range(0.1, 1000.0), |p, x| p.derivative_filter = x),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()

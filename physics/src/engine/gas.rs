@@ -176,7 +176,14 @@ pub struct GasParams {
     /// so a genset hunts by +-1 % after a step; the derivative action damps
     /// it (every such pair decays at 0.12 1/s or faster).
     pub governor_kd: f64,
-    /// PID derivative filter N_f, 1/s. Default 50 (20 ms; inert with kd 0).
+    /// PID derivative filter N_f, 1/s: the bandwidth of the measured speed
+    /// the derivative acts on. Default 5 (0.2 s) [Cal]: it passes the 3-6 s
+    /// mode the derivative damps (a 22 degree lag at 2 rad/s) and attenuates
+    /// a driven machine's torque ripple, which a governor must not chase: at
+    /// 50 1/s the frac pump's 7.8 Hz ripple at 12000 psi (+-8 % of the torque)
+    /// swung the throttle to wide open half of the time from the steady start
+    /// and pulled the mean speed down 1.1 %; at 5 1/s it moves the throttle
+    /// by +-0.12 and the mean speed by under 0.1 %.
     pub derivative_filter: f64,
     /// Linear friction. Default 100 kW at 1800 rpm (FMEP 1.1 bar on 60.3 L;
     /// large gas engines 1-1.3 bar at rated) and 20 kW at 600 rpm (FMEP
@@ -289,7 +296,7 @@ impl GasParams {
         governor_kp: 0.1,
         governor_ki: 0.02,
         governor_kd: 0.05,
-        derivative_filter: 50.0,
+        derivative_filter: 5.0,
         friction: LinearFriction {
             power_idle: 20.0e3,
             speed_idle: 600.0 * RPM,

@@ -14,6 +14,10 @@ from ..units import GPM_PER_M3S, M3_PER_GALLON, nm_to_lbft, rads_to_rpm
 from .base import Case, Option, Scenario, case_summary
 
 
+#: The pump speed after the shift is its mean over this last part of the run, s.
+AFTER_SHIFT_S = 3.0
+
+
 def revolution_mean(t: np.ndarray, x: np.ndarray, pump_speed: float) -> np.ndarray:
     """`x` averaged over one pump revolution at `pump_speed` (rad/s) centred on each sample: the pump's
     rate without the ripple of its valve events (evenly spaced samples; NaN within half a revolution
@@ -42,7 +46,7 @@ def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt
     t = trace.time
     w = trace["engine_speed"]
     before = (t >= GEAR_COMMAND_S - 1.0) & (t < GEAR_COMMAND_S)
-    after = t >= t[-1] - 3.0
+    after = t >= t[-1] - AFTER_SHIFT_S
     pump = trace["pump_speed"]
     pump_before = float(np.mean(pump[before]))
     pump_after = float(np.mean(pump[after]))
@@ -106,7 +110,8 @@ class FracShift(Scenario):
         Option("start-rpm", float, 1600.0, "commanded engine speed at the start [rpm]", above=0.0),
         Option("ramp-rate-rpm-s", float, 15.0, "rate of the commanded speed ramp to 1950 rpm [rpm/s]", above=0.0),
         Option("stop-s", float, 60.0, "end of the run [s] (the gear command is at "
-               f"{GEAR_COMMAND_S:g} s; the pump speed after the shift is the mean of the last 3 s)", above=0.0),
+               f"{GEAR_COMMAND_S:g} s, the clutch closes at {CLUTCH_CLOSED_S:g} s; the pump speed after the shift "
+               f"is the mean of the last {AFTER_SHIFT_S:g} s)", at_least=CLUTCH_CLOSED_S + AFTER_SHIFT_S),
         Option("suction-psi", float, 60.0, "pump suction pressure [psi]", at_least=0.0),
     )
 

@@ -6,13 +6,18 @@ section 3 names) from a made-up trace, so the plotting code is exercised now.
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
+from exercise import DIST
 from spool import metrics, plots
 from spool.cosim import Trace, Variable
-from spool.scenarios import SCENARIOS, Case
+from spool.results import write_result
+from spool.scenarios import SCENARIOS, Case, run_scenario
 from spool.units import rpm_to_rads
 
 OUTPUTS = {  # name: (unit, type)
@@ -103,3 +108,72 @@ def test_class_figure_draws_stalls_and_the_marker_legend(tmp_path):
             for p, d, c, s in ((10, 3.0, "G3", False), (30, 9.0, "G2", False), (60, 90.0, None, True))]
     path = plots.class_figure({"engine": rows}, tmp_path / "classes.png")
     assert path.stat().st_size > 20_000
+
+
+#: Short runs of every scenario (the figures, not the physics, are under test).
+SCENARIO_RUNS = {  # scenario: (options, FMUs it needs)
+    "diesel-ramp": ({"after-s": 2.0}, ("DieselEngine",)),
+    "simplified-ramp": ({"after-s": 2.0}, ("SimplifiedDiesel",)),
+    "gas-ramp": ({"after-s": 2.0}, ("GasEngine",)),
+    "genset-load-step": ({"engine": "diesel", "after-s": 2.0}, ("DieselEngine",)),
+    "microgrid": ({"engine": "simplified", "step-at-s": 0.5, "after-s": 2.0}, ("SimplifiedDiesel",)),
+    "frac-shift": ({"engine": "diesel"}, ("DieselEngine", "FracDriveline")),
+}
+#: Axis labels that are counts or names, not quantities with a unit.
+DIMENSIONLESS = {"gear", "class reached", "parameter (nominal)"}
+UNIT = re.compile(r"\[[^\]]+\]|\(FMU parameter\)")
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """Every figure the plot functions save, as (file name, figure), recorded just before saving."""
+    figures = []
+    finish = plots._finish
+
+    def record(fig, path):
+        figures.append((Path(path).name, fig))
+        return finish(fig, path)
+
+    monkeypatch.setattr(plots, "_finish", record)
+    return figures
+
+
+def assert_axes_labelled(figures):
+    """Every axes with data has x and y labels, each with a unit in brackets or known to be dimensionless.
+    Stacked panels and twins share the x label of the axes they share x with; a colour bar has only its y label."""
+    assert figures
+    for name, fig in figures:
+        for ax in fig.axes:
+            if not ax.get_visible() or not (ax.lines or ax.collections or ax.patches or ax.images):
+                continue
+            xlabels = [a.get_xlabel() for a in ax.get_shared_x_axes().get_siblings(ax) if a.get_xlabel()]
+            labels = [ax.get_ylabel()] + ([] if hasattr(ax, "_colorbar") else xlabels[:1] or [""])
+            for label in labels:
+                assert label, f"{name}: an axes ({ax.get_title() or ax.get_ylabel()!r}) lacks a label"
+                assert UNIT.search(label) or label in DIMENSIONLESS, f"{name}: {label!r} has no unit"
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIO_RUNS))
+def test_every_figure_of_a_scenario_has_labelled_axes_with_units(scenario, drawn, tmp_path):
+    options, needs = SCENARIO_RUNS[scenario]
+    missing = [n for n in needs if not (DIST / f"{n}.fmu").is_file()]
+    if missing:
+        pytest.skip(f"{', '.join(missing)}.fmu not built yet")
+    out = write_result(run_scenario(scenario, {**options, "fmu": str(DIST)}), tmp_path)
+    written = {p.relative_to(out) for p in out.rglob("*.png")}
+    assert len(drawn) == len(written)
+    assert_axes_labelled(drawn)
+
+
+def test_sweep_and_class_figures_have_labelled_axes_with_units(drawn, tmp_path):
+    options = SCENARIOS["diesel-ramp"].all_options()
+    rows = [{"to-lbft": k, "rate-lbft-s": r, "max_speed_deviation_pct": r / 100, "recovery_time_s": 1.0,
+             "stalled": r > 800, "regime": "stall" if r > 800 else "clear", "error": ""}
+            for k in (2200.0, 3700.0) for r in (294.0, 833.0)]
+    plots.sweep_figure(rows, ["to-lbft", "rate-lbft-s"], tmp_path / "sweep.png", options=options)
+    plots.sweep_figure(rows[:2], ["rate-lbft-s"], tmp_path / "line.png", options=options)
+    plots.regimes_figure(rows, ["to-lbft", "rate-lbft-s"], tmp_path / "regimes.png", options=options)
+    classes = [{"step_pct_of_rated": p, "frequency_dip_pct": d, "iso8528_class": c, "stalled": False, "error": ""}
+               for p, d, c in ((10, 3.0, "G3"), (30, 9.0, "G2"))]
+    plots.class_figure({"engine": classes}, tmp_path / "classes.png")
+    assert_axes_labelled(drawn)

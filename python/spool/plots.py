@@ -39,9 +39,67 @@ DPI = 120
 
 def _finish(fig, path: Path):
     fig.tight_layout()
+    for ax in fig.axes:
+        _place_legend(ax)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
+
+
+#: Where `_place_legend` may put a legend, and the gap it keeps between the legend and the data (axes fraction).
+LEGEND_CORNERS = ("upper right", "upper left", "lower right", "lower left")
+LEGEND_GAP = 0.02
+
+
+def _data_lines(ax):
+    """(axes, points in ax's axes fraction) of every line drawn against data y on ax or on its twins."""
+    twins = [a for a in ax.figure.axes if a.get_position().bounds == ax.get_position().bounds]
+    to_frac = ax.transAxes.inverted()
+    for a in twins:
+        for line in a.lines:
+            if line.get_transform() not in (a.transData, a.get_yaxis_transform()) or not line.get_visible():
+                continue  # vertical markers span the height whatever the limits
+            xy = line.get_xydata()
+            if len(xy):
+                yield a, to_frac.transform(line.get_transform().transform(xy))
+
+
+def _place_legend(ax):
+    """A legend left at "best" goes to the corner where it covers no curve or, if none is free, to the one
+    needing the least extra y range, and that range is stretched so no curve runs under it.
+
+    "best" alone still covers a curve when a panel has no free spot (the exhaust-manifold pressure under
+    the pressure legend); this runs after the final layout, when the legend's size on the axes is known."""
+    leg = ax.get_legend()
+    if leg is None or leg._get_loc() != 0:  # 0 is "best"; a legend placed on purpose stays
+        return
+    renderer = ax.figure.canvas.get_renderer()
+    lines = list(_data_lines(ax))
+    best = None
+    for corner in LEGEND_CORNERS:
+        leg.set_loc(corner)
+        (x0, y0), (x1, y1) = ax.transAxes.inverted().transform(leg.get_window_extent(renderer))
+        upper = corner.startswith("upper")
+        edge = y0 - LEGEND_GAP if upper else y1 + LEGEND_GAP
+        limits = {}
+        for a, frac in lines:
+            # points under the legend's width and inside the axes (a deliberately clipped range stays clipped)
+            f = frac[(frac[:, 0] >= x0) & (frac[:, 0] <= x1), 1]
+            f = f[(f >= 0) & (f <= 1)]
+            if not len(f) or (f.max() < edge if upper else f.min() > edge):
+                continue
+            lo, hi = a.get_ylim()
+            y = lo + (f.max() if upper else f.min()) * (hi - lo)  # ax and its twins share one box
+            new = (lo, lo + (y - lo) / edge) if upper else ((y - edge * hi) / (1 - edge), hi)
+            was = limits.get(a, new)
+            limits[a] = (min(was[0], new[0]), max(was[1], new[1]))
+        cost = max([(h - l) / (a.get_ylim()[1] - a.get_ylim()[0]) for a, (l, h) in limits.items()], default=1.0)
+        if best is None or cost < best[0]:
+            best = (cost, corner, limits)
+    _, corner, limits = best
+    leg.set_loc(corner)
+    for a, lim in limits.items():
+        a.set_ylim(*lim)
 
 
 def _mark_event(ax, case):
@@ -51,10 +109,10 @@ def _mark_event(ax, case):
 
 
 def _mark_stall(ax, trace):
+    """The stall as a labelled line: a legend entry, unlike a text on the axes, never lands on a curve."""
     if "stalled" in trace and trace["stalled"].any():
         t_stall = trace.time[np.argmax(trace["stalled"] > 0.5)]
-        ax.axvline(t_stall, color="red", lw=1.2)
-        ax.text(t_stall, ax.get_ylim()[0], " stalled", color="red", va="bottom")
+        ax.axvline(t_stall, color="red", lw=1.2, label=f"stalled at {t_stall:.2f} s")
 
 
 def _speed(case):
@@ -76,17 +134,14 @@ def speed_panel(ax, case, to_unit=rads_to_rpm, unit="engine speed [rpm]", label=
     rec = s.get("recovery_time_s")
     if rec is not None:
         t_rec = case.event_time + rec
-        ax.axvline(t_rec, color="C2", lw=1)
-        ax.annotate(f"recovered {rec:.2f} s after the {case.kind == 'ramp' and 'ramp start' or 'step'}",
-                    xy=(t_rec, float(np.interp(t_rec, t, to_unit(speed)))), xytext=(10, -30),
-                    textcoords="offset points", color="C2", fontsize=8,
-                    arrowprops=dict(arrowstyle="->", color="C2"))
+        ax.axvline(t_rec, color="C2", lw=1,
+                   label=f"recovered {rec:.2f} s after the {case.kind == 'ramp' and 'ramp start' or 'step'}")
     i_min = int(np.argmin(speed))
-    ax.plot(t[i_min], to_unit(speed[i_min]), "v", color="C3")
+    ax.plot(t[i_min], to_unit(speed[i_min]), "v", color="C3", ls="", label="minimum")
+    _mark_stall(ax, tr)
     ax.set_ylabel(unit)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
-    _mark_stall(ax, tr)
+    ax.legend(fontsize=8)
 
 
 def _title(case, what):
@@ -101,9 +156,8 @@ def speed_figure(case, path):
     ax.set_title(_title(case, f"max deviation {s['max_speed_deviation_pct']:.2f} %, "
                               f"recovery to +-{RECOVERY_BAND_PCT:g} % {rec}"))
     ref = reference_text(s.get("reference"))
-    if ref:
-        ax.text(0.99, 0.97, "dissertation: " + ref, transform=ax.transAxes, fontsize=8, color="0.3",
-                ha="right", va="top")
+    if ref:  # in the legend, which is kept off the curves
+        ax.get_legend().set_title("dissertation: " + ref, prop={"size": 8})
     ax.set_xlabel("time [s]")
     return _finish(fig, path)
 
@@ -167,8 +221,8 @@ def _extra_panels(case):
     if "air_mass_flow" in tr:
         panels.append(("air mass flow", [("air into the cylinders", tr["air_mass_flow"])], "flow [kg/s]", {}))
     fuels = [n for n in tr.names if units.get(n) == "kg/s" and n.startswith("fuel")]
-    if fuels:
-        panels.append(("fuel against its limits", [(n.replace("_", " "), 1000 * tr[n]) for n in fuels],
+    if fuels:  # GasEngine reports its fuel flow but no limits on it
+        panels.append(("fuel against its limits" if len(fuels) > 1 else "fuel", [(n.replace("_", " "), 1000 * tr[n]) for n in fuels],
                        "fuel [g/s]", {"shade": "smoke_limited"}))
     if "governor_output" in tr:
         panels.append(("governor", [("governor output (before dead time)", tr["governor_output"])],
@@ -207,7 +261,9 @@ def engine_figure(case, path):
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    for ax in axes[-1]:
+    for col in range(cols):  # the lowest panel shown in each column carries the time axis
+        ax = axes[(n - 1 - col) // cols, col]
+        ax.xaxis.set_tick_params(labelbottom=True)
         ax.set_xlabel("time [s]")
     fig.suptitle(_title(case, "engine states"), fontsize=10)
     return _finish(fig, path)
@@ -263,6 +319,16 @@ def load_acceptance_figure(case, path):
     return _finish(fig, path)
 
 
+def running_mean(t, y, window_s: float):
+    """The mean of `y` over `window_s` centred on each time (shorter at the ends): a pump's flow
+    ripples at its plunger frequency, and the mean is what the fracturing job sees."""
+    area = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
+    lo, hi = np.maximum(t - window_s / 2, t[0]), np.minimum(t + window_s / 2, t[-1])
+    span = hi - lo
+    mean = (np.interp(hi, t, area) - np.interp(lo, t, area)) / np.where(span > 0, span, 1.0)
+    return np.where(span > 0, mean, y)
+
+
 def frac_figure(case, out_dir: Path):
     """Figures 4-16 to 4-18 as one PNG: speeds, gear and throttle, pump flow, impeller torque; and the
     shift in detail (Figure 4-17)."""
@@ -292,13 +358,19 @@ def frac_figure(case, out_dir: Path):
         ax3.legend(loc="lower right", fontsize=8)
     ax.legend(loc="upper left", fontsize=8)
     ax = axes[2]
-    ax.plot(t, tr["pump_flow_rate"] * GPM_PER_M3S, color="C2", lw=0.8, label="pump net discharge")
+    flow = tr["pump_flow_rate"] * GPM_PER_M3S
+    ax.plot(t, flow, color="C2", lw=0.8, alpha=0.5, label="pump net discharge")
+    revolution = 60.0 / max(float(np.median(rads_to_rpm(tr["pump_speed"]))), 1.0)
+    ax.plot(t, running_mean(t, flow, revolution), color="C2", lw=1.6,
+            label=f"its mean over a crank revolution ({revolution:.2f} s)")
     ax.set_ylabel("pump flow [gal/min]")
     ax.legend(loc="lower left", fontsize=8)
     ax2 = ax.twinx()
-    ax2.plot(t, rads_to_rpm(tr["pump_speed"]), color="C5", lw=1, label="pump crank speed (right)")
+    ax2.plot(t, rads_to_rpm(tr["pump_speed"]), color="C5", lw=0.8, alpha=0.5, label="pump crank speed (right)")
     ax2.set_ylabel("pump speed [rpm]", color="C5")
     ax2.legend(loc="lower right", fontsize=8)
+    ax.set_zorder(ax2.get_zorder() + 1)  # the mean flow in front of the crank speed's ripple
+    ax.patch.set_visible(False)
     ax = axes[3]
     ax.plot(t, nm_to_lbft(tr["impeller_torque"]), color="C1", lw=0.8, label="impeller torque (engine load)")
     ax.plot(t, nm_to_lbft(tr["brake_torque"]), color="C0", lw=0.8, label="engine brake torque")
@@ -315,9 +387,8 @@ def frac_figure(case, out_dir: Path):
     win = (t >= shift_times[0] - 1.0) & (t <= shift_times[2] + 4.0)
     ax.plot(t[win], rads_to_rpm(tr["speed_setpoint"][win]), color="0.3", ls="--", lw=1, label="commanded")
     ax.plot(t[win], rads_to_rpm(tr["engine_speed"][win]), color="C0", lw=1.4, label="engine speed")
-    for x, what in zip(shift_times, ("gear command", "new gear", "clutch closed")):
-        ax.axvline(x, color="0.6", lw=0.7, ls=":")
-        ax.text(x, ax.get_ylim()[1], " " + what, fontsize=7, va="top", rotation=90)
+    for x, what, style in zip(shift_times, ("gear command", "new gear", "clutch closed"), (":", "-", "-.")):
+        ax.axvline(x, color="0.4", lw=0.9, ls=style, label=f"{what} at {x:.2f} s")
     ax.set_ylabel("engine speed [rpm]")
     ax.set_xlabel("time [s]")
     ax.grid(alpha=0.3)
@@ -345,14 +416,25 @@ def case_figures(case, out_dir: Path) -> list[Path]:
     return paths
 
 
+#: Speed curves closer than this everywhere are drawn on top of each other.
+SAME_CURVE_RPM = 0.05
+
+
 def overlay_figure(cases, path: Path, title: str):
     """Several ramps on one time axis from their ramp start (the layout of Figure 2-4)."""
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    drawn = []  # (name, time from the ramp start, speed [rpm]) of the curves already on the axes
     for i, c in enumerate(cases):
         t = c.trace.time - c.event_time
-        ax1.plot(t, rads_to_rpm(c.trace["engine_speed"]), color=f"C{i}", lw=1.4,
+        rpm = rads_to_rpm(c.trace["engine_speed"])
+        # a linear model's speed dip does not depend on the load level: say which curves hide each other
+        same = [name for name, t0, rpm0 in drawn
+                if np.allclose(np.interp(t, t0, rpm0), rpm, rtol=0, atol=SAME_CURVE_RPM)]
+        drawn.append((c.name, t, rpm))
+        ax1.plot(t, rpm, color=f"C{i}", lw=1.4,
                  label=f"{c.name}: {c.summary['max_speed_deviation_pct']:.2f} %, "
-                       f"{'never' if c.summary['recovery_time_s'] is None else format(c.summary['recovery_time_s'], '.2f') + ' s'}")
+                       f"{'never' if c.summary['recovery_time_s'] is None else format(c.summary['recovery_time_s'], '.2f') + ' s'}"
+                       + (f" (on top of {', '.join(same)}: the same curve)" if same else ""))
         ax2.plot(t, nm_to_lbft(c.trace["load_torque"]), color=f"C{i}", ls="--", lw=1)
         ax2.plot(t, nm_to_lbft(c.trace["brake_torque"]), color=f"C{i}", lw=1.4)
     cmd = rads_to_rpm(cases[0].trace["speed_setpoint"][-1])

@@ -182,3 +182,93 @@ def test_section_5_3_four_gensets_on_the_same_points(tmp_path):
             assert spread < 0.055 and dense < 0.03, (name, spread, dense)
         else:
             assert travel > 0 and spread < 0.6 * travel and dense < 0.2 * travel, (name, spread, dense, travel)
+
+
+EXAMPLES = ROOT / "turbo-tool" / "examples"
+EXAMPLE_ARGS = {
+    "compressor": ["--compressor", EXAMPLES / "compressor_example.csv", "--diameter", 0.189, "--t-ref", 298,
+                   "--p-ref", 100],
+    "turbine": ["--turbine", EXAMPLES / "turbine_example.csv", "--diameter", 0.177],
+}
+
+
+def _span_error(new: dict, ref: dict, rows: str, row_span, c_span) -> dict:
+    """Largest difference of map `new` from `ref` at ref's nodes inside the data's span (there ref
+    holds the fitted forms' values): flow relative to max(|ref|, 10 % of its largest value),
+    efficiency absolute."""
+    xs, cs = np.array(ref[rows]["values"]), np.array(ref["c0"]["values"])
+    inside = [(i, j) for i, x in enumerate(xs) if row_span[0] <= x <= row_span[1]
+              for j, c in enumerate(cs) if c_span[0] <= c <= c_span[1]]
+    out = {}
+    for k in ("flow_coefficient", "efficiency"):
+        zr, zn = np.array(ref[k]["values"]), np.array(new[k]["values"])
+        scale = np.abs(zr).max() if k == "flow_coefficient" else 0.0
+        out[k] = max(abs(bilinear(np.array(new[rows]["values"]), np.array(new["c0"]["values"]), zn, xs[i], cs[j])
+                         - zr[i, j]) / max(abs(zr[i, j]) if scale else 1.0, 0.1 * scale) for i, j in inside)
+    return out
+
+
+@pytest.mark.parametrize("device", ["compressor", "turbine"])
+def test_example_data_normalize_back_to_the_generic_map(tmp_path, device):
+    """The shipped synthetic examples were made from the generic maps' fitted forms: normalized, they
+    give back the shipped map over the data's span (both tables interpolate within 1 %)."""
+    out = tmp_path / "map.json"
+    r = turbo("normalize", *EXAMPLE_ARGS[device], "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "interpolation within" in r.stdout
+    new = json.loads(out.read_text())
+    assert new["fit"]["speed_lines"] == 5
+    # the span: the lowest speed line (4 comment lines and the header above it) to the top one,
+    # the map's last c0
+    speed = np.genfromtxt(EXAMPLE_ARGS[device][1], delimiter=",", skip_header=5)[:, 0].min()
+    n_corr = speed / math.sqrt(298.0) if device == "compressor" else speed  # referred rpm, or rpm/sqrt(K)
+    g, rgas = AIR if device == "compressor" else EXH
+    c_lo = RPM * n_corr * new["fit"]["diameter_m"] / math.sqrt(g * rgas)  # eqs. 52, 55
+    c0 = new["c0"]["values"]
+    if device == "compressor":
+        err = _span_error(new, _map("compressor_map.json"), "p_idx", (0.1, 58 / 59), (c_lo, c0[-1]))
+    else:
+        err = _span_error(new, _map("turbine_map.json"), "expansion_ratio", (1.2, 4.0), (c_lo, c0[-1]))
+    # the tool's own interpolation tolerance is 1 %; the data's efficiency is rounded to 0.001
+    assert err["flow_coefficient"] < 0.01 and err["efficiency"] < 0.005, err
+
+
+def _damage(rows: list[str], case: str) -> None:
+    """One damage of the compressor example (rows[0] the header, rows[k] data row k)."""
+    if case == "negative flow":
+        f = rows[3].split(",")
+        rows[3] = ",".join([f[0], f[1], "-" + f[2], f[3]])
+    elif case == "one-point line":
+        rows[10] = rows[10].replace("24000", "24500", 1)
+    else:
+        rows[0] = rows[0].replace("efficiency [%]", "eff [%]")
+
+
+@pytest.mark.parametrize("case,needles", [
+    ("negative flow", ["row 3 (line 8)", "corrected mass flow (column 3, `corrected_mass_flow`)", "expected above 0"]),
+    ("one-point line", ["row 10 (line 15)", "has 1 point(s)", "at least 3"]),
+    ("missing column", ["header (line 5)", "missing column for the efficiency", "--help"]),
+])
+def test_damaged_example_names_the_row_and_the_range(tmp_path, case, needles):
+    text = (EXAMPLES / "compressor_example.csv").read_text().splitlines()
+    comments = [line for line in text if line.startswith("#")]
+    rows = [line for line in text if not line.startswith("#")]
+    _damage(rows, case)
+    p = tmp_path / "damaged.csv"
+    p.write_text("\n".join(comments + rows) + "\n")
+    r = turbo("normalize", "--compressor", p, *EXAMPLE_ARGS["compressor"][2:])
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.startswith("spool turbo: error: ") and str(p) in r.stderr, r.stderr
+    for n in needles:
+        assert n in r.stderr, (n, r.stderr)
+
+
+def test_help_lists_the_columns_units_and_example():
+    r = turbo("normalize", "--help")
+    assert r.returncode == 0
+    for s in ("corrected_speed", "[rpm/sqrt(K)]", "pressure_ratio", "expansion_ratio", "corrected_mass_flow",
+              "[kg*sqrt(K)/(s*Pa)]", "[kg/s]", "efficiency", "[%]", "--t-ref (K)", "--p-ref (kPa)",
+              "compressor_example.csv", "turbine_example.csv", "synthetic"):
+        assert s in r.stdout, s
+    r = turbo("size", "--help")
+    assert r.returncode == 0 and "brake power at the design point, kW" in r.stdout and "litres" in r.stdout

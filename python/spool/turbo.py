@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -37,7 +38,12 @@ import numpy as np  # noqa: E402
 from .units import RADS_PER_RPM as RPM  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-BINARY = ROOT / "target" / "release" / "spool-turbo"
+# cargo's own CARGO_TARGET_DIR, when set, is where the binary is (and is built)
+BINARY = (ROOT / os.environ.get("CARGO_TARGET_DIR", "target")) / "release" / "spool-turbo"
+# the CSV columns and units `normalize` reads: the Rust tool's own help text
+CSV_COLUMNS = ROOT / "turbo-tool" / "src" / "csv_columns.txt"
+# the synthetic example data set (turbo-tool/examples/README.md)
+EXAMPLES = ROOT / "turbo-tool" / "examples"
 # referred ("standard") conditions of the classical maps
 T_REF = 298.0
 P_REF = 100e3
@@ -70,7 +76,7 @@ class TurboError(RuntimeError):
 def binary() -> Path:
     """The `spool-turbo` binary, built with cargo when missing."""
     if not BINARY.exists():
-        print(f"building {BINARY.relative_to(ROOT)} (cargo build --release -p spool-turbo)", file=sys.stderr)
+        print(f"building {BINARY} (cargo build --release -p spool-turbo)", file=sys.stderr)
         r = subprocess.run(["cargo", "build", "--release", "-q", "-p", "spool-turbo"], cwd=ROOT)
         if r.returncode != 0 or not BINARY.exists():
             raise TurboError("could not build spool-turbo: cargo build --release -p spool-turbo failed")
@@ -348,6 +354,22 @@ def plot(maps: list[Path], out: Path, diameter: float | None = None, points: lis
 
 # ---------------------------------------------------------------------- CLI
 
+def _normalize_epilog() -> str:
+    """The CSV columns and units (the Rust tool's text) and the example data set with its commands."""
+    try:
+        columns = CSV_COLUMNS.read_text()
+    except OSError:
+        columns = f"(the column list, {CSV_COLUMNS}, is missing from this installation)\n"
+    c, t = EXAMPLES / "compressor_example.csv", EXAMPLES / "turbine_example.csv"
+    return (f"{columns}\n"
+            "Example (synthetic data made from the generic maps' fitted forms, not a measurement;\n"
+            f"{EXAMPLES / 'README.md'}):\n"
+            f"  spool turbo normalize --compressor {c} --diameter 0.189 --t-ref 298 --p-ref 100\n"
+            f"  spool turbo normalize --turbine {t} --diameter 0.177\n"
+            "Without --out the map goes to stdout and the fit report (residuals, the row of the\n"
+            "largest) to stderr; with --out the report goes to stdout.")
+
+
 def add_turbo_parser(subparsers) -> argparse.ArgumentParser:
     """Add `turbo` with its subcommands to an argparse subparsers object."""
     turbo = subparsers.add_parser("turbo", help="turbocharger maps of chapter 5: normalize, size, points, plot",
@@ -355,32 +377,35 @@ def add_turbo_parser(subparsers) -> argparse.ArgumentParser:
     sub = turbo.add_subparsers(dest="turbo_command", required=True, metavar="{normalize,size,points,plot}")
 
     n = sub.add_parser("normalize", help="manufacturer data (CSV) -> non-dimensional JSON map",
-                       description="Fit, extrapolate and tabulate manufacturer-style data (corrected speed, pressure "
-                                   "ratio, corrected mass flow, efficiency) into the map the engine FMUs read.")
+                       description="Fit, extrapolate and tabulate manufacturer-style data (corrected speed,\n"
+                                   "pressure ratio, corrected mass flow, efficiency) into the map the engine FMUs read.",
+                       epilog=_normalize_epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
     which = n.add_mutually_exclusive_group(required=True)
-    which.add_argument("--compressor", metavar="DATA.csv")
-    which.add_argument("--turbine", metavar="DATA.csv")
-    n.add_argument("--diameter", required=True, metavar="D", help="wheel diameter, m")
+    which.add_argument("--compressor", metavar="DATA.csv", help="compressor speed lines (columns below)")
+    which.add_argument("--turbine", metavar="DATA.csv", help="turbine speed lines (columns below)")
+    n.add_argument("--diameter", required=True, metavar="D", help="wheel diameter, m (eqs. 51-55)")
     n.add_argument("--out", metavar="MAP.json", help="write the map here (default: print it)")
-    for o, h in (("t-ref", "reference temperature of referred data, K"),
-                 ("p-ref", "reference pressure of referred data, kPa"),
+    for o, h in (("t-ref", "reference temperature, K, of referred data (a [rpm] or [kg/s] column)"),
+                 ("p-ref", "reference pressure, kPa, of referred data (a [kg/s] column)"),
                  ("surge-index", "P_idx of each speed line's last point (default 58/59)"),
                  ("efficiency-floor", "efficiency floor (default 0.2 compressor, 0.1 turbine)"),
                  ("tolerance", "interpolation tolerance as a fraction of the fit (default 0.01)")):
-        n.add_argument(f"--{o}", help=h)
+        n.add_argument(f"--{o}", help=h, metavar={"t-ref": "K", "p-ref": "KPA"}.get(o))
 
     for name, help_ in (("size", "compressor and turbine wheel diameters for an engine (eqs. 56-65)"),
                         ("points", "steady operating points of a DieselEngine on the maps (section 5.3)")):
         s = sub.add_parser(name, help=help_, description=help_)
-        s.add_argument("--power-kw", required=(name == "size"))
-        s.add_argument("--displacement-l", required=(name == "size"))
+        s.add_argument("--power-kw", required=(name == "size"), metavar="W",
+                       help="engine brake power at the design point, kW")
+        s.add_argument("--displacement-l", required=(name == "size"), metavar="V",
+                       help="engine displacement (all cylinders), litres")
         for o, h in SIZE_OPTIONS:
             s.add_argument(f"--{o}", help=h)
         s.add_argument("--json", action="store_true", help="print JSON")
         if name == "points":
-            s.add_argument("--compressor-diameter", help="m (default: sized)")
-            s.add_argument("--turbine-diameter", help="m (default: sized)")
-            s.add_argument("--loads", help="percent loads (default 20,40,60,80,100)")
+            s.add_argument("--compressor-diameter", help="compressor wheel diameter, m (default: sized)")
+            s.add_argument("--turbine-diameter", help="turbine wheel diameter, m (default: sized)")
+            s.add_argument("--loads", help="loads, percent of --power-kw, comma-separated (default 20,40,60,80,100)")
             s.add_argument("--label", help="name of the engine in the output")
             s.add_argument("--table-5-1", action="store_true",
                            help="the four gensets of Table 5-1, sized with the plant's own assumptions")

@@ -16,6 +16,7 @@
 //!   normalized maps (section 5.3, Figures 5-9 to 5-11).
 
 pub mod normalize;
+pub mod synthetic;
 
 use crate::normalize::{self as norm, Device, NormalizeOptions, Referred};
 use serde_json::{Value, json};
@@ -39,6 +40,7 @@ usage:
       --surge-index X (P_idx of each speed line's last point, default 58/59),
       --efficiency-floor F (default 0.2 compressor, 0.1 turbine), --tolerance T (default 0.01).
       Without --out the map is printed; the fit report goes to stderr.
+      `spool-turbo normalize --help` lists the CSV columns and their units.
   spool-turbo size --power-kw W --displacement-l V [--speed-rpm N] [--afr R] [--json] [options]
       options (defaults): --thermal-efficiency 0.39 --volumetric-efficiency 0.835 --afr 23 --lhv-mj-kg 42.8
       --manifold-temperature-k 325 --ambient-pressure-kpa 100 --ambient-temperature-k 298
@@ -731,7 +733,12 @@ pub fn run(args: &[String]) -> Result<(String, String), String> {
     }
     let o = Options::parse(&args[1..])?;
     if o.flag("help") {
-        return Ok((USAGE.to_string(), String::new()));
+        let columns = if cmd == "normalize" {
+            norm::CSV_HELP
+        } else {
+            ""
+        };
+        return Ok((format!("{USAGE}\n{columns}"), String::new()));
     }
     match cmd.as_str() {
         "normalize" => {

@@ -176,13 +176,11 @@ pub struct DataPoint {
     pub efficiency: f64,
 }
 
-/// The column names and units [`parse_csv`] accepts (case-insensitive; a unit
-/// in square brackets after the name, e.g. `corrected_speed [rpm/sqrt(K)]`).
-pub const CSV_HELP: &str = "columns (any order, extra columns ignored, '#' starts a comment line):\n  \
-corrected_speed | n_corr   [rpm/sqrt(K)] (default) | [rad/s/sqrt(K)] | [rpm] (referred: needs --t-ref)\n  \
-pressure_ratio | pr        compressor p_out/p_in; turbine: expansion_ratio | er (p_in/p_out)\n  \
-corrected_mass_flow | m_corr  [kg*sqrt(K)/(s*Pa)] (default) | [kg*sqrt(K)/(s*kPa)] | [kg/s] (referred: needs --t-ref and --p-ref)\n  \
-efficiency | eta           [1] (default, a fraction) | [%]";
+/// The column names and units [`parse_csv`] accepts, with their meaning
+/// (case-insensitive; a unit in square brackets after the name). One text
+/// file, so that `spool-turbo normalize --help` and `spool turbo normalize
+/// --help` (Python) say the same.
+pub const CSV_HELP: &str = include_str!("csv_columns.txt");
 
 struct Column {
     index: usize,
@@ -221,7 +219,7 @@ fn find_column(
             0,
             line,
             format!(
-                "missing column for the {what} (accepted names: {}); the header has: {}",
+                "missing column for the {what} (accepted names: {}); the header has: {} (the columns and their units: --help)",
                 names.join(", "),
                 have.join(", ")
             ),
@@ -354,10 +352,33 @@ pub fn parse_csv(
     ];
     let what = [
         "corrected speed",
-        "pressure ratio",
+        match device {
+            Device::Compressor => "pressure ratio",
+            Device::Turbine => "expansion ratio",
+        },
         "corrected mass flow",
         "efficiency",
     ];
+    // what each column must hold, for the error that finds it otherwise
+    let expected = [
+        "above 0",
+        match device {
+            Device::Compressor => "above 1 (p_out / p_in)",
+            Device::Turbine => "above 1 (p_in / p_out)",
+        },
+        "above 0",
+        "a fraction in (0, 1] (write the header as `efficiency [%]` for percent)",
+    ];
+    // "the corrected mass flow (column 3, `m_corr`)": the error names the
+    // column as the file's header spells it
+    let label = |k: usize| {
+        format!(
+            "the {} (column {}, `{}`)",
+            what[k],
+            cols[k].index + 1,
+            header[cols[k].index].0
+        )
+    };
     let mut out = Vec::new();
     for (row, (line, l)) in lines.enumerate() {
         let row = row + 1;
@@ -369,13 +390,7 @@ pub fn parse_csv(
                     file,
                     row,
                     line,
-                    format!(
-                        "has {} fields; the {} is column {} (`{}`)",
-                        fields.len(),
-                        what[k],
-                        c.index + 1,
-                        header[c.index].0
-                    ),
+                    format!("has {} fields, so {} is missing", fields.len(), label(k)),
                 ));
             };
             let x: f64 = s.parse().map_err(|_| {
@@ -383,7 +398,11 @@ pub fn parse_csv(
                     file,
                     row,
                     line,
-                    format!("{} `{}` is not a number", what[k], s),
+                    format!(
+                        "{} is `{s}`, not a number: expected {}",
+                        label(k),
+                        expected[k]
+                    ),
                 )
             })?;
             if !x.is_finite() {
@@ -391,44 +410,32 @@ pub fn parse_csv(
                     file,
                     row,
                     line,
-                    format!("{} is {s}: every value must be a finite number", what[k]),
+                    format!(
+                        "{} is {s}: expected a finite number, {}",
+                        label(k),
+                        expected[k]
+                    ),
                 ));
             }
             v[k] = x * c.factor;
         }
         let [speed, ratio, mass_flow, efficiency] = v;
-        if speed <= 0.0 {
-            return Err(DataError::row(
-                file,
-                row,
-                line,
-                format!("corrected speed {speed} must be > 0"),
-            ));
-        }
-        if ratio <= 1.0 {
-            return Err(DataError::row(
-                file,
-                row,
-                line,
-                format!("{} {ratio} must be > 1", what[1]),
-            ));
-        }
-        if mass_flow <= 0.0 {
-            return Err(DataError::row(
-                file,
-                row,
-                line,
-                format!("corrected mass flow {} must be > 0", fields[im]),
-            ));
-        }
-        if !(efficiency > 0.0 && efficiency <= 1.0) {
+        let in_range = [
+            speed > 0.0,
+            ratio > 1.0,
+            mass_flow > 0.0,
+            efficiency > 0.0 && efficiency <= 1.0,
+        ];
+        if let Some(k) = in_range.iter().position(|ok| !ok) {
             return Err(DataError::row(
                 file,
                 row,
                 line,
                 format!(
-                    "efficiency {} must lie in (0, 1] (write the column as `efficiency [%]` for percent)",
-                    fields[ie]
+                    "{} is {}: expected {}",
+                    label(k),
+                    fields[cols[k].index],
+                    expected[k]
                 ),
             ));
         }
@@ -455,9 +462,13 @@ pub struct SpeedLine {
     pub points: Vec<DataPoint>,
 }
 
+/// Fewest points on one speed line: below 3 a line has no shape to fit (and
+/// a compressor line's last point is its surge point).
+pub const MIN_LINE_POINTS: usize = 3;
+
 /// Group points into speed lines (equal corrected speed, within 1e-6
-/// relative), sorted by speed, each sorted by ratio, and check each is
-/// monotonic: no repeated ratio; a compressor speed line's flow falls as its
+/// relative), sorted by speed, each sorted by ratio, and check each has
+/// [`MIN_LINE_POINTS`] and is monotonic: no repeated ratio; a compressor speed line's flow falls as its
 /// pressure ratio rises (points left of the zero-slope line, where both fall
 /// together, are not supported: remove them); a turbine speed line's flow
 /// does not fall as its expansion ratio rises. The error names the row.
@@ -482,6 +493,26 @@ pub fn speed_lines(
     lines.sort_by(|a, b| a.speed.total_cmp(&b.speed));
     for l in &mut lines {
         l.points.sort_by(|a, b| a.ratio.total_cmp(&b.ratio));
+        if l.points.len() < MIN_LINE_POINTS {
+            // most often a typo in the speed column, which splits a line off
+            let rows: Vec<String> = l
+                .points
+                .iter()
+                .map(|p| format!("row {} (line {})", p.row, p.line))
+                .collect();
+            let p = l.points[0];
+            return Err(DataError::row(
+                file,
+                p.row,
+                p.line,
+                format!(
+                    "speed line {} rpm/sqrt(K) has {} point(s) ({}); each speed line needs at least {MIN_LINE_POINTS}: rows belong to one line when their corrected speed agrees within 1e-6, so check the speed of these rows",
+                    l.speed,
+                    l.points.len(),
+                    rows.join(", ")
+                ),
+            ));
+        }
         for w in l.points.windows(2) {
             let (a, b) = (w[0], w[1]);
             if b.ratio == a.ratio {
@@ -523,6 +554,18 @@ pub fn speed_lines(
     Ok(lines)
 }
 
+/// "1200 rpm/sqrt(K): rows 1-8, ...": the speed lines and their first and
+/// last rows, for an error about how many there are.
+fn speeds_of(lines: &[SpeedLine]) -> String {
+    let rows = |l: &SpeedLine| {
+        let (lo, hi) = l.points.iter().fold((usize::MAX, 0), |(lo, hi), p| {
+            (lo.min(p.row), hi.max(p.row))
+        });
+        format!("{} rpm/sqrt(K): rows {lo}-{hi}", l.speed)
+    };
+    lines.iter().map(rows).collect::<Vec<_>>().join("; ")
+}
+
 /// Tip Mach number from corrected speed (rpm / sqrt(K)), eqs. 52, 55.
 pub fn tip_mach(speed_corr: f64, diameter: f64, gas: &GasProperties) -> f64 {
     RPM * speed_corr * diameter / (gas.gamma() * gas.r).sqrt()
@@ -543,6 +586,60 @@ pub fn flow_coefficient(mass_flow_corr: f64, diameter: f64, gas: &GasProperties)
 /// scales with D^2).
 pub fn corrected_mass_flow(phi: f64, diameter: f64, gas: &GasProperties) -> f64 {
     phi * diameter * diameter / gas.r.sqrt()
+}
+
+/// Largest tip Mach number accepted: c0 = 4 is U / a = 2, a tip speed twice
+/// the speed of sound, beyond any wheel. Data above it are in another unit
+/// (speed in rpm read as rpm/sqrt(K)) or for another diameter.
+const C0_LIMIT: f64 = 4.0;
+
+/// The flow coefficient (eqs. 51, 54) of choked flow through a duct as wide
+/// as the wheel, pi D^2 / 4 at sonic speed: no machine of diameter D passes
+/// more (0.54 for air), so a larger one is a unit or diameter mistake.
+fn choked_disc_flow(gas: &GasProperties) -> f64 {
+    let g = gas.gamma();
+    std::f64::consts::FRAC_PI_4 * g.sqrt() * (2.0 / (g + 1.0)).powf((g + 1.0) / (2.0 * (g - 1.0)))
+}
+
+/// Check that the data, made non-dimensional at the diameter given, lie where
+/// a turbocharger can: c0 below [`C0_LIMIT`], the flow coefficient below
+/// [`choked_disc_flow`]. The error names the first row outside and what to
+/// check (the column's unit, the diameter).
+fn check_scale(file: &str, lines: &[SpeedLine], device: Device, d: f64) -> Result<(), DataError> {
+    let gas = device.gas();
+    let phi_limit = choked_disc_flow(&gas);
+    for l in lines {
+        let c0 = tip_mach(l.speed, d, &gas);
+        let Some(&p) = l.points.first() else {
+            continue;
+        };
+        if c0 >= C0_LIMIT {
+            return Err(DataError::row(
+                file,
+                p.row,
+                p.line,
+                format!(
+                    "corrected speed {} rpm/sqrt(K) is a tip Mach number c0 = {c0:.3} at D = {d} m (eqs. 52, 55), expected below {C0_LIMIT} (a tip speed twice the speed of sound): check the unit of the speed column (referred speed in rpm is `corrected_speed [rpm]` with --t-ref) and --diameter (m)",
+                    l.speed
+                ),
+            ));
+        }
+        for p in &l.points {
+            let phi = flow_coefficient(p.mass_flow, d, &gas);
+            if phi >= phi_limit {
+                return Err(DataError::row(
+                    file,
+                    p.row,
+                    p.line,
+                    format!(
+                        "corrected mass flow {:.6e} kg*sqrt(K)/(s*Pa) is a flow coefficient {phi:.3} at D = {d} m (eqs. 51, 54), expected below {phi_limit:.3} (choked flow through the whole wheel disc): check the unit of the mass flow column (per kPa is `[kg*sqrt(K)/(s*kPa)]`, referred kg/s is `[kg/s]` with --t-ref and --p-ref) and --diameter (m)",
+                        p.mass_flow
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 // ------------------------------------------------------------ least squares
@@ -1128,6 +1225,7 @@ pub fn normalize_compressor(
     opts: &NormalizeOptions,
 ) -> Result<NormalizedCompressor, DataError> {
     opts.validate(file)?;
+    check_scale(file, lines, Device::Compressor, opts.diameter)?;
     let gas = Device::Compressor.gas();
     let kappa = gas.kappa();
     let d = opts.diameter;
@@ -1136,8 +1234,9 @@ pub fn normalize_compressor(
         return Err(DataError::file(
             file,
             format!(
-                "has {} speed line(s); the surge-line fit needs at least 3",
-                lines.len()
+                "has {} speed line(s) ({}); the surge-line fit needs at least 3",
+                lines.len(),
+                speeds_of(lines)
             ),
         ));
     }
@@ -1186,7 +1285,12 @@ pub fn normalize_compressor(
             return Err(DataError::file(
                 file,
                 format!(
-                    "the surge line fitted to the last point of each speed line falls to PR <= 1 at c0 = {c0:.3}: check the speed lines' highest pressure ratios"
+                    "the surge line fitted to the last point of each speed line ({}) falls to PR <= 1 at c0 = {c0:.3}: the highest pressure ratio of each line must rise with its speed",
+                    surge_pts
+                        .iter()
+                        .map(|(row, _, _)| format!("row {row}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             ));
         }
@@ -1492,6 +1596,7 @@ pub fn normalize_turbine(
     opts: &NormalizeOptions,
 ) -> Result<NormalizedTurbine, DataError> {
     opts.validate(file)?;
+    check_scale(file, lines, Device::Turbine, opts.diameter)?;
     let gas = Device::Turbine.gas();
     let gamma = gas.gamma();
     let d = opts.diameter;
@@ -1500,8 +1605,9 @@ pub fn normalize_turbine(
         return Err(DataError::file(
             file,
             format!(
-                "has {} speed line(s); the turbine fit needs at least 2",
-                lines.len()
+                "has {} speed line(s) ({}); the turbine fit needs at least 2",
+                lines.len(),
+                speeds_of(lines)
             ),
         ));
     }

@@ -578,3 +578,149 @@ fn malformed_data_gives_errors_naming_the_row() {
     ]);
     assert!(!ok && err.contains("unknown option --afr-typo"), "{err}");
 }
+
+/// A fitted surface, f(row, c0).
+type Surface<'a> = &'a dyn Fn(f64, f64) -> f64;
+
+/// Largest |map - form| over a grid of the data's span (rows `r`, c0 `c`):
+/// relative to max(|form|, 10 % of its largest value) for the flow, absolute
+/// for the efficiency.
+fn span_error(
+    map: (&Table2D, &Table2D),
+    form: (Surface, Surface),
+    r: (f64, f64),
+    c: (f64, f64),
+) -> (f64, f64) {
+    let grid = |(lo, hi): (f64, f64)| (0..=40).map(move |i| lo + (hi - lo) * i as f64 / 40.0);
+    let scale = grid(r)
+        .flat_map(|x| grid(c).map(move |c0| (x, c0)))
+        .fold(0.0f64, |a, (x, c0)| a.max(form.0(x, c0).abs()));
+    let (mut flow, mut eta) = (0.0f64, 0.0f64);
+    for x in grid(r) {
+        for c0 in grid(c) {
+            let f = form.0(x, c0);
+            flow = flow.max((map.0.eval(x, c0) - f).abs() / f.abs().max(0.1 * scale));
+            eta = eta.max((map.1.eval(x, c0) - form.1(x, c0)).abs());
+        }
+    }
+    (flow, eta)
+}
+
+#[test]
+fn example_data_are_the_generator_output_and_give_back_their_forms() {
+    use spool_turbo::synthetic as syn;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+    let (cf, tf) = (
+        syn::compressor_form().unwrap(),
+        syn::turbine_form().unwrap(),
+    );
+    let (ctext, ttext) = (read("compressor_example.csv"), read("turbine_example.csv"));
+    assert_eq!(
+        ctext,
+        syn::compressor_csv(&cf),
+        "compressor_example.csv is stale: cargo run -p spool-turbo --example make_example_data"
+    );
+    assert_eq!(ttext, syn::turbine_csv(&tf), "turbine_example.csv is stale");
+
+    let referred = Referred {
+        temperature: Some(syn::T_REF),
+        pressure: Some(syn::P_REF * 1e3),
+    };
+    let pts = norm::parse_csv("c", &ctext, Device::Compressor, referred).unwrap();
+    let lines = norm::speed_lines("c", &pts, Device::Compressor).unwrap();
+    let opts = NormalizeOptions::new(Device::Compressor, syn::COMPRESSOR_DIAMETER);
+    let n = norm::normalize_compressor("c", &lines, &opts).unwrap();
+    let g = GasProperties::AIR;
+    let c_span = (
+        norm::tip_mach(lines[0].speed, syn::COMPRESSOR_DIAMETER, &g),
+        norm::tip_mach(lines[lines.len() - 1].speed, syn::COMPRESSOR_DIAMETER, &g),
+    );
+    let (flow, eta) = span_error(
+        (&n.map.flow, &n.map.efficiency),
+        (&|x, c| cf.flow(x, c), &|x, c| cf.efficiency(x, c)),
+        (0.1, 58.0 / 59.0),
+        c_span,
+    );
+    let surge = (n.form.surge(c_span.1) / cf.surge(c_span.1) - 1.0).abs();
+    println!("compressor example: flow {flow:.4}, efficiency {eta:.4}, surge PR {surge:.5}");
+    // the map's own interpolation tolerance is 1 %; the data are rounded to 4
+    // digits and the efficiency to 0.1 point
+    assert!(flow < 0.01 && eta < 0.005 && surge < 1e-3);
+
+    let pts = norm::parse_csv("t", &ttext, Device::Turbine, Referred::default()).unwrap();
+    let lines = norm::speed_lines("t", &pts, Device::Turbine).unwrap();
+    let opts = NormalizeOptions::new(Device::Turbine, syn::TURBINE_DIAMETER);
+    let n = norm::normalize_turbine("t", &lines, &opts).unwrap();
+    let g = GasProperties::EXHAUST;
+    let c_span = (
+        norm::tip_mach(lines[0].speed, syn::TURBINE_DIAMETER, &g),
+        norm::tip_mach(lines[lines.len() - 1].speed, syn::TURBINE_DIAMETER, &g),
+    );
+    let (flow, eta) = span_error(
+        (&n.map.flow, &n.map.efficiency),
+        (&|er, c| tf.flow(er, c), &|er, c| tf.efficiency(er, c)),
+        (1.2, 4.0),
+        c_span,
+    );
+    println!("turbine example: flow {flow:.4}, efficiency {eta:.4}");
+    assert!(flow < 0.01 && eta < 0.005);
+}
+
+/// The example file with `edit` applied to its data rows (0 = the first).
+fn damaged_example(edit: impl Fn(&mut Vec<String>)) -> String {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let text = std::fs::read_to_string(dir.join("compressor_example.csv")).unwrap();
+    let (comments, rest): (Vec<&str>, Vec<&str>) = text.lines().partition(|l| l.starts_with('#'));
+    let mut rows: Vec<String> = rest.iter().map(|s| s.to_string()).collect();
+    edit(&mut rows);
+    comments.join("\n") + "\n" + &rows.join("\n") + "\n"
+}
+
+#[test]
+fn fit_failures_name_the_rows_and_the_range() {
+    let referred = Referred {
+        temperature: Some(298.0),
+        pressure: Some(100e3),
+    };
+    let fails = |text: &str| {
+        let pts = norm::parse_csv("c.csv", text, Device::Compressor, referred)?;
+        let lines = norm::speed_lines("c.csv", &pts, Device::Compressor)?;
+        let opts = NormalizeOptions::new(Device::Compressor, 0.189);
+        norm::normalize_compressor("c.csv", &lines, &opts).map(|_| ())
+    };
+    // rows[0] is the header; data row k is rows[k], on line k + 5 (4 comment lines)
+    let negative = damaged_example(|r| {
+        let mut f: Vec<&str> = r[3].split(',').collect();
+        f[2] = "-1.1411";
+        r[3] = f.join(",");
+    });
+    let e = fails(&negative).unwrap_err().to_string();
+    assert!(
+        e.contains("row 3 (line 8)")
+            && e.contains("corrected mass flow (column 3, `corrected_mass_flow`) is -1.1411")
+            && e.contains("expected above 0"),
+        "{e}"
+    );
+    // a typo in one row's speed splits off a speed line of one point
+    let split = damaged_example(|r| r[10] = r[10].replacen("24000", "24500", 1));
+    let e = fails(&split).unwrap_err().to_string();
+    assert!(
+        e.contains("row 10 (line 15)") && e.contains("1 point(s)") && e.contains("at least 3"),
+        "{e}"
+    );
+    // a speed in rpm read as rpm/sqrt(K) puts the wheel above Mach 2
+    let unitless = damaged_example(|r| r[0] = r[0].replace(" [rpm]", ""));
+    let e = fails(&unitless).unwrap_err().to_string();
+    assert!(
+        e.contains("row 1 (line 6)") && e.contains("expected below 4") && e.contains("[rpm]"),
+        "{e}"
+    );
+    // kg/s read as kg*sqrt(K)/(s*Pa): far above choked flow through the wheel
+    let flow = damaged_example(|r| r[0] = r[0].replace(" [kg/s]", ""));
+    let e = fails(&flow).unwrap_err().to_string();
+    assert!(
+        e.contains("row 1 (line 6)") && e.contains("flow coefficient") && e.contains("[kg/s]"),
+        "{e}"
+    );
+}

@@ -10,7 +10,7 @@ from exercise import DIST
 from spool.frac import GEAR_COMMAND_S, choose_gears, run_frac, start_coupled
 from spool.cosim import Fmu, TimeGrid, run_coupled
 from spool.scenarios import run_scenario
-from spool.scenarios.frac import revolution_mean
+from spool.metrics import running_mean
 from spool.units import PA_PER_PSI, rads_to_rpm, rpm_to_rads
 
 NEEDED = ("FracDriveline", "DieselEngine", "GasEngine")
@@ -87,7 +87,7 @@ def test_loop_solving_start_is_steady(psi, engine):
         d.free()
     speeds, pump = trace["engine_speed"], trace["pump_speed"]
     w = np.array(speeds) / speeds[0] - 1.0
-    mean_dev = np.nanmax(np.abs(revolution_mean(trace.time, w, np.mean(pump))))
+    mean_dev = np.nanmax(np.abs(running_mean(trace.time, w, 2 * np.pi / np.mean(pump))))
     assert speeds[0] == pytest.approx(w0, rel=1e-9)
     assert mean_dev < bound, f"{psi} psi, gear {gear}: mean speed moved {100 * mean_dev:.3f} %"
     assert np.max(np.abs(w)) < 3e-3, f"{psi} psi: speed moved {100 * np.max(np.abs(w)):.3f} %"

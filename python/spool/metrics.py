@@ -95,6 +95,19 @@ def recovery_time_s(t, speed, commanded, t_event: float, band_pct: float = RECOV
     return float(recovery)
 
 
+def running_mean(t, y, window_s: float):
+    """The mean of `y` over `window_s` centred on each time, by the trapezoidal rule; NaN within half
+    a window of either end, where no whole window is recorded. A pump's flow and a crankshaft's
+    speed ripple at the plunger frequency: their mean over a pump revolution is what the fracturing
+    job sees."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    area = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
+    lo, hi = t - window_s / 2, t + window_s / 2
+    whole = (lo >= t[0]) & (hi <= t[-1])
+    mean = (np.interp(hi, t, area) - np.interp(lo, t, area)) / window_s
+    return np.where(whole, mean, np.nan)
+
+
 def speed_summary(t, speed, commanded, t_event: float, stalled: bool = False) -> dict:
     """The SPEC summary fields of one run, from the speed trace (rad/s).
 

@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import (ISO8528_CLASSES, RECOVERY_BAND_PCT, class_rank, largest_step_per_class,  # noqa: E402
+from .metrics import (ISO8528_CLASSES, RECOVERY_BAND_PCT, class_rank, largest_step_per_class, running_mean,  # noqa: E402
                       steps_worse_than_bigger)
 from .scenarios.base import Option, afr_limit, reference_text  # noqa: E402
 from .units import GPM_PER_M3S, PA_PER_BAR, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
@@ -317,16 +317,6 @@ def load_acceptance_figure(case, path):
     for a in axes[1:]:
         a.legend(fontsize=8)
     return _finish(fig, path)
-
-
-def running_mean(t, y, window_s: float):
-    """The mean of `y` over `window_s` centred on each time (shorter at the ends): a pump's flow
-    ripples at its plunger frequency, and the mean is what the fracturing job sees."""
-    area = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
-    lo, hi = np.maximum(t - window_s / 2, t[0]), np.minimum(t + window_s / 2, t[-1])
-    span = hi - lo
-    mean = (np.interp(hi, t, area) - np.interp(lo, t, area)) / np.where(span > 0, span, 1.0)
-    return np.where(span > 0, mean, y)
 
 
 def frac_figure(case, out_dir: Path):

@@ -18,17 +18,6 @@ from .base import Case, Option, Scenario, case_summary
 AFTER_SHIFT_S = 3.0
 
 
-def revolution_mean(t: np.ndarray, x: np.ndarray, pump_speed: float) -> np.ndarray:
-    """`x` averaged over one pump revolution at `pump_speed` (rad/s) centred on each sample: the pump's
-    rate without the ripple of its valve events (evenly spaced samples; NaN within half a revolution
-    of either end of the run, where no whole revolution is recorded)."""
-    n = max(1, round(2.0 * np.pi / pump_speed / (t[1] - t[0])))
-    out = np.full(x.shape, np.nan)
-    means = np.convolve(x, np.ones(n) / n, mode="valid")
-    out[(n - 1) // 2:(n - 1) // 2 + means.size] = means
-    return out
-
-
 def overspeed_after_cut_pct(t, speed, commanded) -> float:
     """The largest overspeed over the run, in %, leaving out the commanded speed's cut at the gear
     engagement: from the cut until the speed first comes down into the recovery band, the engine is
@@ -52,7 +41,9 @@ def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt
     pump_after = float(np.mean(pump[after]))
     change = 100.0 * (pump_after - pump_before) / pump_before
     shift = t >= GEAR_COMMAND_S
-    flow = revolution_mean(t, trace["pump_flow_rate"], pump_before)
+    # the pump's rate without its valve events' ripple
+    revolution = 2.0 * np.pi / pump_before
+    flow = metrics.running_mean(t, trace["pump_flow_rate"], revolution)
     flow_before = float(np.mean(trace["pump_flow_rate"][before]))
     # the dip in the pump's rate: from the gear command until its revolution mean is back up to the
     # rate before (after its lowest point), or to the end of the run if it never is

@@ -97,6 +97,13 @@ def test_unknown_option_is_a_usage_error(tmp_path):
     assert "spool run simplified-ramp" in run.stderr and "--pressure-psi" in run.stderr, run.stderr
 
 
+@pytest.mark.parametrize("command", ["run", "sweep", "sensitivity"])
+def test_an_abbreviated_option_is_not_taken_for_another(command, tmp_path):
+    """`--rat 3` is a typo, not --rate-lbft-s 3: argparse's prefix matching would run 3 lb-ft/s."""
+    run = spool(command, "gas-ramp", "--rat", "3", "--out", tmp_path)
+    assert run.returncode == 2 and "--rat" in run.stderr, run.stderr
+
+
 def _help_commands():
     yield ("--help",)
     for command in ("run", "sweep", "sensitivity", "demo", "turbo"):

@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     for scenario in SCENARIOS.values():
         desc = (scenario.help[:1].upper() + scenario.help[1:] + ". " + scenario.description).strip()
-        p = run_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc)
+        p = run_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc, allow_abbrev=False)
         parser.scenario_parsers[("run", scenario.name)] = p
         _add_scenario_options(p, scenario)
         p.add_argument("--out", type=Path, default=None, help="output folder (default: out/SCENARIO)")
@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="units of trace.csv: the FMUs' SI units (default) or their display units "
                             "(rpm, lbf.ft, bar, kW, degC); the header names each column's unit")
 
-        s = sweep_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc +
+        s = sweep_scenarios.add_parser(scenario.name, help=_help(scenario.help), allow_abbrev=False, description=desc +
                                        " Options given outside --grid apply to every case.")
         parser.scenario_parsers[("sweep", scenario.name)] = s
         s.add_argument("--grid", action="append", required=True, metavar="OPTION=V1,V2,...",
@@ -85,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
         _add_scenario_options(s, scenario)
         s.add_argument("--out", type=Path, default=None, help="output folder (default: out/sweep-SCENARIO)")
 
-        t = sensitivity_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc +
+        t = sensitivity_scenarios.add_parser(scenario.name, help=_help(scenario.help), allow_abbrev=False, description=desc +
                                              " Options given apply to every case.")
         parser.scenario_parsers[("sensitivity", scenario.name)] = t
         t.add_argument("--params", required=True, metavar="NAME1,NAME2,...",

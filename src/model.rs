@@ -11,7 +11,9 @@ pub struct ModelInfo {
     pub identifier: &'static str,
     /// One line for `modelDescription.xml`.
     pub description: &'static str,
-    /// Longer documentation (HTML paragraphs): equations, sources, calibration.
+    /// Longer documentation (HTML paragraphs): sources, calibration. The
+    /// equations are written once per component in
+    /// `spool_model_description::equations`.
     pub documentation: &'static str,
     pub variables: &'static [Var],
     /// Files under `resources/` the model reads at instantiation, with the

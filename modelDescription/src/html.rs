@@ -1,6 +1,9 @@
 //! `documentation/index.html`: what an engineer needs to use the FMU, from
-//! the same table as the XML.
+//! the same table as the XML, with the model's equations
+//! ([`crate::equations`]). The page is also well-formed XML, so that a test
+//! can parse it.
 
+use crate::equations::equations_html;
 use spool_fmi::logger::CATEGORIES;
 use spool_fmi::model::ModelInfo;
 use spool_fmi::variables::{Causality, Var, VarType, Variability};
@@ -97,10 +100,11 @@ pub fn documentation_html(info: &ModelInfo, version: &str) -> Result<String, Str
     let tunable =
         pick(&|v| v.causality == Causality::Parameter && v.variability == Variability::Tunable);
     let mut s = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\"><title>{id}</title>\n<style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;}}table{{border-collapse:collapse;}}td,th{{border:1px solid #ccc;padding:0.2em 0.5em;vertical-align:top;}}th{{background:#eee;}}</style></head>\n<body>\n<h1>{id}</h1>\n<p>{desc}</p>\n<p>FMI 2.0 co-simulation FMU built by Spool {version}. GUID <code>{guid}</code>. All values are SI inside the FMU; display units are declared for tools that show them.</p>\n{doc}\n",
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\"/><title>{id}</title>\n<style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;}}table{{border-collapse:collapse;}}td,th{{border:1px solid #ccc;padding:0.2em 0.5em;vertical-align:top;}}th{{background:#eee;}}table.eq td:last-child{{color:#555;font-size:90%;}}</style></head>\n<body>\n<h1>{id}</h1>\n<p>{desc}</p>\n<p>FMI 2.0 co-simulation FMU built by Spool {version}. GUID <code>{guid}</code>. All values are SI inside the FMU; display units are declared for tools that show them.</p>\n{doc}\n{equations}",
         id = esc(info.identifier),
         desc = esc(info.description),
         doc = info.documentation,
+        equations = equations_html(info.identifier)?,
     );
     s.push_str(&section("Inputs", &inputs));
     s.push_str(&section("Outputs", &outputs));

@@ -2,6 +2,7 @@
 //! co-simulation) and `documentation/index.html`, so that neither is written
 //! by hand and both always agree with the binary.
 
+pub mod equations;
 mod html;
 mod xml;
 

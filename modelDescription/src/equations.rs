@@ -498,7 +498,7 @@ const TRANSFER_FUNCTION_GOVERNOR: Component = Component {
     title: "Governor, actuator, dead time and torque limit",
     equations: &[
         Equation(
-            "e = (ω<sub>set</sub> − ω) / ω<sub>set</sub> − droop x<sub>5</sub>",
+            "e = (ω<sub>set</sub> − ω) / ω<sub>set</sub> − droop x̄<sub>5</sub>, x̄<sub>5</sub> = clamp(x<sub>5</sub>, torque_limit_min, torque_limit_max)",
             Text("Figure 2-1"),
         ),
         Equation(
@@ -510,7 +510,7 @@ const TRANSFER_FUNCTION_GOVERNOR: Component = Component {
             Text("Figure 2-1, with clamping anti-windup"),
         ),
         Equation(
-            "τ<sub>B</sub>(t) = τ<sub>max</sub> clamp(x<sub>5</sub>, torque_limit_min, torque_limit_max)(t − T<sub>D</sub>)",
+            "τ<sub>B</sub>(t) = τ<sub>max</sub> x̄<sub>5</sub>(t − T<sub>D</sub>)",
             Text("Figure 2-1"),
         ),
         Equation(
@@ -521,7 +521,7 @@ const TRANSFER_FUNCTION_GOVERNOR: Component = Component {
     symbols: &[
         (
             "x<sub>1</sub> .. x<sub>5</sub>",
-            "governor states; x<sub>5</sub> is the per-unit torque demand (governor_output)",
+            "governor states; x̄<sub>5</sub> is the per-unit torque demand (governor_output)",
         ),
         ("T<sub>1</sub> .. T<sub>6</sub>", "time constants, s"),
         ("K", "actuator gain, 1/s"),

@@ -134,8 +134,8 @@ def speed_panel(ax, case, to_unit=rads_to_rpm, unit="engine speed [rpm]", label=
     rec = s.get("recovery_time_s")
     if rec is not None:
         t_rec = case.event_time + rec
-        ax.axvline(t_rec, color="C2", lw=1,
-                   label=f"recovered {rec:.2f} s after the {case.kind == 'ramp' and 'ramp start' or 'step'}")
+        ax.axvline(t_rec, color="C2", lw=1, label=f"back within +-{RECOVERY_BAND_PCT:g} % {rec:.2f} s after the "
+                                                  f"{case.kind == 'ramp' and 'ramp start' or 'step'}")
     i_min = int(np.argmin(speed))
     ax.plot(t[i_min], to_unit(speed[i_min]), "v", color="C3", ls="", label="minimum")
     _mark_stall(ax, tr)
@@ -168,8 +168,18 @@ def frequency_figure(case, path):
     speed_panel(ax, case, to_unit=lambda w: frequency_hz(rads_to_rpm(w)), unit="frequency [Hz]",
                 label="generator frequency")
     s = case.summary
-    ax.set_title(_title(case, f"nadir {s['frequency_nadir_hz']:.2f} Hz (dip {s['frequency_dip_pct']:.2f} %), "
-                              f"{s['iso8528_class'] or 'no ISO 8528-5 class'}"))
+    band = s.get("iso8528_band_pct")
+    if band is not None:  # the class is judged in its own band, not the +-1 % one the recovery line marks
+        f_rated = s["rated_frequency_hz"]
+        for sign in (-1, 1):
+            ax.axhline(f_rated * (1 + sign * band / 100.0), color="C4", lw=0.8, ls="-.",
+                       label=f"{s['iso8528_class']} band +-{band:g} %" if sign < 0 else None)
+        cls = (f"{s['iso8528_class']} (back within +-{band:g} % "
+               f"{s['iso8528_recovery_time_s']:.2f} s after the step)")
+    else:
+        cls = "no ISO 8528-5 class"
+    ax.legend(fontsize=8)
+    ax.set_title(_title(case, f"nadir {s['frequency_nadir_hz']:.2f} Hz (dip {s['frequency_dip_pct']:.2f} %), {cls}"))
     ax.set_xlabel("time [s]")
     return _finish(fig, path)
 

@@ -56,3 +56,18 @@ def test_the_speed_settles_after_every_step_it_survives(steps, step):
     tail = np.abs(100.0 * (w - cmd) / cmd)[t >= t[-1] - TAIL_S]
     assert tail.max() <= BAND_PCT, f"the speed still moves by {tail.max():.2f} % in the last {TAIL_S:g} s"
     assert s["settled"] and s["recovery_time_s"] is not None
+
+
+def test_a_stalled_gas_engine_is_shut_down():
+    """Ramp B (section 3.2) stalls the engine; from the stall on its controller keeps the gas off and the
+    throttle shut, so it never fires again (the governor's derivative on the falling speed used to open
+    the throttle, and the fuel valve, which follows the air, kept the engine firing below stall speed)."""
+    case = run_scenario("gas-ramp", {"from-pct": 40.0, "to-pct": 65.0, "after-s": 5.0, "fmu": str(DIST)}).cases[0]
+    tr = case.trace
+    assert case.summary["stalled"]
+    after = tr["stalled"] > 0.5
+    assert np.all(tr["fuel_mass_flow"][after] == 0.0)
+    assert np.all(tr["throttle_position"][after] == 0.0)
+    # only friction once shut down (at rest a residue under 1 N.m of the 7700 N.m rated torque)
+    assert np.all(tr["brake_torque"][after] <= 1.0)
+    assert np.all(tr["load_fraction"][after] <= 1.0)

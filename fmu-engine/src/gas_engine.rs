@@ -150,6 +150,15 @@ root, inertias and volumes accordingly) for the frac driveline study.</p>\n\
 /// The FMU: the shared engine port around the gas plant.
 pub type GasEngine = EngineFmu<GasPlant>;
 
+/// The plant's inputs from the port's: a stalled engine is shut down (gas off,
+/// throttle shut) with its governor commanded to zero.
+fn plant_inputs(plant: &GasPlant, port: &PortInputs) -> GasInputs {
+    GasInputs {
+        shut_down: port.stalled,
+        ..plant.inputs(port.commanded_speed(), port.load_torque)
+    }
+}
+
 impl EnginePlant for GasPlant {
     type Maps = GasMaps;
     type Params = GasParams;
@@ -190,19 +199,11 @@ impl EnginePlant for GasPlant {
     }
 
     fn rhs(&self, _t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> GasOutputs {
-        self.rhs_outputs(
-            y,
-            &self.inputs(port.commanded_speed(), port.load_torque),
-            dy,
-        )
+        self.rhs_outputs(y, &plant_inputs(self, port), dy)
     }
 
     fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> GasOutputs {
-        GasPlant::outputs(
-            self,
-            y,
-            &self.inputs(port.commanded_speed(), port.load_torque),
-        )
+        GasPlant::outputs(self, y, &plant_inputs(self, port))
     }
 
     fn brake_torque(out: &GasOutputs) -> f64 {

@@ -52,7 +52,7 @@ const CRANKSHAFT: Component = Component {
 const STALL_GOVERNED: Component = Component {
     title: "Stall latch",
     equations: &[Equation(
-        "stalled latches once ω &lt; ω<sub>stall</sub>; then ω<sub>set</sub> = 0, so the governor drives its output to its lower limit (no fuel, throttle shut)",
+        "stalled latches once ω &lt; ω<sub>stall</sub>; then ω<sub>set</sub> = 0 and the engine is shut down (no fuel; the gas engine's throttle shut)",
         Addition("the engine controller's shutdown"),
     )],
     symbols: &[
@@ -426,22 +426,39 @@ const THROTTLE: Component = Component {
 
 const THROTTLE_GOVERNOR: Component = Component {
     title: "Speed governor (throttle)",
-    equations: &[Equation(
-        "x<sub>T</sub> = the PID above with e = ω<sub>set</sub> − ω (rad/s), u<sub>lo</sub> = 0, u<sub>hi</sub> = 1, fixed gains",
-        Text("section 3.1.1, Figure 3-2; the derivative path is an addition"),
-    )],
-    symbols: &[(
-        "K<sub>P</sub>, K<sub>I</sub>, K<sub>D</sub>",
-        "governor_kp, governor_ki, governor_kd, 1 per rad/s",
-    )],
+    equations: &[
+        Equation(
+            "x<sub>T</sub> = the PID above with e = ω<sub>set</sub> − ω (rad/s), u<sub>lo</sub> = 0, u<sub>hi</sub> = 1, fixed gains",
+            Text("section 3.1.1, Figure 3-2; the derivative path is an addition"),
+        ),
+        Equation(
+            "x<sub>T</sub> = 0 once stalled",
+            Addition(
+                "the controller's shutdown: the derivative on a falling speed would open the throttle again",
+            ),
+        ),
+    ],
+    symbols: &[
+        (
+            "K<sub>P</sub>, K<sub>I</sub>, K<sub>D</sub>",
+            "governor_kp, governor_ki, governor_kd, 1 per rad/s",
+        ),
+        ("N<sub>f</sub>", "governor_derivative_filter, 1/s"),
+    ],
 };
 
 const FUEL_VALVE: Component = Component {
     title: "Fuel valve",
-    equations: &[Equation(
-        "ṁ<sub>f</sub> = clamp(ṁ<sub>a</sub> / AFR<sub>cmd</sub>, 0, ṁ<sub>f,max</sub>)",
-        Text("section 3.1.2"),
-    )],
+    equations: &[
+        Equation(
+            "ṁ<sub>f</sub> = clamp(ṁ<sub>a</sub> / AFR<sub>cmd</sub>, 0, ṁ<sub>f,max</sub>)",
+            Text("section 3.1.2"),
+        ),
+        Equation(
+            "ṁ<sub>f</sub> = 0 once stalled",
+            Addition("the gas shut off by the controller"),
+        ),
+    ],
     symbols: &[
         ("AFR<sub>cmd</sub>", "commanded air-fuel ratio, 1"),
         ("ṁ<sub>f,max</sub>", "maximum fueling, kg/s"),

@@ -474,6 +474,11 @@ pub struct GasInputs {
     pub speed_setpoint: f64,
     /// Torque the driven machine applies, N.m (positive opposes rotation).
     pub load_torque: f64,
+    /// The engine controller has shut the engine down (a stall): the gas is
+    /// off and the throttle shut, whatever the governor asks (its derivative
+    /// on a falling speed would otherwise open the throttle again and the
+    /// fuel valve, which follows the air, would keep the engine firing).
+    pub shut_down: bool,
 }
 
 /// Everything the plant reports at one state.
@@ -723,6 +728,7 @@ impl GasPlant {
         GasInputs {
             speed_setpoint,
             load_torque,
+            shut_down: false,
         }
     }
 
@@ -771,7 +777,8 @@ impl GasPlant {
         let error = setpoint - w;
         let gov = self.governor.output(error, x_i, w, x_d);
         let t1 = self.intercooler.temperature;
-        let thr = self.throttle.evaluate(gov.output, p1, t1, p2, t2);
+        let throttle = if inputs.shut_down { 0.0 } else { gov.output };
+        let thr = self.throttle.evaluate(throttle, p1, t1, p2, t2);
 
         // --- turbocharging into the intercooler ---
         let c = &self.core;
@@ -781,7 +788,7 @@ impl GasPlant {
         let tau_max = self.params.max_torque_scale * self.maps.max_torque.eval(w.abs());
         let rho2 = p2 / (GasProperties::AIR.r * t2);
         let cyl = c.cylinders(rho2, w, tau_max, |air| {
-            let valve = self.fuel_valve.fuel(air);
+            let valve = self.fuel_valve.fuel(air, inputs.shut_down);
             (valve.fuel, valve)
         });
         let valve = cyl.control;
@@ -846,9 +853,9 @@ impl GasPlant {
             air_fuel_ratio: air_fuel_ratio(air, fuel),
             load_fraction: load,
             max_torque: tau_max,
-            throttle_position: gov.output,
+            throttle_position: throttle,
             throttle_demand: gov.demand,
-            throttle_wide_open: gov.saturated_high,
+            throttle_wide_open: !inputs.shut_down && gov.saturated_high,
             throttle_mass_flow: thr.mass_flow,
             throttle_pressure_ratio: thr.pressure_ratio,
             throttle_regime: thr.regime,
@@ -1039,14 +1046,8 @@ impl GasPlant {
         let n = l.dim;
         let fixed = [l.omega_e, l.x_i, l.x_d, l.x_wg];
         let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
-        let inputs = GasInputs {
-            speed_setpoint: omega,
-            load_torque: 0.0,
-        };
-        let full0 = self.initial_guess(&GasInputs {
-            speed_setpoint: omega,
-            load_torque: self.max_torque(omega),
-        });
+        let inputs = self.inputs(omega, 0.0);
+        let full0 = self.initial_guess(&self.inputs(omega, self.max_torque(omega)));
         let y0: Vec<f64> = free.iter().map(|&i| full0[i]).collect();
         let scale: Vec<f64> = free.iter().map(|&i| self.state_nominal()[i]).collect();
         let positive = vec![true; free.len()];

@@ -27,14 +27,19 @@ pub struct FuelValveOutput {
 }
 
 impl FuelValve {
-    /// Fuel for a measured air flow (section 3.1.2).
+    /// Fuel for a measured air flow (section 3.1.2); none once the engine
+    /// controller has shut the gas off (`shut_off`, a stalled engine).
     #[inline]
-    pub fn fuel(&self, air_flow: f64) -> FuelValveOutput {
+    pub fn fuel(&self, air_flow: f64, shut_off: bool) -> FuelValveOutput {
         let demand = air_flow / self.air_fuel_ratio;
         FuelValveOutput {
             demand,
-            fuel: demand.clamp(0.0, self.fuel_max),
-            limited: demand > self.fuel_max,
+            fuel: if shut_off {
+                0.0
+            } else {
+                demand.clamp(0.0, self.fuel_max)
+            },
+            limited: !shut_off && demand > self.fuel_max,
         }
     }
 
@@ -65,11 +70,25 @@ mod tests {
             air_fuel_ratio: 27.5,
             fuel_max: 0.1,
         };
-        let o = v.fuel(2.2);
+        let o = v.fuel(2.2, false);
         assert!((o.fuel - 0.08).abs() < 1e-12 && !o.limited);
-        let o = v.fuel(5.0);
+        let o = v.fuel(5.0, false);
         assert_eq!(o.fuel, 0.1);
         assert!(o.limited);
-        assert_eq!(v.fuel(-1.0).fuel, 0.0);
+        assert_eq!(v.fuel(-1.0, false).fuel, 0.0);
+    }
+
+    #[test]
+    fn passes_no_gas_once_shut_off() {
+        let v = FuelValve {
+            air_fuel_ratio: 27.5,
+            fuel_max: 0.1,
+        };
+        let o = v.fuel(2.2, true);
+        assert_eq!((o.fuel, o.limited), (0.0, false));
+        assert!(
+            (o.demand - 0.08).abs() < 1e-12,
+            "the demand is still reported"
+        );
     }
 }

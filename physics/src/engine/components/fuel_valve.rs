@@ -64,27 +64,24 @@ impl FuelValve {
 mod tests {
     use super::*;
 
+    const VALVE: FuelValve = FuelValve {
+        air_fuel_ratio: 27.5,
+        fuel_max: 0.1,
+    };
+
     #[test]
     fn follows_air_at_the_commanded_ratio_within_limits() {
-        let v = FuelValve {
-            air_fuel_ratio: 27.5,
-            fuel_max: 0.1,
-        };
-        let o = v.fuel(2.2, false);
+        let o = VALVE.fuel(2.2, false);
         assert!((o.fuel - 0.08).abs() < 1e-12 && !o.limited);
-        let o = v.fuel(5.0, false);
+        let o = VALVE.fuel(5.0, false);
         assert_eq!(o.fuel, 0.1);
         assert!(o.limited);
-        assert_eq!(v.fuel(-1.0, false).fuel, 0.0);
+        assert_eq!(VALVE.fuel(-1.0, false).fuel, 0.0);
     }
 
     #[test]
     fn passes_no_gas_once_shut_off() {
-        let v = FuelValve {
-            air_fuel_ratio: 27.5,
-            fuel_max: 0.1,
-        };
-        let o = v.fuel(2.2, true);
+        let o = VALVE.fuel(2.2, true);
         assert_eq!((o.fuel, o.limited), (0.0, false));
         assert!(
             (o.demand - 0.08).abs() < 1e-12,

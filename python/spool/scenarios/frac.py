@@ -29,6 +29,25 @@ def overspeed_after_cut_pct(t, speed, commanded) -> float:
     return metrics.max_overspeed_pct(speed[keep], commanded[keep])
 
 
+def pump_during_shift(t, trace: Trace, before, shift, pump_before: float, dt: float) -> dict:
+    """What the shift costs the pump: its lowest speed and flow from the gear command on (the flow as
+    its mean over a revolution, without the valve events' ripple) and the volume not pumped, the
+    deficit against the flow `before` until the rate is back up to it past its lowest point (to the
+    end of the run if it never is)."""
+    q = trace["pump_flow_rate"]
+    flow = metrics.running_mean(t, q, 2.0 * np.pi / pump_before)
+    flow_before = float(np.mean(q[before]))
+    lowest = int(np.flatnonzero(shift)[0] + np.nanargmax(-flow[shift]))
+    back = np.flatnonzero((np.arange(t.size) > lowest) & (flow >= flow_before))
+    dip = shift & (np.arange(t.size) < (back[0] if back.size else t.size))
+    return {
+        "pump_flow_before_gpm": flow_before * GPM_PER_M3S,
+        "min_pump_speed_during_shift_rpm": float(rads_to_rpm(np.min(trace["pump_speed"][shift]))),
+        "min_pump_flow_during_shift_gpm": float(np.nanmin(flow[shift]) * GPM_PER_M3S),
+        "volume_not_pumped_gal": float(np.sum((flow_before - q[dip]) * dt)) / M3_PER_GALLON,
+    }
+
+
 def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt: float) -> dict:
     """SPEC summary fields (from the gear command on) plus the frac outcome (docs/summary.md)."""
     s = case_summary(eng_fmu, trace, GEAR_COMMAND_S)
@@ -41,16 +60,6 @@ def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt
     pump_after = float(np.mean(pump[after]))
     change = 100.0 * (pump_after - pump_before) / pump_before
     shift = t >= GEAR_COMMAND_S
-    # the pump's rate without its valve events' ripple
-    revolution = 2.0 * np.pi / pump_before
-    flow = metrics.running_mean(t, trace["pump_flow_rate"], revolution)
-    flow_before = float(np.mean(trace["pump_flow_rate"][before]))
-    # the dip in the pump's rate: from the gear command until its revolution mean is back up to the
-    # rate before (after its lowest point), or to the end of the run if it never is
-    lowest = int(np.flatnonzero(shift)[0] + np.nanargmax(-flow[shift]))
-    back = np.flatnonzero((np.arange(t.size) > lowest) & (flow >= flow_before))
-    dip = shift & (np.arange(t.size) < (back[0] if back.size else t.size))
-    not_pumped = float(np.sum((flow_before - trace["pump_flow_rate"][dip]) * dt))
     stalled = bool(s["stalled"])
     throttle = trace["throttle_position"] if "throttle_position" in trace else None
     s.update(
@@ -69,10 +78,7 @@ def frac_summary(eng_fmu: Fmu, trace: Trace, info: dict, pressure_psi: float, dt
         pump_speed_held=bool(not stalled and abs(change) <= PUMP_HOLD_PCT),
         peak_impeller_torque_lbft=float(nm_to_lbft(np.max(trace["impeller_torque"]))),
         impeller_torque_before_shift_lbft=float(nm_to_lbft(np.mean(trace["impeller_torque"][before]))),
-        pump_flow_before_gpm=flow_before * GPM_PER_M3S,
-        min_pump_speed_during_shift_rpm=float(rads_to_rpm(np.min(pump[shift]))),
-        min_pump_flow_during_shift_gpm=float(np.nanmin(flow[shift]) * GPM_PER_M3S),
-        volume_not_pumped_gal=not_pumped / M3_PER_GALLON,
+        **pump_during_shift(t, trace, before, shift, pump_before, dt),
         max_throttle_after_shift=None if throttle is None else float(np.max(throttle[shift])),
         wide_open_throttle_s=None if throttle is None else
         float(np.sum(throttle[shift] >= 0.999) * dt),

@@ -6,8 +6,8 @@ The dissertation prints only the first and last three speeds and loads of its
 speed/load maps.  The interior (900-1800 rpm, 40-70 % load) is not printed; it
 is filled here by linear interpolation between the printed edge rows and
 columns (bilinear between the printed corners), the least-assuming fill, and
-checked against the QSK50 BSFC data of shared/reference/modeling-notes.md by
-the Rust tests (brake efficiency at 1800 rpm, 25-100 % load).
+checked against the Cummins QSK50-G4 data sheet's BSFC (0.211 / 0.224 / 0.245 /
+0.275 kg/kWh at 100 / 75 / 50 / 25 % load, 1800 rpm) by the Rust tests (brake efficiency at 1800 rpm, 25-100 % load).
 
 Writes into fmu-engine/resources/:
   volumetric_efficiency.json  (Table 8-6)

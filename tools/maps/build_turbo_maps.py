@@ -10,7 +10,8 @@ spacings the printed axes imply), and writes:
   fmu-engine/resources/compressor_map.json
   fmu-engine/resources/turbine_map.json
 
-Forms (see shared/reference/modeling-notes.md, "Turbocharger maps"):
+Forms (the compressor's roll-off to surge after the zero-slope-line / ellipse
+model of Leufven & Eriksson and Llamas & Eriksson, SAE 2017-01-1032):
 
 Compressor, on the surge-normalized pressure index x = P_idx (eq. 67) and the
 tip Mach number c0 = omega D / sqrt(gamma R T_in) (eq. 10):

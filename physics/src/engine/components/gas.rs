@@ -2,8 +2,8 @@
 //!
 //! The dissertation propagates constant gas properties through each pneumatic
 //! network and splits the combustor so that intake and exhaust can differ
-//! (Appendix II, section 9.4). Values: Wahlstrom & Eriksson's diesel model, as
-//! listed in `shared/reference/modeling-notes.md`.
+//! (Appendix II, section 9.4). Values: Wahlstrom & Eriksson's open diesel-engine
+//! model (air R 287, cp 1011; exhaust R 286, cp 1332).
 
 use serde::{Deserialize, Serialize};
 

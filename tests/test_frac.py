@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from exercise import DIST
-from spool.frac import GEAR_COMMAND_S, choose_gears, run_frac, start_coupled
+from spool.frac import CLUTCH_CLOSED_S, GEAR_COMMAND_S, GEAR_ENGAGED_S, choose_gears, run_frac, start_coupled
 from spool.cosim import Fmu, TimeGrid, run_coupled
 from spool.scenarios import run_scenario
 from spool.metrics import running_mean
@@ -164,3 +164,18 @@ def test_driveline_periodic_start_holds_its_cycle_means():
         first, last = np.mean(y[:n]), np.mean(y[-n:])
         assert last == pytest.approx(first, rel=2e-3), name
     assert not tr.warnings
+
+
+def test_the_gas_throttle_closes_before_the_new_gear_and_reopens_after_it():
+    """Section 4.3 at 3000 psi: "The throttle closes slightly to slow the engine in preparation for the
+    shift, and reopens after the new gear is engaged." Between the gear command (the converter opens,
+    the engine is unloaded) and the engagement the throttle closes from its opening before the shift
+    but stays more than half open (0.92 -> 0.62 here); after the clutch closes it opens again, at
+    least as far as before (here wide open: the engine must take the pump at a lower speed)."""
+    case = run_scenario("frac-shift", {"engine": "gas", "pressure-psi": 3000.0, "stop-s": 40.0,
+                                       "fmu": str(DIST)}).cases[0]
+    t, x = case.trace.time, case.trace["throttle_position"]
+    before = np.mean(x[(t >= GEAR_COMMAND_S - 1.0) & (t < GEAR_COMMAND_S)])
+    closing = np.min(x[(t >= GEAR_COMMAND_S) & (t < GEAR_ENGAGED_S)])
+    assert 0.5 < closing < before - 0.05, (before, closing)
+    assert np.max(x[t >= CLUTCH_CLOSED_S]) >= before

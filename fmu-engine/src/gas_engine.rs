@@ -81,7 +81,7 @@ const TABLE: &[Row] = &[
     Row::param(Var::real(RealVar(26), "governor_kd", "throttle governor derivative gain on the measured speed (filtered by governor_derivative_filter): throttle position per rad/s2")
         .fixed().unit(SECOND2_PER_RAD).start(DEFAULT.governor_kd).range(0.0, 10.0), |p, x| p.governor_kd = x),
     Row::param(Var::real(RealVar(27), "throttle_pressure_reserve", "pressure drop across the throttle the wastegate controller holds, as a fraction of the compressor outlet pressure: 1 - p2 / p1 (its setpoint of p2 / p1 is 1 - this)")
-        .fixed().unit(DIMENSIONLESS).start(1.0 - DEFAULT.boost_pressure_ratio_setpoint).range(0.001, 0.5), |p, x| p.boost_pressure_ratio_setpoint = 1.0 - x),
+        .fixed().unit(DIMENSIONLESS).start(THROTTLE_PRESSURE_RESERVE).range(0.001, 0.5), |p, x| p.boost_pressure_ratio_setpoint = 1.0 - x),
     Row::param(Var::real(RealVar(28), "boost_kp", "wastegate controller proportional gain: valve position per unit of pressure-ratio error")
         .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_kp).range(0.0, 100.0), |p, x| p.boost_kp = x),
     Row::param(Var::real(RealVar(29), "boost_ki", "wastegate controller integral gain: valve position per unit of pressure-ratio error per second")

@@ -242,6 +242,11 @@ pub struct GasParams {
     pub boost_ki: f64,
 }
 
+/// The default throttle pressure reserve 1 - r_set (see
+/// `boost_pressure_ratio_setpoint`): the FMU's `throttle_pressure_reserve`
+/// starts at exactly this.
+pub const THROTTLE_PRESSURE_RESERVE: f64 = 0.04;
+
 /// Eq. 58's P_loss2 fraction used to match the default turbocharger: the
 /// aftercooler loss (about 1 %) plus the throttle's pressure reserve at
 /// rated [Cal].
@@ -310,7 +315,7 @@ impl GasParams {
         max_torque_scale: 1.0,
         wastegate_diameter: 0.06,
         wastegate_discharge_coefficient: 0.8,
-        boost_pressure_ratio_setpoint: 0.96,
+        boost_pressure_ratio_setpoint: 1.0 - THROTTLE_PRESSURE_RESERVE,
         boost_kp: 5.0,
         boost_ki: 5.0,
     };

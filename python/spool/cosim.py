@@ -199,11 +199,9 @@ class Variable:
     min: float | None
     max: float | None
     unit: str | None
-    display_unit: str | None
+    #: the unit the FMU declares for display, with its conversion from `unit`
+    display: DisplayUnit | None
     description: str | None
-    #: display value = factor * value + offset (FMI 2.0 DisplayUnit), for `display_unit`
-    display_factor: float = 1.0
-    display_offset: float = 0.0
 
 
 class Fmu:
@@ -235,11 +233,11 @@ class Fmu:
         for v in md.modelVariables:
             declared = v.declaredType
             unit = v.unit or (declared.unit if declared is not None else None)
-            display = v.displayUnit or (declared.displayUnit if declared is not None else None)
-            if display is None and unit in units and units[unit].displayUnits:
-                display = units[unit].displayUnits[0].name
-            conversion = next((d for d in (units[unit].displayUnits if unit in units else ())
-                               if d.name == display), None)
+            shown = units[unit].displayUnits if unit in units else []
+            name = (v.displayUnit or (declared.displayUnit if declared is not None else None)
+                    or (shown[0].name if shown else None))
+            display = next((DisplayUnit(d.name, float(d.factor), float(d.offset)) for d in shown if d.name == name),
+                           None)
             lo = v.min if v.min is not None else (declared.min if declared is not None else None)
             hi = v.max if v.max is not None else (declared.max if declared is not None else None)
             self.variables[v.name] = Variable(
@@ -253,10 +251,8 @@ class Fmu:
                 min=float(lo) if lo is not None and v.type == "Real" else (int(lo) if lo is not None else None),
                 max=float(hi) if hi is not None and v.type == "Real" else (int(hi) if hi is not None else None),
                 unit=unit,
-                display_unit=display if conversion is not None else None,
+                display=display,
                 description=v.description,
-                display_factor=float(conversion.factor) if conversion is not None else 1.0,
-                display_offset=float(conversion.offset) if conversion is not None else 0.0,
             )
 
     @classmethod
@@ -531,8 +527,7 @@ class Instance:
     @property
     def display_units(self) -> dict[str, DisplayUnit]:
         """The display unit of every variable that declares one, by name (rpm for rad/s, bar for Pa)."""
-        return {name: DisplayUnit(v.display_unit, v.display_factor, v.display_offset)
-                for name, v in self.fmu.variables.items() if v.display_unit}
+        return {name: v.display for name, v in self.fmu.variables.items() if v.display is not None}
 
     def outputs(self) -> dict[str, object]:
         """Every output of the FMU (Real, Integer, Boolean), read with preallocated buffers."""

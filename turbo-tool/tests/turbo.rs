@@ -606,6 +606,12 @@ fn span_error(
     (flow, eta)
 }
 
+/// The tip Mach numbers of the first and last speed lines of the data.
+fn c0_span(lines: &[norm::SpeedLine], d: f64, gas: &GasProperties) -> (f64, f64) {
+    let c0 = |l: &norm::SpeedLine| norm::tip_mach(l.speed, d, gas);
+    (c0(&lines[0]), c0(&lines[lines.len() - 1]))
+}
+
 #[test]
 fn example_data_are_the_generator_output_and_give_back_their_forms() {
     use spool_turbo::synthetic as syn;
@@ -631,11 +637,7 @@ fn example_data_are_the_generator_output_and_give_back_their_forms() {
     let lines = norm::speed_lines("c", &pts, Device::Compressor).unwrap();
     let opts = NormalizeOptions::new(Device::Compressor, syn::COMPRESSOR_DIAMETER);
     let n = norm::normalize_compressor("c", &lines, &opts).unwrap();
-    let g = GasProperties::AIR;
-    let c_span = (
-        norm::tip_mach(lines[0].speed, syn::COMPRESSOR_DIAMETER, &g),
-        norm::tip_mach(lines[lines.len() - 1].speed, syn::COMPRESSOR_DIAMETER, &g),
-    );
+    let c_span = c0_span(&lines, syn::COMPRESSOR_DIAMETER, &GasProperties::AIR);
     let (flow, eta) = span_error(
         (&n.map.flow, &n.map.efficiency),
         (&|x, c| cf.flow(x, c), &|x, c| cf.efficiency(x, c)),
@@ -652,11 +654,7 @@ fn example_data_are_the_generator_output_and_give_back_their_forms() {
     let lines = norm::speed_lines("t", &pts, Device::Turbine).unwrap();
     let opts = NormalizeOptions::new(Device::Turbine, syn::TURBINE_DIAMETER);
     let n = norm::normalize_turbine("t", &lines, &opts).unwrap();
-    let g = GasProperties::EXHAUST;
-    let c_span = (
-        norm::tip_mach(lines[0].speed, syn::TURBINE_DIAMETER, &g),
-        norm::tip_mach(lines[lines.len() - 1].speed, syn::TURBINE_DIAMETER, &g),
-    );
+    let c_span = c0_span(&lines, syn::TURBINE_DIAMETER, &GasProperties::EXHAUST);
     let (flow, eta) = span_error(
         (&n.map.flow, &n.map.efficiency),
         (&|er, c| tf.flow(er, c), &|er, c| tf.efficiency(er, c)),

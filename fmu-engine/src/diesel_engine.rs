@@ -118,6 +118,7 @@ const TABLE: &[Row] = &[
     Row::param(diameter(RealVar(32), "lp_turbine_diameter", 0.18, "low-pressure turbine wheel diameter, two stages"), |p, x| p.lp.turbine_diameter = x),
     Row::param(rotor_inertia(RealVar(33), "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"), |p, x| p.hp.inertia = x),
     Row::param(rotor_inertia(RealVar(34), "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"), |p, x| p.lp.inertia = x),
+    Row::param(port::turbo_rundown_time(RealVar(35)), |p, x| p.turbo_rundown_time = x),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
         .fixed()
@@ -149,7 +150,7 @@ ramps (700 -> 3700 lbf.ft at 1800 rpm): at 294 lbf.ft/s the engine stays clear o
 large dip, at 833 lbf.ft/s it meets it and stalls, because the turbocharger rotors (hp_rotor_inertia, lp_rotor_inertia) cannot bring the air up as \
 fast as the fuel. The Table 2-6 ramps stay clear of the limit. Rated 2500 hp at 1900 rpm and 7081 lbf.ft at 1500 rpm are reproduced within 1 %. \
 Below 1500 rpm the part-load boost is too low for afr_min: there the engine carries only up to 40-55 % of its maximum torque (the lug region).</p>\n\
-<p>A stall (speed below stall_speed) latches <code>stalled</code> and cuts the fuel; the engine then coasts down against its load and friction.</p>\n\
+<p>A stall (speed below stall_speed) latches <code>stalled</code> and cuts the fuel; the engine then coasts down against its load and friction, its turbocharger rotors run down against their bearings (turbo_rundown_time) and the manifolds empty back through the compressors to ambient.</p>\n\
 <p>shaft_mode 1 (grid port): the crankshaft speed is the imposed shaft_speed (its state is held inert); brake_torque is the output the machine \
 model takes; everything else behaves as in shaft_mode 0.</p>",
     variables: &VARIABLES,

@@ -9,9 +9,10 @@
 
 use spool_fmi::units::{
     DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, KILOGRAM_PER_S, NEWTON_METRE, PASCAL, RAD_PER_S,
-    RPM_PER_RAD_S, WATT,
+    RPM_PER_RAD_S, SECOND, WATT,
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+use spool_physics::engine::components::rotor::TURBO_RUNDOWN_TIME;
 
 /// Value references of the port variables.
 #[derive(Debug, Clone, Copy)]
@@ -304,4 +305,16 @@ pub const fn ambient_temperature(v: RealVar) -> Var {
     .display("degC")
     .start(298.0)
     .range(230.0, 330.0)
+}
+
+pub const fn turbo_rundown_time(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_rundown_time",
+        "time constant of a turbocharger rotor's coast-down with no gas flow: its bearing friction, which the turbine map counts while the turbine drives the rotor and which brakes it once the gas stops (a stalled engine); 60 s, an estimate (2 % of the turbine's power at rated)",
+    )
+    .fixed()
+    .unit(SECOND)
+    .start(TURBO_RUNDOWN_TIME)
+    .range(1.0, 3600.0)
 }

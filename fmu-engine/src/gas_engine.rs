@@ -107,6 +107,7 @@ const TABLE: &[Row] = &[
         }),
     Row::param(Var::real(RealVar(35), "governor_derivative_filter", "bandwidth N_f of the first-order filter on the measured speed that the governor's derivative acts on")
         .fixed().unit(PER_SECOND).start(DEFAULT.derivative_filter).range(0.1, 1000.0), |p, x| p.derivative_filter = x),
+    Row::param(port::turbo_rundown_time(RealVar(36)), |p, x| p.turbo_rundown_time = x),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
@@ -139,7 +140,7 @@ measured air flow, saturated between zero and its maximum. Compressor, turbine, 
 manifold pressure, which follows the throttle and, once the throttle is wide open, the turbocharger's spool-up.</p>\n\
 <p>engine_size 1 is the same engine scaled to 2500 hp (displacement with power at the same mean effective pressure, wheel diameters with its square \
 root, inertias and volumes accordingly) for the frac driveline study.</p>\n\
-<p>A stall (speed below stall_speed) latches <code>stalled</code> and closes the throttle; shaft_mode 1 drives the engine by shaft_speed (see DieselEngine).</p>",
+<p>A stall (speed below stall_speed) latches <code>stalled</code>, shuts the gas off and closes the throttle; the turbocharger rotor then runs down against its bearings (turbo_rundown_time) and the manifolds empty back through the compressor to ambient; shaft_mode 1 drives the engine by shaft_speed (see DieselEngine).</p>",
     variables: &VARIABLES,
     resources: &GasMaps::FILES,
     default_start: 0.0,

@@ -149,7 +149,7 @@ const COMPRESSOR: Component = Component {
     title: "Compressor (each stage)",
     equations: &[
         Equation(
-            "P<sub>idx</sub> = (Π − 1) / (Π<sub>surge</sub>(c<sub>0</sub>) − 1), clamped to [0, 1], Π = p<sub>d</sub> / p<sub>u</sub>",
+            "P<sub>idx</sub> = (Π − 1) / (Π<sub>surge</sub>(c<sub>0</sub>) − 1), clamped to [0, 1] (1 beyond surge), Π = p<sub>d</sub> / p<sub>u</sub>",
             Eq(&[9, 67]),
         ),
         Equation(
@@ -176,6 +176,12 @@ const COMPRESSOR: Component = Component {
             "for Π ≤ 1: φ<sub>C</sub> = φ<sub>C</sub>(0, c<sub>0</sub>) + k<sub>r</sub> (1 − Π), T<sub>C,out</sub> = T<sub>u</sub>, τ<sub>C</sub> = 0",
             Addition(
                 "the wheel passes flow like a restriction when the engine pulls its outlet below its inlet",
+            ),
+        ),
+        Equation(
+            "for Π > Π<sub>surge</sub>(c<sub>0</sub>): φ<sub>C</sub> = −k<sub>r</sub> (Π − Π<sub>surge</sub>), τ<sub>C</sub> = 0",
+            Addition(
+                "deep surge: the volume behind a slowing rotor (a stalled engine's) flows back through the wheel; Π<sub>surge</sub> is 1 at rest, so it empties to the inlet pressure",
             ),
         ),
     ],
@@ -238,13 +244,25 @@ const TURBINE: Component = Component {
 
 const ROTOR: Component = Component {
     title: "Turbocharger rotor (each stage)",
-    equations: &[Equation(
-        "dω<sub>TC</sub>/dt = (τ<sub>T</sub> − τ<sub>C</sub>) / I<sub>TC</sub> (bearing friction neglected)",
-        Eq(&[17]),
-    )],
+    equations: &[
+        Equation(
+            "dω<sub>TC</sub>/dt = (τ<sub>T</sub> − τ<sub>C</sub> − max(0, τ<sub>b</sub> − τ<sub>T</sub>)) / I<sub>TC</sub>",
+            Eq(&[17]),
+        ),
+        Equation(
+            "τ<sub>b</sub> = I<sub>TC</sub> ω<sub>TC</sub> / T<sub>rd</sub>",
+            Addition(
+                "bearing friction: the turbine map's efficiency counts it while the turbine drives the rotor (eq. 17 unchanged there); what the turbine's torque does not cover brakes the rotor, which then runs down once the gas stops",
+            ),
+        ),
+    ],
     symbols: &[
         ("ω<sub>TC</sub>", "rotor speed, rad/s"),
         ("I<sub>TC</sub>", "inertia of one rotor, kg.m<sup>2</sup>"),
+        (
+            "T<sub>rd</sub>",
+            "coast-down time constant with no gas flow, s (<code>turbo_rundown_time</code>)",
+        ),
     ],
 };
 
@@ -268,7 +286,7 @@ const ADIABATIC_PLENUM: Component = Component {
         ("V<sub>i</sub>", "volume, m<sup>3</sup>"),
         (
             "ṁ<sub>in</sub>, T<sub>in</sub>, ṁ<sub>out</sub>",
-            "inflow (kg/s) at its temperature (K), outflow (kg/s) at T<sub>i</sub>",
+            "inflow (kg/s) at its temperature (K), outflow (kg/s) at T<sub>i</sub>; a reversed flow at T<sub>i</sub>",
         ),
         ("c<sub>v</sub>", "c<sub>p</sub> − R, J/(kg.K)"),
     ],

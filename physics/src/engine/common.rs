@@ -345,6 +345,7 @@ impl TurboTrain {
         air: GasProperties,
         exhaust: GasProperties,
         compressor_restriction: f64,
+        rundown_time: f64,
     ) -> Self {
         let compressor = |s: &TurboStageParams| Compressor {
             map: compressor_map.clone(),
@@ -365,11 +366,15 @@ impl TurboTrain {
             hp_turbine: turbine(hp),
             hp_rotor: Rotor {
                 inertia: hp.inertia,
+                rundown_time,
             },
             lp: lp.map(|(s, v_ci, v_ti)| LpStage {
                 compressor: compressor(s),
                 turbine: turbine(s),
-                rotor: Rotor { inertia: s.inertia },
+                rotor: Rotor {
+                    inertia: s.inertia,
+                    rundown_time,
+                },
                 compressor_interstage: AdiabaticPlenum {
                     volume: v_ci,
                     gas: air,
@@ -436,15 +441,17 @@ impl TurboTrain {
     /// (eqs. 18-19) into `dy`.
     #[inline]
     pub fn write_rates(&self, f: &TurboFlows, ix: &TurboIndices, dy: &mut [f64]) {
-        dy[ix.omega_hp] = self
-            .hp_rotor
-            .acceleration(f.hp_turbine.torque, f.hp_compressor.torque);
+        dy[ix.omega_hp] = self.hp_rotor.acceleration(
+            f.hp_turbine.torque,
+            f.hp_compressor.torque,
+            f.state.omega_hp,
+        );
         let Some(lp) = &self.lp else { return };
         let s = &f.state;
         if let Some(i) = ix.omega_lp {
             dy[i] = lp
                 .rotor
-                .acceleration(f.lp_turbine.torque, f.lp_compressor.torque);
+                .acceleration(f.lp_turbine.torque, f.lp_compressor.torque, s.omega_lp);
         }
         if let (Some(ip), Some(it)) = (ix.p_ci, ix.t_ci) {
             let (dp, dt) = lp.compressor_interstage.derivatives(

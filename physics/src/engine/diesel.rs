@@ -47,6 +47,7 @@ use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::governor::{GainSchedule, Governor, GovernorGains};
 use crate::engine::components::intercooler::IsothermalPlenum;
+use crate::engine::components::rotor::TURBO_RUNDOWN_TIME;
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
@@ -145,6 +146,9 @@ pub struct DieselParams {
     /// Compressor flow coefficient per unit pressure deficit below PR = 1
     /// (restriction-like flow of a slow wheel). Default 1.0.
     pub compressor_restriction: f64,
+    /// Coast-down time constant of a turbocharger rotor with no gas flow, s
+    /// (`components::rotor`). Default 60 s [E].
+    pub turbo_rundown_time: f64,
     /// Stall speed, rad/s, for the caller's stall detection. Default 300 rpm
     /// (half the 600 rpm low idle of Table 8-9).
     pub stall_speed: f64,
@@ -192,6 +196,7 @@ impl Default for DieselParams {
             derivative_filter: 50.0,
             speed_floor: 5.0,
             compressor_restriction: 1.0,
+            turbo_rundown_time: TURBO_RUNDOWN_TIME,
             stall_speed: 300.0 * RPM,
         }
     }

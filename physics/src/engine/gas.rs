@@ -70,6 +70,7 @@ use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::governor::{GovernorGains, Pid, ThrottleGovernor};
 use crate::engine::components::intercooler::IsothermalPlenum;
 use crate::engine::components::plenum::AdiabaticPlenum;
+use crate::engine::components::rotor::TURBO_RUNDOWN_TIME;
 use crate::engine::components::throttle::{OrificeRegime, Throttle, ThrottleAreaTable};
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 use crate::engine::components::wastegate::{BoostController, Wastegate};
@@ -79,7 +80,12 @@ use serde::{Deserialize, Serialize};
 use spool_numerics::steady::{settle_steady, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::NEWTON_METRE;
+
 use std::f64::consts::PI;
+
+/// Fraction of the wide-open torque within which a steady start that was not
+/// found is reported as at the edge of wide open (`GasPlant::steady_state`).
+const WIDE_OPEN_EDGE: f64 = 0.01;
 
 /// Parameters of the gas plant. Every default says where it comes from:
 /// [D] a QSK60G data sheet figure (modeling notes), [Diss] the dissertation,
@@ -200,6 +206,9 @@ pub struct GasParams {
     /// Compressor flow coefficient per unit pressure deficit below PR = 1.
     /// Default 1.0 (as the diesel).
     pub compressor_restriction: f64,
+    /// Coast-down time constant of a turbocharger rotor with no gas flow, s
+    /// (`components::rotor`). Default 60 s, as the diesel [E].
+    pub turbo_rundown_time: f64,
     /// Stall speed, rad/s: the engine has shut down below it (the caller
     /// latches `stalled`). Default 600 rpm (a third of rated speed: a
     /// lean-burn engine whose speed has fallen this far is misfiring and its
@@ -311,6 +320,7 @@ impl GasParams {
         crank_inertia: 40.0,
         speed_floor: 5.0,
         compressor_restriction: 1.0,
+        turbo_rundown_time: TURBO_RUNDOWN_TIME,
         stall_speed: 600.0 * RPM,
         max_torque_scale: 1.0,
         wastegate_diameter: 0.06,
@@ -1012,6 +1022,16 @@ impl GasPlant {
             }
             Err(residual) => match wot().map(|(_, o)| o.brake_torque) {
                 Some(t) if load > t => Err(beyond_wot(Some(t))),
+                // Within 1 % of the wide-open torque the throttle is on its
+                // stop and the wastegate shut: the steady state sits on both
+                // kinks, and Newton's path there turns on digits (it found
+                // or missed such points as the rotors' bearing friction moved
+                // by 1e-4 N.m). Say where the load is instead of "not
+                // converged".
+                Some(t) if load > (1.0 - WIDE_OPEN_EDGE) * t => Err(point.infeasible(format!(
+                    "is within {:.0} % of what the turbocharger supplies with the throttle wide open ({t:.0} N.m at that speed): no steady start was found this close to the edge; start at a lower load",
+                    100.0 * WIDE_OPEN_EDGE
+                ))),
                 _ => Err(point.not_converged(residual)),
             },
         }

@@ -41,6 +41,7 @@ pub struct EngineParams {
     crank_inertia: f64,
     speed_floor: f64,
     compressor_restriction: f64,
+    turbo_rundown_time: f64,
     stall_speed: f64,
 }
 
@@ -73,7 +74,8 @@ macro_rules! shared_view {
 shared_view!(EngineParams from [DieselParams, GasParams] {
     turbo_stages, displacement, lhv, ambient, volume_exhaust,
     volume_compressor_interstage, volume_turbine_interstage, single, hp, lp,
-    friction, crank_inertia, speed_floor, compressor_restriction, stall_speed,
+    friction, crank_inertia, speed_floor, compressor_restriction, turbo_rundown_time,
+    stall_speed,
 });
 shared_view!(EngineMaps from [DieselMaps, GasMaps] {
     compressor, turbine, volumetric_efficiency, thermal_efficiency, exhaust_temperature,
@@ -107,6 +109,7 @@ impl EngineParams {
         positive("crank_inertia", self.crank_inertia)?;
         positive("speed_floor", self.speed_floor)?;
         positive("stall_speed", self.stall_speed)?;
+        positive("turbo_rundown_time", self.turbo_rundown_time)?;
         non_negative("compressor_restriction", self.compressor_restriction)
     }
 }
@@ -170,6 +173,7 @@ impl EngineCore {
                 GasProperties::AIR,
                 exh,
                 p.compressor_restriction,
+                p.turbo_rundown_time,
             ),
             exhaust_manifold: AdiabaticPlenum {
                 volume: p.volume_exhaust,

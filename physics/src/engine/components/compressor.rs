@@ -7,9 +7,15 @@
 //! temperature (K), torque on one rotor (N.m) and power (W) out.
 //!
 //! Edge behaviour:
-//! - `P_idx` (eq. 67) is clamped to [0, 1]; at and above surge (P_idx >= 1)
-//!   the map's flow is zero (it rolls off to zero at P_idx = 1, section 5.1.3),
-//!   so there is no undefined region and no reverse flow;
+//! - `P_idx` (eq. 67) is clamped to [0, 1]; at surge (P_idx = 1) the map's
+//!   flow is zero (it rolls off to zero there, section 5.1.3);
+//! - beyond surge (PR above PR_surge(c0), a deep surge: a rotor slowing under
+//!   a pressurized manifold, after a stall) the gas flows back through the
+//!   wheel like a restriction: phi = -`restriction_coefficient`
+//!   (PR - PR_surge), no work is done. PR_surge is 1 at rest, so a stopped
+//!   rotor lets the volume behind it empty to the inlet pressure. This is an
+//!   addition: the maps end at the surge line, and without it the manifold
+//!   of a stopped engine kept its boost for ever;
 //! - below a pressure ratio of 1 (the engine pulling the compressor outlet
 //!   below its inlet) the wheel passes flow like a restriction:
 //!   phi = phi(0, c0) + `restriction_coefficient` (1 - PR), no work is done and
@@ -91,8 +97,9 @@ pub struct Compressor {
     pub parallel: f64,
     /// Gas handled (air).
     pub gas: GasProperties,
-    /// Flow coefficient per unit pressure deficit below PR = 1 (edge
-    /// behaviour, see the module doc), 1.
+    /// Flow coefficient per unit pressure deficit below PR = 1, and of the
+    /// backflow per unit of pressure ratio beyond surge (edge behaviour, see
+    /// the module doc), 1.
     pub restriction_coefficient: f64,
 }
 
@@ -130,18 +137,21 @@ impl Compressor {
         let pr = p_out / p_in;
         let c0 = w * self.diameter / self.gas.sound_speed(t_in); // eq. 10
         let pr_surge = self.map.surge.eval(c0).max(1.0);
+        let k = self.restriction_coefficient;
         let (p_idx, extra) = if pr <= 1.0 {
-            (0.0, self.restriction_coefficient * (1.0 - pr))
-        } else if pr_surge - 1.0 <= 1e-12 {
-            (1.0, 0.0)
+            (0.0, k * (1.0 - pr))
+        } else if pr >= pr_surge {
+            (1.0, -k * (pr - pr_surge))
         } else {
-            (((pr - 1.0) / (pr_surge - 1.0)).min(1.0), 0.0) // eq. 9/67
+            ((pr - 1.0) / (pr_surge - 1.0), 0.0) // eq. 9/67
         };
         let phi = self.map.flow.eval(p_idx, c0) + extra;
         let eta = self.map.efficiency.eval(p_idx, c0).max(0.01);
         let per_unit = phi * self.diameter * self.diameter * p_in / (self.gas.r * t_in).sqrt(); // eq. 11/66
         let mass_flow = self.parallel * per_unit;
-        let rise = if pr > 1.0 {
+        // Work is done on forward flow only: a restriction (PR < 1) and the
+        // backflow beyond surge take none.
+        let rise = if pr > 1.0 && phi >= 0.0 {
             pr.powf(self.gas.kappa()) - 1.0
         } else {
             0.0

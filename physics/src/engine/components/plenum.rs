@@ -5,7 +5,11 @@
 //!
 //! Ports: inlet mass flow (kg/s) at inlet temperature (K), outlet mass flow
 //! (kg/s) leaving at the plenum temperature; states pressure (Pa) and
-//! temperature (K).
+//! temperature (K). A flow that reverses is taken at the plenum temperature
+//! both ways (upwind for a reversed inflow; a reversed outflow enters at the
+//! plenum's own temperature, the downstream one not being a port: the
+//! error is the temperature difference of two adjacent volumes, during a
+//! compressor's deep surge only).
 
 use super::gas::{GasProperties, P_FLOOR, T_FLOOR};
 
@@ -27,6 +31,9 @@ impl AdiabaticPlenum {
         let g = self.gas;
         let p = p.max(P_FLOOR);
         let t = t.max(T_FLOOR);
+        // A reversed inflow (m_in < 0: a compressor's backflow beyond surge)
+        // carries the plenum's own gas out, upwind.
+        let t_in = if m_in >= 0.0 { t_in } else { t };
         let q_in = m_in * g.cp * t_in.max(T_FLOOR);
         let q_out = m_out * g.cp * t;
         let dp = g.r / (self.volume * g.cv()) * (q_in - q_out); // eq. 19

@@ -7,7 +7,7 @@ use crate::logger::{Logger, Status};
 use crate::model::{Model, StepError};
 use crate::snapshot::Snapshot;
 use crate::state_table::{Call, State, allowed};
-use crate::variables::{Causality, SetPhase, Values, VarTable, VarType};
+use crate::variables::{SetPhase, Values, VarTable, VarType};
 
 /// Tolerance for matching the host's communication point to the FMU's time:
 /// libcosim counts time in integer nanoseconds.
@@ -146,13 +146,11 @@ impl<M: Model> Instance<M> {
         )
     }
 
-    /// Whether a get of `vrs` reads an output (only outputs need a refresh).
+    /// Whether a get of `vrs` reads a value the model computes (an output or
+    /// a calculated parameter: only those need a refresh).
     fn reads_an_output(&self, ty: VarType, vrs: &[u32]) -> bool {
-        vrs.iter().any(|vr| {
-            self.table
-                .get(ty, *vr)
-                .is_some_and(|v| v.causality == Causality::Output)
-        })
+        vrs.iter()
+            .any(|vr| self.table.get(ty, *vr).is_some_and(|v| v.is_calculated()))
     }
 
     fn type_name(ty: VarType) -> &'static str {

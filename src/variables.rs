@@ -24,6 +24,9 @@ pub enum VarType {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
+    /// A parameter the model computes from the others at initialization
+    /// (FMI 2.0 `calculatedParameter`): readable, never set.
+    CalculatedParameter,
     Input,
     Output,
 }
@@ -116,6 +119,15 @@ impl Var {
             ..self
         }
     }
+    /// A parameter the model computes at initialization from the fixed
+    /// parameters (`calculatedParameter`, `initial="calculated"`).
+    pub const fn calculated(self) -> Var {
+        Var {
+            causality: Causality::CalculatedParameter,
+            variability: Variability::Fixed,
+            ..self
+        }
+    }
     /// A parameter users may change between communication steps.
     pub const fn tunable(self) -> Var {
         Var {
@@ -156,10 +168,25 @@ impl Var {
         }
     }
 
+    /// Whether the model computes its value (an output or a calculated
+    /// parameter: `initial="calculated"`, listed in `InitialUnknowns`).
+    pub fn is_calculated(&self) -> bool {
+        matches!(
+            self.causality,
+            Causality::Output | Causality::CalculatedParameter
+        )
+    }
+
+    /// Whether the host gives its value (an input or a parameter: a known of
+    /// the initialization).
+    pub fn is_known(&self) -> bool {
+        matches!(self.causality, Causality::Input | Causality::Parameter)
+    }
+
     /// Whether the host may set this variable in the given phase.
     pub fn settable(&self, phase: SetPhase) -> bool {
         match (self.causality, phase) {
-            (Causality::Output, _) => false,
+            (Causality::Output | Causality::CalculatedParameter, _) => false,
             (Causality::Input, _) => true,
             (Causality::Parameter, SetPhase::BeforeInitialization) => true,
             (Causality::Parameter, SetPhase::Running) => self.variability == Variability::Tunable,
@@ -258,11 +285,7 @@ impl VarTable {
                 }
             }
             for dep in v.initial_depends_on.unwrap_or(&[]) {
-                if v.causality != Causality::Output
-                    || !vars
-                        .iter()
-                        .any(|w| w.name == *dep && w.causality != Causality::Output)
-                {
+                if !v.is_calculated() || !vars.iter().any(|w| w.name == *dep && w.is_known()) {
                     return Err(format!(
                         "variable {}: initial dependency {dep} is not an input or parameter of an output",
                         v.name

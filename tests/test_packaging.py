@@ -57,6 +57,7 @@ ENGINE_INTERFACE = {
     "engine_speed": ("output", "Real", "rad/s"),
     "brake_torque": ("output", "Real", "N.m"),
     "mechanical_power": ("output", "Real", "W"),
+    "speed_bias": ("input", "Real", "rad/s"),
     "stalled": ("output", "Boolean", None),
 }
 

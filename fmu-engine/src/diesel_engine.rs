@@ -11,23 +11,28 @@
 //!   then a continuous function of the state, so the trajectory does not depend
 //!   on the communication step.
 
+use crate::load_estimated::{EstimatedModel, LoadEstimated};
 use spool_physics::engine::diesel::*;
 
 use std::path::Path;
 
 use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
-use spool_fmi::units::{
-    DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, METRE, METRE3, RPM_PER_RAD_S, SECOND,
-};
+use spool_fmi::units::{DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, METRE, METRE3, RPM_PER_RAD_S};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
+use crate::engine_fmu::{EngineFmu, PortInputs};
 use crate::engine_port as port;
 
 // Value references the adapter reads itself (every other variable is one
 // row of TABLE below, with the field it fills or shows).
 const LOAD_FILTER_TIME: RealVar = RealVar(24);
+const SHARING: port::SharingVars = port::SharingVars {
+    speed_bias: RealVar(36),
+    droop: RealVar(37),
+    rated_power: RealVar(38),
+    rated_speed: RealVar(39),
+};
 
 const fn diameter(v: RealVar, name: &'static str, start: f64, description: &'static str) -> Var {
     Var::real(v, name, description)
@@ -94,11 +99,7 @@ const TABLE: &[Row] = &[
         .unit(DIMENSIONLESS)
         .start(25.75)
         .range(10.0, 60.0), |p, x| p.afr_min = x),
-    Row::adapter(Var::real(LOAD_FILTER_TIME, "load_filter_time", "time constant of the governor's load estimate that schedules its gains (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")
-        .fixed()
-        .unit(SECOND)
-        .start(0.02)
-        .range(0.001, 10.0)),
+    Row::adapter(port::load_filter_time(LOAD_FILTER_TIME, 0.02, "time constant of the governor's load estimate that schedules its gains and that droop acts on (an engine controller's filter; 20 ms, near the 10 ms sample-and-hold the gains were calibrated with)")),
     Row::param(Var::real(RealVar(25), "displacement", "total displacement (QSK50: 50.3 L)")
         .fixed()
         .unit(METRE3)
@@ -119,6 +120,10 @@ const TABLE: &[Row] = &[
     Row::param(rotor_inertia(RealVar(33), "hp_rotor_inertia", 4.2e-3, "polar inertia of one high-pressure turbocharger rotor, two stages: 2e-4 kg.m2 x [(r_C / 40 mm)^5 + (r_T / 40 mm)^5] (the wheel-radius scaling of the modeling notes, both wheels); the turbocharger lag of section 2.1.1 rests on it"), |p, x| p.hp.inertia = x),
     Row::param(rotor_inertia(RealVar(34), "lp_rotor_inertia", 1.53e-2, "polar inertia of one low-pressure turbocharger rotor, two stages (the same scaling)"), |p, x| p.lp.inertia = x),
     Row::param(port::turbo_rundown_time(RealVar(35)), |p, x| p.turbo_rundown_time = x),
+    Row::adapter(port::speed_bias(SHARING.speed_bias)),
+    Row::adapter(port::droop(SHARING.droop)),
+    Row::adapter(port::rated_power(SHARING.rated_power, &[])),
+    Row::adapter(port::rated_speed(SHARING.rated_speed, &[])),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
         .fixed()
@@ -160,101 +165,48 @@ model takes; everything else behaves as in shaft_mode 0.</p>",
     default_step: 0.01,
 };
 
-/// The diesel plant plus the governor's load estimate (the last state), as
-/// the engine FMU's plant.
-pub struct Diesel {
-    plant: DieselPlant,
-    load_filter_time: f64,
-}
+/// The FMU: the shared engine port around the diesel plant and its load
+/// estimate.
+pub type DieselEngine = EngineFmu<LoadEstimated<DieselPlant>>;
 
-/// The FMU: the shared engine port around the diesel plant.
-pub type DieselEngine = EngineFmu<Diesel>;
-
-impl Diesel {
-    fn inputs(&self, y: &[f64], port: &PortInputs) -> DieselInputs {
-        DieselInputs {
-            speed_setpoint: port.commanded_speed(),
-            load_torque: port.load_torque,
-            gains: self.plant.governor_gains(y[self.plant.dim()]),
-        }
-    }
-}
-
-impl EnginePlant for Diesel {
+impl EstimatedModel for DieselPlant {
     type Maps = DieselMaps;
     type Params = DieselParams;
-    type Outputs = DieselOutputs;
+    const SHARING: port::SharingVars = SHARING;
+    const LOAD_FILTER_TIME: RealVar = LOAD_FILTER_TIME;
 
     fn info() -> &'static ModelInfo {
         &INFO
+    }
+
+    fn table() -> &'static [Row] {
+        TABLE
     }
 
     fn load_maps(resources: &Path) -> Result<DieselMaps, String> {
         DieselMaps::from_dir(resources).map_err(|e| e.to_string())
     }
 
-    fn build(maps: &DieselMaps, v: &Values) -> Result<Diesel, String> {
+    fn build(maps: &DieselMaps, v: &Values) -> Result<DieselPlant, String> {
         let mut p = DieselParams::default();
         declared::read_params(TABLE, v, &mut p);
-        Ok(Diesel {
-            plant: DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())?,
-            load_filter_time: v.real(LOAD_FILTER_TIME),
-        })
+        DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())
     }
 
-    fn dim(&self) -> usize {
-        self.plant.dim() + 1
+    /// The estimate also schedules the governor's gains.
+    fn port_inputs(&self, port: &PortInputs, load: f64) -> DieselInputs {
+        DieselInputs {
+            speed_setpoint: port.commanded_speed(self.params().rated_speed, load),
+            load_torque: port.load_torque,
+            gains: self.governor_gains(load),
+        }
     }
 
-    fn omega_index(&self) -> usize {
-        self.plant.layout().omega_e
-    }
-
-    fn atol(&self) -> Vec<f64> {
-        let mut atol: Vec<f64> = self
-            .plant
-            .state_nominal()
-            .iter()
-            .map(|n| n * 1e-6)
-            .collect();
-        atol.push(1e-6);
-        atol
-    }
-
-    fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
-        let inputs = self.plant.inputs(speed, load_torque);
-        let mut y = self
-            .plant
-            .steady_state(&inputs)
-            .map_err(|e| e.to_string())?;
-        let load = self.plant.outputs(&y, &inputs).load_fraction;
-        y.push(load);
-        Ok(y)
-    }
-
-    fn rhs(&self, _t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> DieselOutputs {
-        let n = self.plant.dim();
-        let inputs = self.inputs(y, port);
-        let out = self.plant.rhs_outputs(&y[..n], &inputs, &mut dy[..n]);
-        dy[n] = (out.load_fraction - y[n]) / self.load_filter_time;
-        out
-    }
-
-    fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> DieselOutputs {
-        let inputs = self.inputs(y, port);
-        let out = self.plant.outputs(&y[..self.plant.dim()], &inputs);
-        // a stalled engine's fuel is cut: no limit holds it
+    /// A stalled engine's fuel is cut: no limit holds it.
+    fn shown(out: DieselOutputs, port: &PortInputs) -> DieselOutputs {
         DieselOutputs {
             smoke_limited: out.smoke_limited && !port.stalled,
             ..out
         }
-    }
-
-    fn brake_torque(out: &DieselOutputs) -> f64 {
-        out.brake_torque
-    }
-
-    fn table() -> &'static [Row] {
-        TABLE
     }
 }

@@ -19,6 +19,7 @@ use spool_numerics::state_words::{StateReader, StateWriter};
 
 use crate::engine_port::{self as port, PortVars, ShaftMode};
 use spool_physics::engine::components::crankshaft::Crankshaft;
+use spool_physics::engine::components::speed_reference::SpeedReference;
 
 /// What the shared part asks of an engine's plant.
 pub trait EnginePlant: Send + Sync + Sized + 'static {
@@ -54,10 +55,19 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     /// Takes the tunable parameters now in `values` (before each step and
     /// after a set between steps); the plant is built once, at the start.
     fn tune(&self, _values: &Values) {}
-    /// The steady crankshaft speed in shaft_mode 0 at `speed_setpoint` and
-    /// `load_torque`: the setpoint for an isochronous governor.
-    fn steady_speed(&self, speed_setpoint: f64, _load_torque: f64) -> f64 {
-        speed_setpoint
+    /// Where the model keeps `speed_bias` and `droop`.
+    const SHARING: port::SharingVars;
+    /// The speed the governor's droop is a fraction of, rad/s.
+    fn rated_speed(&self) -> f64;
+    /// The maximum brake torque at `omega`, N.m: a steady load fraction is
+    /// the load torque over it.
+    fn max_torque(&self, omega: f64) -> f64;
+    /// The steady crankshaft speed in shaft_mode 0 for the port's inputs:
+    /// the governor's reference at the load fraction there (the setpoint
+    /// plus the bias for an isochronous governor).
+    fn steady_speed(&self, port: &PortInputs) -> f64 {
+        port.speed_reference(self.rated_speed())
+            .steady_speed(|w| port.load_torque / self.max_torque(w).max(1e-9))
     }
     /// Every state at the steady point of `speed` and `load_torque`.
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String>;
@@ -86,18 +96,31 @@ pub const MAX_STATES: usize = 20;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PortInputs {
     pub speed_setpoint: f64,
+    pub speed_bias: f64,
+    pub droop: f64,
     pub load_torque: f64,
     pub stalled: bool,
 }
 
 impl PortInputs {
-    /// A stalled engine's controller has shut it down: a commanded speed of
-    /// zero drives a speed governor to its closed limit.
-    pub fn commanded_speed(&self) -> f64 {
+    /// The governor's speed reference law for an engine of `rated_speed`.
+    pub fn speed_reference(&self, rated_speed: f64) -> SpeedReference {
+        SpeedReference {
+            setpoint: self.speed_setpoint,
+            bias: self.speed_bias,
+            droop: self.droop,
+            rated_speed,
+        }
+    }
+
+    /// The speed the governor regulates to at its load-fraction estimate
+    /// `load`. A stalled engine's controller has shut it down: a reference
+    /// of zero drives a speed governor to its closed limit.
+    pub fn commanded_speed(&self, rated_speed: f64, load: f64) -> f64 {
         if self.stalled {
             0.0
         } else {
-            self.speed_setpoint
+            self.speed_reference(rated_speed).at(load)
         }
     }
 }
@@ -112,10 +135,12 @@ struct PortHeld {
 }
 
 impl PortHeld {
-    fn new(p: &PortVars, v: &Values, stalled: bool) -> PortHeld {
+    fn new(p: &PortVars, r: &port::SharingVars, v: &Values, stalled: bool) -> PortHeld {
         PortHeld {
             port: PortInputs {
                 speed_setpoint: v.real(p.speed_setpoint),
+                speed_bias: v.real(r.speed_bias),
+                droop: v.real(r.droop),
                 load_torque: v.real(p.load_torque),
                 stalled,
             },
@@ -137,7 +162,7 @@ impl<P: EnginePlant> System<P> {
     /// keeping the stall latch; returns what it holds.
     fn hold(&self, values: &Values) -> PortHeld {
         self.held.update(|h| {
-            *h = PortHeld::new(&port::PORT, values, h.port.stalled);
+            *h = PortHeld::new(&port::PORT, &P::SHARING, values, h.port.stalled);
             *h
         })
     }
@@ -264,11 +289,11 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
         let p = port::PORT;
         let plant = P::build(&self.maps, values)?;
-        let held = PortHeld::new(&p, values, false);
+        let held = PortHeld::new(&p, &P::SHARING, values, false);
         let load = held.port.load_torque;
         // The steady point: speed error zero at the speed the shaft turns at.
         let speed = match held.mode {
-            ShaftMode::Integrated => plant.steady_speed(held.port.speed_setpoint, load),
+            ShaftMode::Integrated => plant.steady_speed(&held.port),
             ShaftMode::SpeedDriven => held.shaft_speed,
         };
         let stall_speed = values.real(p.stall_speed);
@@ -288,6 +313,9 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
                 load * LBFFT_PER_NM
             )
         })?;
+        let rated = plant.rated_speed();
+        values.set_real(P::SHARING.rated_speed, rated);
+        values.set_real(P::SHARING.rated_power, plant.max_torque(rated) * rated);
         plant.start_history(time, &y);
         self.integrator = Some(Self::new_integrator(plant, held, time, &y)?);
         self.write_outputs(values)?;
@@ -371,7 +399,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             self.integrator = None;
             return r.finish();
         }
-        let held = PortHeld::new(&p, values, r.flag()?);
+        let held = PortHeld::new(&p, &P::SHARING, values, r.flag()?);
         // Restored into a fresh instance (saved after initialization): a
         // plant built from the restored parameters.
         let fresh = match self.integrator {

@@ -100,12 +100,25 @@ pub const fn engine_speed() -> Var {
     .initially_depends_on(STEADY_SPEED)
 }
 
-/// What the steady speed of an isochronous engine depends on: the setpoint
-/// (shaft_mode 0) or the imposed shaft speed (shaft_mode 1), not the load.
-const STEADY_SPEED: &[&str] = &["speed_setpoint", "shaft_speed", "shaft_mode"];
-/// The same with the load (for the power).
-const STEADY_SPEED_AND_LOAD: &[&str] =
-    &["speed_setpoint", "shaft_speed", "shaft_mode", "load_torque"];
+/// What the steady speed depends on: the reference (shaft_mode 0; with
+/// droop it falls with the load) or the imposed shaft speed (shaft_mode 1),
+/// and the knowns a model adds (what its maximum torque is set by).
+macro_rules! steady_speed_knowns {
+    ($($extra:literal),*) => {
+        &[
+            "speed_setpoint",
+            "speed_bias",
+            "droop",
+            "load_torque",
+            "shaft_speed",
+            "shaft_mode",
+            $($extra),*
+        ]
+    };
+}
+pub(crate) use steady_speed_knowns;
+
+const STEADY_SPEED: &[&str] = steady_speed_knowns!();
 
 pub const fn brake_torque(description: &'static str) -> Var {
     Var::real(PORT.brake_torque, "brake_torque", description)
@@ -127,7 +140,7 @@ pub const fn mechanical_power() -> Var {
     .unit(WATT)
     .display("kW")
     .depends_on(&["shaft_speed"])
-    .initially_depends_on(STEADY_SPEED_AND_LOAD)
+    .initially_depends_on(STEADY_SPEED)
 }
 
 pub const fn shaft_inertia(start: f64, description: &'static str) -> Var {
@@ -149,6 +162,79 @@ pub const fn stall_speed(start: f64) -> Var {
     .display("rpm")
     .start(start)
     .range(0.0, 400.0)
+}
+
+/// Value references of what parallel units share a load by: the speed
+/// reference's bias and droop, and the rating a master builds per-unit
+/// quantities from. Each engine's own (added after its variables were
+/// numbered; the kit numbers them densely).
+#[derive(Debug, Clone, Copy)]
+pub struct SharingVars {
+    pub speed_bias: RealVar,
+    pub droop: RealVar,
+    pub rated_power: RealVar,
+    pub rated_speed: RealVar,
+}
+
+/// The engine's rated power, computed at initialization; `knowns`: the
+/// parameters it follows from.
+pub const fn rated_power(v: RealVar, knowns: &'static [&'static str]) -> Var {
+    Var::real(
+        v,
+        "rated_power",
+        "rated power: the maximum torque at rated_speed times rated_speed (computed; what a master builds per-unit quantities on)",
+    )
+    .calculated()
+    .unit(WATT)
+    .display("kW")
+    .initially_depends_on(knowns)
+}
+
+/// The engine's rated speed, computed at initialization.
+pub const fn rated_speed(v: RealVar, knowns: &'static [&'static str]) -> Var {
+    Var::real(
+        v,
+        "rated_speed",
+        "rated speed: the speed droop is a fraction of (computed)",
+    )
+    .calculated()
+    .unit(RAD_PER_S)
+    .display("rpm")
+    .initially_depends_on(knowns)
+}
+
+pub const fn speed_bias(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "speed_bias",
+        "added to speed_setpoint in the governor's speed reference: what a load-sharing controller or a secondary frequency control sets",
+    )
+    .input()
+    .unit(RAD_PER_S)
+    .display("rpm")
+    .start(0.0)
+    .range(-50.0, 50.0)
+}
+
+pub const fn droop(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "droop",
+        "speed droop: the governor's reference is speed_setpoint + speed_bias - droop * rated speed * its load-fraction estimate; a fraction of rated speed per unit of load, 0 isochronous",
+    )
+    .tunable()
+    .unit(DIMENSIONLESS)
+    .start(0.0)
+    .range(0.0, 0.1)
+}
+
+/// The time constant of the governor's load estimate (`LoadEstimate`).
+pub const fn load_filter_time(v: RealVar, start: f64, description: &'static str) -> Var {
+    Var::real(v, "load_filter_time", description)
+        .fixed()
+        .unit(SECOND)
+        .start(start)
+        .range(0.001, 10.0)
 }
 
 pub const fn shaft_mode() -> Var {

@@ -3,6 +3,7 @@
 //! declares the FMU's variables and hands the plant to the shared engine port
 //! ([`crate::engine_fmu`]).
 
+use crate::load_estimated::{EstimatedModel, LoadEstimated};
 use spool_physics::engine::gas::*;
 
 use std::path::Path;
@@ -14,7 +15,7 @@ use spool_fmi::units::{
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
-use crate::engine_fmu::{EngineFmu, EnginePlant, PortInputs};
+use crate::engine_fmu::{EngineFmu, PortInputs};
 use crate::engine_port as port;
 
 /// The switch between the engine's two parameter sets, read by the adapter
@@ -108,6 +109,11 @@ const TABLE: &[Row] = &[
     Row::param(Var::real(RealVar(35), "governor_derivative_filter", "bandwidth N_f of the first-order filter on the measured speed that the governor's derivative acts on")
         .fixed().unit(PER_SECOND).start(DEFAULT.derivative_filter).range(0.1, 1000.0), |p, x| p.derivative_filter = x),
     Row::param(port::turbo_rundown_time(RealVar(36)), |p, x| p.turbo_rundown_time = x),
+    Row::adapter(port::load_filter_time(LOAD_FILTER_TIME, 0.1, "time constant of the governor's load estimate that droop acts on (an engine controller's filter)")),
+    Row::adapter(port::speed_bias(SHARING.speed_bias)),
+    Row::adapter(port::droop(SHARING.droop)),
+    Row::adapter(port::rated_power(SHARING.rated_power, &["engine_size"])),
+    Row::adapter(port::rated_speed(SHARING.rated_speed, &["engine_size"])),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
@@ -148,25 +154,31 @@ root, inertias and volumes accordingly) for the frac driveline study.</p>\n\
     default_step: 0.01,
 };
 
-/// The FMU: the shared engine port around the gas plant.
-pub type GasEngine = EngineFmu<GasPlant>;
+/// The value reference of the load estimate's time constant.
+const LOAD_FILTER_TIME: RealVar = RealVar(37);
+const SHARING: port::SharingVars = port::SharingVars {
+    speed_bias: RealVar(38),
+    droop: RealVar(39),
+    rated_power: RealVar(40),
+    rated_speed: RealVar(41),
+};
 
-/// The plant's inputs from the port's: a stalled engine is shut down (gas off,
-/// throttle shut) with its governor commanded to zero.
-fn plant_inputs(plant: &GasPlant, port: &PortInputs) -> GasInputs {
-    GasInputs {
-        shut_down: port.stalled,
-        ..plant.inputs(port.commanded_speed(), port.load_torque)
-    }
-}
+/// The FMU: the shared engine port around the gas plant and its load
+/// estimate.
+pub type GasEngine = EngineFmu<LoadEstimated<GasPlant>>;
 
-impl EnginePlant for GasPlant {
+impl EstimatedModel for GasPlant {
     type Maps = GasMaps;
     type Params = GasParams;
-    type Outputs = GasOutputs;
+    const SHARING: port::SharingVars = SHARING;
+    const LOAD_FILTER_TIME: RealVar = LOAD_FILTER_TIME;
 
     fn info() -> &'static ModelInfo {
         &INFO
+    }
+
+    fn table() -> &'static [Row] {
+        TABLE
     }
 
     fn load_maps(resources: &Path) -> Result<GasMaps, String> {
@@ -183,35 +195,13 @@ impl EnginePlant for GasPlant {
         GasPlant::new(p, maps.clone()).map_err(|e| e.to_string())
     }
 
-    fn dim(&self) -> usize {
-        GasPlant::dim(self)
-    }
-
-    fn omega_index(&self) -> usize {
-        self.layout().omega_e
-    }
-
-    fn atol(&self) -> Vec<f64> {
-        self.state_nominal().iter().map(|n| n * 1e-6).collect()
-    }
-
-    fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
-        GasPlant::steady_state(self, &self.inputs(speed, load_torque)).map_err(|e| e.to_string())
-    }
-
-    fn rhs(&self, _t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> GasOutputs {
-        self.rhs_outputs(y, &plant_inputs(self, port), dy)
-    }
-
-    fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> GasOutputs {
-        GasPlant::outputs(self, y, &plant_inputs(self, port))
-    }
-
-    fn brake_torque(out: &GasOutputs) -> f64 {
-        out.brake_torque
-    }
-
-    fn table() -> &'static [Row] {
-        TABLE
+    /// A stalled engine is shut down (gas off, throttle shut) with its
+    /// governor commanded to zero.
+    fn port_inputs(&self, port: &PortInputs, load: f64) -> GasInputs {
+        let speed = port.commanded_speed(self.params().rated_speed, load);
+        GasInputs {
+            shut_down: port.stalled,
+            ..self.inputs(speed, port.load_torque)
+        }
     }
 }

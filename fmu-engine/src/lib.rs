@@ -6,6 +6,7 @@ pub mod diesel_engine;
 pub mod engine_fmu;
 pub mod engine_port;
 pub mod gas_engine;
+pub mod load_estimated;
 pub mod simplified_diesel;
 
 use spool_fmi::model::{Model, ModelInfo};

@@ -24,16 +24,17 @@ use crate::engine_port as port;
 
 /// The dead time, read by the adapter (it fixes the solver's longest step).
 const DEAD_TIME: RealVar = RealVar(18);
+/// `droop` keeps the value reference it had before every engine gained it.
+const SHARING: port::SharingVars = port::SharingVars {
+    speed_bias: RealVar(21),
+    droop: RealVar(10),
+    rated_power: RealVar(22),
+    rated_speed: RealVar(23),
+};
 
-/// What the steady speed depends on with droop.
-const DROOPED_SPEED: &[&str] = &[
-    "speed_setpoint",
-    "shaft_speed",
-    "shaft_mode",
-    "load_torque",
-    "droop",
-    "max_torque",
-];
+/// What the steady speed depends on: with droop the load fraction's base,
+/// max_torque, too.
+const DROOPED_SPEED: &[&str] = port::steady_speed_knowns!("max_torque");
 
 const fn time_constant(
     v: RealVar,
@@ -66,8 +67,7 @@ const TABLE: &[Row] = &[
         .output().unit(DIMENSIONLESS), |o| o.governor_output),
     Row::param(Var::real(RealVar(9), "max_torque", "torque of 1 per unit: 7000 lbf.ft, the maximum torque at the commanded speed of the dissertation's tests")
         .tunable().unit(NEWTON_METRE).display("lbf.ft").start(7000.0 / LBFFT_PER_NM).range(1.0, 1e6), |g, x| g.max_torque = x),
-    Row::param(Var::real(RealVar(10), "droop", "speed droop (per-unit speed per per-unit torque); 0 is isochronous as in the tests")
-        .tunable().unit(DIMENSIONLESS).start(0.0).range(0.0, 0.2), |g, x| g.droop = x),
+    Row::adapter(port::droop(SHARING.droop)),
     Row::param(Var::real(RealVar(11), "governor_gain", "actuator gain K (per-unit torque per second per per-unit speed error); 2.75 calibrated with shaft_inertia and control_box_t3 on Table 2-3 (SimPowerSystems' default 40 is unstable on the test cell's inertia)")
         .tunable().unit(DIMENSIONLESS).start(2.75).range(0.001, 1000.0), |g, x| g.gain = x),
     Row::param(time_constant(RealVar(12), "control_box_t1", 0.01, 1e-4, "electric control box time constant T1 (SimPowerSystems default)"), |g, x| g.t[0] = x),
@@ -83,6 +83,9 @@ const TABLE: &[Row] = &[
     Row::param(Var::real(RealVar(20), "torque_limit_min", "lower limit of the actuator integrator, per unit of max_torque")
         .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0), |g, x| g.limit_min = x),
     Row::adapter(port::shaft_mode()),
+    Row::adapter(port::speed_bias(SHARING.speed_bias)),
+    Row::adapter(port::rated_power(SHARING.rated_power, &["max_torque"])),
+    Row::adapter(port::rated_speed(SHARING.rated_speed, &[])),
     Row::adapter(port::stalled()),
 ];
 
@@ -92,7 +95,7 @@ static INFO: ModelInfo = ModelInfo {
     identifier: "SimplifiedDiesel",
     description: "Transfer-function diesel engine of power-system studies (governor, actuator, dead time, torque limit): the baseline of dissertation Table 2-3",
     documentation: "<h2>Model</h2>\n<p>Dissertation Figure 2-1 (the SimPowerSystems <em>Diesel Engine Governor</em>, after Yeager &amp; Willis 1993). \
-The per-unit speed error e = (speed_setpoint - engine_speed)/speed_setpoint - droop * governor_output drives the electric control box \
+The per-unit speed error e = (omega_ref - engine_speed)/speed_setpoint, with the reference omega_ref = speed_setpoint + speed_bias - droop * 1800 rpm * governor_output (rated speed 1800 rpm, the speed max_torque is given at), drives the electric control box \
 (1 + T3 s)/(1 + T1 s + T1 T2 s<sup>2</sup>) and the actuator K (1 + T4 s)/(s (1 + T5 s)(1 + T6 s)), whose integrator is clamped to \
 [torque_limit_min, torque_limit_max] (clamping anti-windup). After the dead time TD the per-unit torque times max_torque acts on the shaft: \
 J d(omega)/dt = brake_torque - load_torque.</p>\n<p>The dead time is exact on any step sequence: the actuator output's history is kept on a \
@@ -199,9 +202,15 @@ impl EnginePlant for Simplified {
         self.memory.update(|m| m.governor = governor(values));
     }
 
-    fn steady_speed(&self, speed_setpoint: f64, load_torque: f64) -> f64 {
-        self.memory
-            .update(|m| m.governor.steady_speed(speed_setpoint, load_torque))
+    const SHARING: port::SharingVars = SHARING;
+
+    /// The speed max_torque is given at, the per-unit base of the tests.
+    fn rated_speed(&self) -> f64 {
+        port::RPM_1800
+    }
+
+    fn max_torque(&self, _omega: f64) -> f64 {
+        self.memory.update(|m| m.governor.max_torque)
     }
 
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
@@ -236,7 +245,11 @@ impl EnginePlant for Simplified {
     fn rhs(&self, t: f64, y: &[f64], port: &PortInputs, dy: &mut [f64]) -> SimplifiedOutputs {
         // one lock per evaluation: the right-hand side is the hot path
         self.memory.update(|m| {
-            m.governor.rates(y, port.speed_setpoint, y[X_SPEED], dy);
+            let reference = port
+                .speed_reference(port::RPM_1800)
+                .at(m.governor.torque_pu(y));
+            m.governor
+                .rates(y, reference, port.speed_setpoint, y[X_SPEED], dy);
             m.outputs(t, y, port)
         })
     }

@@ -38,7 +38,7 @@ fn row(v: &Var) -> String {
         VarType::Integer => "Integer",
         VarType::Boolean => "Boolean",
     };
-    let start = if v.causality == Causality::Output {
+    let start = if v.is_calculated() {
         match v.initial_depends_on {
             None => "calculated".to_string(),
             Some([]) => "calculated (the same at every start)".to_string(),
@@ -99,6 +99,7 @@ pub fn documentation_html(info: &ModelInfo, version: &str) -> Result<String, Str
         pick(&|v| v.causality == Causality::Parameter && v.variability == Variability::Fixed);
     let tunable =
         pick(&|v| v.causality == Causality::Parameter && v.variability == Variability::Tunable);
+    let calculated = pick(&|v| v.causality == Causality::CalculatedParameter);
     let mut s = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head><meta charset=\"utf-8\"/><title>{id}</title>\n<style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;}}table{{border-collapse:collapse;}}td,th{{border:1px solid #ccc;padding:0.2em 0.5em;vertical-align:top;}}th{{background:#eee;}}table.eq td:last-child{{color:#555;font-size:90%;}}</style></head>\n<body>\n<h1>{id}</h1>\n<p>{desc}</p>\n<p>FMI 2.0 co-simulation FMU built by Spool {version}. GUID <code>{guid}</code>. All values are SI inside the FMU; display units are declared for tools that show them.</p>\n{doc}\n{equations}",
         id = esc(info.identifier),
@@ -115,6 +116,10 @@ pub fn documentation_html(info: &ModelInfo, version: &str) -> Result<String, Str
     s.push_str(&section(
         "Fixed parameters (set before initialization)",
         &fixed,
+    ));
+    s.push_str(&section(
+        "Calculated parameters (the model's, readable after initialization)",
+        &calculated,
     ));
     s.push_str("<h2>Resources</h2>\n<ul>\n");
     if info.resources.is_empty() {

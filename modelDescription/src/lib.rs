@@ -10,7 +10,7 @@ pub use html::documentation_html;
 pub use xml::model_description_xml;
 
 use spool_fmi::units::Unit;
-use spool_fmi::variables::{Causality, Var};
+use spool_fmi::variables::Var;
 
 /// The distinct units a model's variables use, in first-use order.
 pub(crate) fn units_of(vars: &[Var]) -> Vec<Unit> {
@@ -31,7 +31,7 @@ pub(crate) fn knowns(vars: &[Var], output: &Var) -> Vec<usize> {
     vars.iter()
         .enumerate()
         .filter(|(_, v)| {
-            v.causality != Causality::Output
+            v.is_known()
                 && output
                     .initial_depends_on
                     .is_none_or(|d| d.contains(&v.name))

@@ -22,6 +22,7 @@ fn num(x: f64) -> String {
 fn causality(v: &Var) -> &'static str {
     match v.causality {
         Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
         Causality::Input => "input",
         Causality::Output => "output",
     }
@@ -62,7 +63,7 @@ impl Xml {
 
 fn type_element(x: &mut Xml, v: &Var) -> Result<(), String> {
     let mut a: Vec<(&str, String)> = Vec::new();
-    let has_start = v.causality != Causality::Output;
+    let has_start = !v.is_calculated();
     let name = match v.ty {
         VarType::Real => {
             a.push(("unit", v.unit.name.to_string()));
@@ -236,7 +237,9 @@ pub fn model_description_xml(info: &ModelInfo, version: &str) -> Result<String, 
     }
     x.close("Outputs")?;
     x.open("InitialUnknowns", &[], false)?;
-    for (i, v) in &outputs {
+    // outputs and calculated parameters, in index order
+    let unknowns = vars.iter().enumerate().filter(|(_, v)| v.is_calculated());
+    for (i, v) in unknowns.map(|(i, v)| (i + 1, v)) {
         x.open(
             "Unknown",
             &[

@@ -149,6 +149,9 @@ pub struct DieselParams {
     /// Coast-down time constant of a turbocharger rotor with no gas flow, s
     /// (`components::rotor`). Default 60 s [E].
     pub turbo_rundown_time: f64,
+    /// Rated speed, rad/s: the speed the governor's droop is a fraction of.
+    /// Default 1900 rpm (QSK50: 2500 hp at 1900 rpm) [D].
+    pub rated_speed: f64,
     /// Stall speed, rad/s, for the caller's stall detection. Default 300 rpm
     /// (half the 600 rpm low idle of Table 8-9).
     pub stall_speed: f64,
@@ -197,6 +200,7 @@ impl Default for DieselParams {
             speed_floor: 5.0,
             compressor_restriction: 1.0,
             turbo_rundown_time: TURBO_RUNDOWN_TIME,
+            rated_speed: 1900.0 * RPM,
             stall_speed: 300.0 * RPM,
         }
     }

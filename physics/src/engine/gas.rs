@@ -209,6 +209,9 @@ pub struct GasParams {
     /// Coast-down time constant of a turbocharger rotor with no gas flow, s
     /// (`components::rotor`). Default 60 s, as the diesel [E].
     pub turbo_rundown_time: f64,
+    /// Rated speed, rad/s: the speed the governor's droop is a fraction of.
+    /// Default 1800 rpm (QSK60G: 1456 kWm at 1800 rpm) [D].
+    pub rated_speed: f64,
     /// Stall speed, rad/s: the engine has shut down below it (the caller
     /// latches `stalled`). Default 600 rpm (a third of rated speed: a
     /// lean-burn engine whose speed has fallen this far is misfiring and its
@@ -321,6 +324,7 @@ impl GasParams {
         speed_floor: 5.0,
         compressor_restriction: 1.0,
         turbo_rundown_time: TURBO_RUNDOWN_TIME,
+        rated_speed: 1800.0 * RPM,
         stall_speed: 600.0 * RPM,
         max_torque_scale: 1.0,
         wastegate_diameter: 0.06,
@@ -380,6 +384,7 @@ impl GasParams {
             },
             crank_inertia: d.crank_inertia * k.powf(5.0 / 3.0),
             max_torque_scale: k,
+            rated_speed: 1900.0 * RPM,
             ..d
         }
     }

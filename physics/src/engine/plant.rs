@@ -42,6 +42,7 @@ pub struct EngineParams {
     speed_floor: f64,
     compressor_restriction: f64,
     turbo_rundown_time: f64,
+    rated_speed: f64,
     stall_speed: f64,
 }
 
@@ -75,7 +76,7 @@ shared_view!(EngineParams from [DieselParams, GasParams] {
     turbo_stages, displacement, lhv, ambient, volume_exhaust,
     volume_compressor_interstage, volume_turbine_interstage, single, hp, lp,
     friction, crank_inertia, speed_floor, compressor_restriction, turbo_rundown_time,
-    stall_speed,
+    rated_speed, stall_speed,
 });
 shared_view!(EngineMaps from [DieselMaps, GasMaps] {
     compressor, turbine, volumetric_efficiency, thermal_efficiency, exhaust_temperature,
@@ -110,6 +111,7 @@ impl EngineParams {
         positive("speed_floor", self.speed_floor)?;
         positive("stall_speed", self.stall_speed)?;
         positive("turbo_rundown_time", self.turbo_rundown_time)?;
+        positive("rated_speed", self.rated_speed)?;
         non_negative("compressor_restriction", self.compressor_restriction)
     }
 }

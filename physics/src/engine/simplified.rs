@@ -2,8 +2,9 @@
 //! 2-1: the SimPowerSystems Diesel Engine Governor, after Yeager & Willis
 //! 1993), the baseline of Table 2-3.
 //!
-//! The per-unit speed error e = (omega_ref - omega) / omega_ref - droop *
-//! torque drives the electric control box (1 + T3 s) / (1 + T1 s + T1 T2
+//! The per-unit speed error e = (omega_ref - omega) / omega_set (the
+//! reference with its droop is the caller's, `components::speed_reference`)
+//! drives the electric control box (1 + T3 s) / (1 + T1 s + T1 T2
 //! s^2) and the actuator K (1 + T4 s) / (s (1 + T5 s)(1 + T6 s)), whose
 //! integrator (the per-unit torque) is clamped to its limits (clamping
 //! anti-windup). After the engine's dead time the per-unit torque times the
@@ -26,8 +27,6 @@ pub const DIM: usize = 6;
 pub struct SimplifiedGovernor {
     /// Torque of 1 per unit, N.m.
     pub max_torque: f64,
-    /// Speed droop, per-unit speed per per-unit torque.
-    pub droop: f64,
     /// Actuator gain K, per-unit torque per second per per-unit speed error.
     pub gain: f64,
     /// Time constants T1 .. T6, s.
@@ -42,12 +41,6 @@ impl SimplifiedGovernor {
     #[inline]
     pub fn torque_pu(&self, y: &[f64]) -> f64 {
         y[X_TORQUE].clamp(self.limit_min, self.limit_max)
-    }
-
-    /// The steady speed at `speed_setpoint` carrying `load_torque`: the
-    /// droop lowers it in proportion to the load.
-    pub fn steady_speed(&self, speed_setpoint: f64, load_torque: f64) -> f64 {
-        speed_setpoint * (1.0 - self.droop * load_torque / self.max_torque)
     }
 
     /// Every state at the steady point of `speed` and `load_torque`; a load
@@ -69,10 +62,18 @@ impl SimplifiedGovernor {
     }
 
     /// The rates of the governor's states (all but the crankshaft's) at
-    /// crankshaft speed `speed`.
-    pub fn rates(&self, y: &[f64], speed_setpoint: f64, speed: f64, dy: &mut [f64]) {
+    /// crankshaft speed `speed`, regulating to `reference` (per unit of
+    /// `speed_setpoint`).
+    pub fn rates(
+        &self,
+        y: &[f64],
+        reference: f64,
+        speed_setpoint: f64,
+        speed: f64,
+        dy: &mut [f64],
+    ) {
         let [t1, t2, t3, t4, t5, t6] = self.t;
-        let e = (speed_setpoint - speed) / speed_setpoint - self.droop * self.torque_pu(y);
+        let e = (reference - speed) / speed_setpoint;
         let u1 = y[0] + t3 * y[1];
         let u2 = y[2] + t4 * y[3];
         dy[0] = y[1];

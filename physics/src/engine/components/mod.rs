@@ -21,6 +21,7 @@ pub mod governor;
 pub mod intercooler;
 pub mod plenum;
 pub mod rotor;
+pub mod speed_reference;
 pub mod throttle;
 pub mod turbine;
 pub mod wastegate;

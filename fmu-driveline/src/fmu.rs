@@ -160,7 +160,7 @@ crank-driven quintuplex plunger pump (five cylinders 72 degrees apart, eqs. 44-4
 through inlet and outlet check valves to the constant suction and discharge pressures (the inputs). A sealed chamber's pressure is the \
 chamber equation dp = -E dV/V solved from where it sealed; an open one follows its valve's pressure drop at the displaced flow (the \
 quasi-static limit: the valve transients last microseconds). The valves open at their cracking pressures and shut where the plunger \
-reverses; the integrator (ESDIRK34, implicit, with error control) stops at each such event, 20 per crank revolution. The pump pulsation \
+reverses; the integrator (Tsitouras 5(4), explicit, with error control) stops at each such event, 20 per crank revolution. The pump pulsation \
 and the torque ripple of Figure 4-12 are resolved, not averaged.</p>\n\
 <h2>Shift logic</h2>\n<p>The value of <code>gear_command</code> at initialization is the start gear. A change of <code>gear_command</code> \
 (seen at the start of a communication step) opens the lock-up clutch at once, engages the new ratio engage_delay (0.5 s) later and closes \
@@ -248,7 +248,7 @@ impl FracDriveline {
 /// Relative tolerance of the FMU's integrator. The plant's own options
 /// (rtol 1e-4) resolve the pulsation for the component tests; a co-simulation
 /// host compares runs over different step sequences and across state
-/// snapshots (the BDF history restarts there), where the crank phase error
+/// snapshots (the solver restarts there), where the crank phase error
 /// shows in every pulsating output: rtol 1e-6, with every absolute tolerance
 /// 100 x tighter, as the engine FMUs run.
 pub const FMU_RTOL: f64 = 1e-6;

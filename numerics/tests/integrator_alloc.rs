@@ -64,6 +64,7 @@ fn advance_to_does_not_allocate_in_steady_stepping() {
         (None, Method::Bdf),
         (Some(0.4e-3), Method::Bdf),
         (None, Method::Esdirk34),
+        (None, Method::Tsit45),
     ] {
         let mut integ = integrator_with(hmax, method);
         // warm-up: the first steps size the solver's work vectors

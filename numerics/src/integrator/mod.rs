@@ -1,5 +1,5 @@
-//! The integrator every Spool model runs on: an adapter over diffsol's BDF and ESDIRK34
-//! solvers. Its parts: `system` (what a model provides), `options`, `error`, `equations` (the
+//! The integrator every Spool model runs on: an adapter over diffsol's BDF, ESDIRK34 and
+//! Tsitouras 5(4) solvers. Its parts: `system` (what a model provides), `options`, `error`, `equations` (the
 //! model as diffsol sees it, with the finite-difference Jacobian), `snapshot` (what a restored
 //! run continues from); this module holds the integrator and its stepping loop.
 //!
@@ -33,9 +33,9 @@ use std::sync::{Arc, Mutex};
 use diffsol::error::OdeSolverError;
 use diffsol::ode_solver::state::StateCommon;
 use diffsol::{
-    Bdf, BdfState, DiffsolError, NalgebraContext, NalgebraLU, OdeSolverConfig, OdeSolverMethod,
-    OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason, RkState, Sdirk,
-    StateRef, StateRefMut, Tableau, Vector,
+    Bdf, BdfState, DiffsolError, ExplicitRk, NalgebraContext, NalgebraLU, OdeSolverConfig,
+    OdeSolverMethod, OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason,
+    RkState, Sdirk, StateRef, StateRefMut, Tableau, Vector,
 };
 use self_cell::self_cell;
 
@@ -56,6 +56,7 @@ pub use system::{Event, OdeSystem};
 type Problem = OdeSolverProblem<Equations>;
 type BdfSolver<'a> = Bdf<'a, Equations, NalgebraLU<f64>>;
 type SdirkSolver<'a> = Sdirk<'a, Equations, NalgebraLU<f64>>;
+type ExplicitSolver<'a> = ExplicitRk<'a, Equations>;
 
 /// The solver of one [`Method`]. One lives per integrator, so the variants' difference in size
 /// (about 700 bytes) is not worth a box and its indirection on every call.
@@ -63,6 +64,7 @@ type SdirkSolver<'a> = Sdirk<'a, Equations, NalgebraLU<f64>>;
 enum Solver<'a> {
     Bdf(BdfSolver<'a>),
     Esdirk(SdirkSolver<'a>),
+    Tsit45(ExplicitSolver<'a>),
 }
 
 impl Solver<'_> {
@@ -70,6 +72,7 @@ impl Solver<'_> {
         match self {
             Solver::Bdf(s) => s.state(),
             Solver::Esdirk(s) => s.state(),
+            Solver::Tsit45(s) => s.state(),
         }
     }
 
@@ -77,6 +80,7 @@ impl Solver<'_> {
         match self {
             Solver::Bdf(s) => s.state_mut(),
             Solver::Esdirk(s) => s.state_mut(),
+            Solver::Tsit45(s) => s.state_mut(),
         }
     }
 }
@@ -346,7 +350,7 @@ impl<S: OdeSystem> Integrator<S> {
             Method::Bdf => h,
             // a one-step method restarts at full order: the step it had reached fits better than
             // the heuristic's cautious guess, and its error test rejects it if not
-            Method::Esdirk34 => {
+            Method::Esdirk34 | Method::Tsit45 => {
                 let current = self.cell.with_dependent(|_, s| s.state().h);
                 if current.is_finite() && current > h {
                     clamp_step(current, self.max_internal_step)
@@ -424,6 +428,7 @@ impl<S: OdeSystem> Integrator<S> {
             match solver {
                 Solver::Bdf(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
                 Solver::Esdirk(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
+                Solver::Tsit45(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
             }
             .map_err(|e| (e, problem.eqn.take_nonfinite()))
         })
@@ -651,6 +656,10 @@ fn new_solver<'a>(
                 refresh_jacobian(&mut s);
                 Solver::Esdirk(s)
             }),
+            Method::Tsit45 => {
+                ExplicitRk::new(problem, RkState::new_from_common(common), Tableau::tsit45())
+                    .map(Solver::Tsit45)
+            }
         }
     }));
     problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);

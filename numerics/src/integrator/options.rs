@@ -17,7 +17,7 @@ pub struct IntegratorOptions {
     pub method: Method,
 }
 
-/// Which of diffsol's implicit methods an [`Integrator`] runs.
+/// Which of diffsol's methods an [`Integrator`] runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Method {
     /// Variable-order BDF (orders 1-5): the fewest right-hand sides per unit of time on stiff,
@@ -29,6 +29,10 @@ pub enum Method {
     /// method. It carries no history between steps, so a restart keeps the step size the
     /// solver had reached: the method for a model that restarts often, at every event.
     Esdirk34,
+    /// Tsitouras 5(4), an explicit seven-stage Runge-Kutta pair with a free error estimate
+    /// (first same as last): no Jacobian and no Newton iteration, for a non-stiff model whose
+    /// step is set by accuracy; like ESDIRK34 it carries no history across a restart.
+    Tsit45,
 }
 
 impl IntegratorOptions {

@@ -207,7 +207,7 @@ fn snapshot_restore_is_bit_identical() {
 
 #[test]
 fn snapshot_restore_with_reset_in_between_is_bit_identical() {
-    for method in [Method::Bdf, Method::Esdirk34] {
+    for method in [Method::Bdf, Method::Esdirk34, Method::Tsit45] {
         let mut opts = stiff_opts(1e-6);
         opts.method = method;
         let mut integ = Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, opts).unwrap();
@@ -434,6 +434,32 @@ fn esdirk_matches_analytic_and_handles_stiffness() {
     assert!(err < 1.0, "ESDIRK vs BDF: {err} tolerances apart");
 }
 
+#[test]
+fn tsit45_matches_analytic_and_bdf_on_a_mildly_stiff_system() {
+    let w = 2.0 * std::f64::consts::PI;
+    let mut opts = IntegratorOptions::new(1e-9, vec![1e-11, 1e-10]);
+    opts.method = Method::Tsit45;
+    let mut integ = Integrator::new(Oscillator { w }, 0.0, &[1.0, 0.0], opts).unwrap();
+    for i in 1..=20 {
+        let t = 0.25 * i as f64;
+        integ.advance_to(t, |_, _| {}).unwrap();
+        let x = integ.state()[0];
+        assert!((x - (w * t).cos()).abs() < 1e-6, "t = {t}: x = {x}");
+    }
+    // the stiff system (eigenvalues down to a few hundred per second): an explicit method gets
+    // there too, held to stable steps by its error test, and agrees with BDF
+    let mut explicit = stiff_opts(1e-7);
+    explicit.method = Method::Tsit45;
+    let (mut a, mut b) = (
+        Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, stiff_opts(1e-7)).unwrap(),
+        Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, explicit).unwrap(),
+    );
+    a.advance_to(30.0, |_, _| {}).unwrap();
+    b.advance_to(30.0, |_, _| {}).unwrap();
+    let err = weighted_err(b.state(), a.state(), &stiff_opts(1e-5));
+    assert!(err < 1.0, "Tsit45 vs BDF: {err} tolerances apart");
+}
+
 /// A ball dropped from 1 m (g = 10), bouncing with restitution 1/2: the
 /// event is the floor, x = 0.
 struct Ball;
@@ -455,7 +481,7 @@ impl OdeSystem for Ball {
 
 #[test]
 fn events_are_located_and_restarted_from() {
-    for method in [Method::Bdf, Method::Esdirk34] {
+    for method in [Method::Bdf, Method::Esdirk34, Method::Tsit45] {
         let mut opts = IntegratorOptions::new(1e-9, vec![1e-12, 1e-12]);
         opts.method = method;
         let mut integ = Integrator::new(Ball, 0.0, &[1.0, 0.0], opts).unwrap();

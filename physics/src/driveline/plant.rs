@@ -577,10 +577,20 @@ impl DrivelinePlant {
         inputs.shift.next_event_after(&self.logic, t)
     }
 
-    /// Options of the integrator: ESDIRK34, which restarts at the valve
-    /// events (20 per crank revolution) without losing its order or step
-    /// size; relative tolerance 1e-4 (of the states' own size), absolute per
-    /// state at about 1e-4 of each state's scale.
+    /// Options of the integrator: Tsitouras 5(4), explicit. The plant is not
+    /// stiff where it pumps: locked, its fastest mode is the transmission
+    /// spring and damper against the reflected inertia, poles near -22 and
+    /// -180 /s in first gear, while accuracy holds the steps to a few
+    /// milliseconds between valve events, inside the explicit method's
+    /// stability region; it then needs no Jacobian and no Newton iteration,
+    /// about a quarter of the cost of ESDIRK34 per valve event. A one-step
+    /// method, it restarts at the valve events (20 per crank revolution) at
+    /// full order with the step size it had. Slipping near coupling, the
+    /// converter's torque falls with the turbine speed at up to about
+    /// 400 N.m s/rad against the turbine inertia of 1 kg m^2 (Table 4-1's
+    /// last rows): a mode of about -400 /s, which the error test keeps
+    /// stable. Relative tolerance 1e-4 (of the states' own size), absolute
+    /// per state at about 1e-4 of each state's scale.
     pub fn integrator_options(&self) -> IntegratorOptions {
         let mut atol = vec![0.0; DIM];
         atol[OMEGA_TURBINE] = 1e-3;
@@ -591,7 +601,7 @@ impl DrivelinePlant {
         atol[CRANK_SIN] = 1e-5;
         let mut o = IntegratorOptions::new(1e-4, atol);
         o.max_steps_per_advance = 1_000_000;
-        o.method = Method::Esdirk34;
+        o.method = Method::Tsit45;
         o
     }
 
@@ -877,7 +887,7 @@ impl DrivelinePlant {
     /// The steady (periodic) start at the inputs' engine speed, gear (the one
     /// the shift state settles to, clutch as it settles) and pressures.
     ///
-    /// From [`Self::initial_guess`] the plant is integrated (BDF, the
+    /// From [`Self::initial_guess`] the plant is integrated (with the
     /// integrator options of [`Self::integrator_options`]) until it is on its
     /// periodic orbit: first for max(1.5 s, 4 crank revolutions) (capped at
     /// 30 s; the slowest transients, the spring-inertia mode of the

@@ -4,13 +4,13 @@ through fmpy on the packaged FMUs, one core, and printed as a table.
 * real-time factor: a 60 s load ramp integrated in 1 s communication steps
   (at that step the host's overhead is negligible, so this is the model's own
   cost); targets: DieselEngine and GasEngine 20 000 x, SimplifiedDiesel
-  10 000 x, driveline 500 x (SPEC section 7 asks 1000 x in every gear of it:
-  not met yet);
+  10 000 x, FracDriveline 1000 x in every gear 1-8 at 3000 psi and at
+  12000 psi discharge (its own table, converter locked);
 * cost of one 1 ms doStep plus reading every output, next to the same loop on
   ``dist/bench/Trivial.fmu`` (a do-nothing FMU of the kit) measured in the
   same run: the host's own per-step overhead. Target: the engines' own cost
   (their loop minus the trivial loop) below half the host's overhead, the
-  driveline's below the host's overhead; a stalled engine (the stall latched
+  driveline's below the host's overhead in every gear of its table; a stalled engine (the stall latched
   by a load far above its maximum torque) costs no more per step than a
   running one (10 % and 0.2 us of timing noise allowed);
 * memory: resident set size before and after 10^6 steps of 1 ms.
@@ -32,6 +32,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from .units import NM_PER_LBFT as LBFFT
+from .units import PA_PER_PSI
 
 #: What each FMU is benchmarked on: input name -> (value at t=0, value at t=60 s).
 RAMPS = {
@@ -41,26 +42,32 @@ RAMPS = {
     # Engine speed 1700 -> 1900 rpm into the pump at its default gear and pressures.
     "FracDriveline": {"engine_speed": (1700 * 0.10471975511965977, 1900 * 0.10471975511965977)},
 }
-TARGET_RTF = {"FracDriveline": 500.0, "SimplifiedDiesel": 10_000.0}
+TARGET_RTF = {"FracDriveline": 1000.0, "SimplifiedDiesel": 10_000.0}
 DEFAULT_TARGET_RTF = 20_000.0
 #: Own cost per 1 ms step as a fraction of the host's overhead (SPEC section 7).
 TARGET_OWN_FRACTION = {"FracDriveline": 1.0}
 DEFAULT_OWN_FRACTION = 0.5
 #: A load that stalls an engine: far above its maximum torque.
 STALL_LOAD_NM = 50_000.0
+#: The driveline's table: its ramp in every gear at each discharge pressure (SPEC section 7).
+DRIVELINE_GEARS = range(1, 9)
+DRIVELINE_PSI = (3000.0, 12000.0)
 
 
 class Bench:
     """One instance of one packaged FMU, driven through fmpy's FMU2Slave."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, start: dict[str, float] | None = None):
+        """`start`: values set before initialization (variable name -> value)."""
         self.md = read_model_description(str(path))
         self.dir = extract(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.outputs = [v.valueReference for v in self.md.modelVariables
                         if v.causality == "output" and v.type == "Real"]
+        self.types = {v.name: v.type for v in self.md.modelVariables}
         self.name = self.md.coSimulation.modelIdentifier
         self.ramp = RAMPS.get(self.name, {})
+        self.start_values = start or {}
 
     def start(self):
         f = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
@@ -69,6 +76,14 @@ class Bench:
         f.setupExperiment(startTime=0.0)
         for name, (a, _) in self.ramp.items():
             f.setReal([self.vr[name]], [a])
+        for name, value in self.start_values.items():
+            match self.types[name]:
+                case "Integer":
+                    f.setInteger([self.vr[name]], [round(value)])
+                case "Boolean":
+                    f.setBoolean([self.vr[name]], [bool(value)])
+                case _:
+                    f.setReal([self.vr[name]], [value])
         f.enterInitializationMode()
         f.exitInitializationMode()
         return f
@@ -149,6 +164,35 @@ class Bench:
         return rss[0], rss[1]
 
 
+def driveline_table(path: Path, trivial: Bench) -> bool:
+    """FracDriveline's real-time factor and own 1 ms step cost in every gear at each pressure,
+    printed as a table; whether every cell meets its targets."""
+    target = TARGET_RTF["FracDriveline"]
+    cells = {}
+    host_us = None
+    for psi in DRIVELINE_PSI:
+        for gear in DRIVELINE_GEARS:
+            b = Bench(path, {"gear_command": gear, "discharge_pressure": psi * PA_PER_PSI})
+            shape = (len(b.ramp), len(b.outputs))
+            if host_us is None:
+                host_us = trivial.step_cost_us(*shape)
+            own_us = max(b.step_cost_us(*shape) - host_us, 0.0)
+            cells[psi, gear] = (b.realtime_factor(), own_us)
+    print(f"FracDriveline, engine 1700 -> 1900 rpm over 60 s, converter locked: real-time factor "
+          f"(target {target:.0f} x) and own cost of a 1 ms step (target: below the host's "
+          f"{host_us:.2f}us), per gear")
+    print(f"{'gear':<18}" + "".join(f"{g:>9}" for g in DRIVELINE_GEARS))
+    ok = True
+    for psi in DRIVELINE_PSI:
+        row = [cells[psi, g] for g in DRIVELINE_GEARS]
+        print(f"{f'{psi:.0f} psi RTF':<18}" + "".join(f"{rtf:>8.0f}x" for rtf, _ in row))
+        print(f"{f'{psi:.0f} psi own':<18}" + "".join(f"{own:>7.2f}us" for _, own in row))
+        missed = [g for g, (rtf, own) in zip(DRIVELINE_GEARS, row) if rtf < target or own >= host_us]
+        ok &= not missed
+        print(f"{'':<18}{'ok' if not missed else 'MISSED in gear ' + ', '.join(map(str, missed))}")
+    return ok
+
+
 def current_rss_kib() -> float:
     with open("/proc/self/statm") as s:
         pages = int(s.read().split()[1])
@@ -159,12 +203,15 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--dist", default=os.environ.get("SPOOL_DIST", "dist"))
     p.add_argument("--memory-steps", type=int, default=1_000_000)
+    p.add_argument("--only", nargs="+", metavar="MODEL",
+                   help="benchmark only these models (modelIdentifier), e.g. FracDriveline")
     a = p.parse_args(argv)
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     dist = Path(a.dist)
     trivial = Bench(dist / "bench" / "Trivial.fmu")
     rows, stalls, ok = [], [], True
-    for path in sorted(dist.glob("*.fmu")):
+    paths = [p for p in sorted(dist.glob("*.fmu")) if not a.only or p.stem in a.only]
+    for path in paths:
         b = Bench(path)
         rtf = b.realtime_factor()
         shape = (len(b.ramp), len(b.outputs))
@@ -194,6 +241,9 @@ def main(argv=None) -> int:
     print("own cost of a 1 ms step once the engine has stalled, against running:")
     for name, stalled_own, own_us, stall_ok in stalls:
         print(f"{name:<18}stalled {stalled_own:.2f}us, running {own_us:.2f}us  {'ok' if stall_ok else 'MISSED'}")
+    driveline = dist / "FracDriveline.fmu"
+    if driveline in paths:
+        ok &= driveline_table(driveline, trivial)
     return 0 if ok else 1
 
 

@@ -70,8 +70,9 @@ fn measure(gear: i32, psi: f64) -> (f64, f64) {
 }
 
 /// Real-time factor of 60 s at 1800 rpm in 1 s communication steps (SPEC
-/// section 7: at least 500 x with the pulsation resolved), the best of three
-/// runs (the machine is shared).
+/// section 7: at least 1000 x in every gear with the pulsation resolved,
+/// which `make bench`'s fmpy table checks), the best of three runs (the
+/// machine is shared).
 fn real_time_factor(gear: i32, psi: f64) -> f64 {
     (0..3).map(|_| one_run(gear, psi)).fold(0.0, f64::max)
 }
@@ -108,8 +109,15 @@ fn main() {
     }
     println!("{:<28}{:>20}", "model", "x real time (1 s steps)");
     // the FMU's default start (gear 3, 3000 psi: make bench's fmpy row), the two 3000 psi
-    // frac-shift gears (the fastest pump, about 280 rpm in 8th) and the 12000 psi one
-    for (gear, psi) in [(3, 3000.0), (7, 3000.0), (8, 3000.0), (3, 12000.0)] {
+    // frac-shift gears (the fastest pump, about 280 rpm in 8th), the 12000 psi one and the
+    // slowest case of the fmpy table (8th at 12000 psi)
+    for (gear, psi) in [
+        (3, 3000.0),
+        (7, 3000.0),
+        (8, 3000.0),
+        (3, 12000.0),
+        (8, 12000.0),
+    ] {
         let name = format!("FracDriveline g{gear} {psi:.0}psi");
         println!("{name:<28}{:>20.0}", real_time_factor(gear, psi));
     }

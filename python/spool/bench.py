@@ -166,28 +166,28 @@ class Bench:
 
 def driveline_table(path: Path, trivial: Bench) -> bool:
     """FracDriveline's real-time factor and own 1 ms step cost in every gear at each pressure,
-    printed as a table; whether every cell meets its targets."""
+    printed as a table; whether every cell meets its targets. Each cell's host overhead is
+    measured next to it (the machine may be shared)."""
     target = TARGET_RTF["FracDriveline"]
     cells = {}
-    host_us = None
     for psi in DRIVELINE_PSI:
         for gear in DRIVELINE_GEARS:
             b = Bench(path, {"gear_command": gear, "discharge_pressure": psi * PA_PER_PSI})
             shape = (len(b.ramp), len(b.outputs))
-            if host_us is None:
-                host_us = trivial.step_cost_us(*shape)
+            host_us = trivial.step_cost_us(*shape)
             own_us = max(b.step_cost_us(*shape) - host_us, 0.0)
-            cells[psi, gear] = (b.realtime_factor(), own_us)
-    print(f"FracDriveline, engine 1700 -> 1900 rpm over 60 s, converter locked: real-time factor "
-          f"(target {target:.0f} x) and own cost of a 1 ms step (target: below the host's "
-          f"{host_us:.2f}us), per gear")
+            cells[psi, gear] = (b.realtime_factor(), own_us, host_us)
+    print(f"FracDriveline, engine 1700 -> 1900 rpm over 60 s, converter locked, per gear: "
+          f"real-time factor (target {target:.0f} x) and own cost of a 1 ms step (target: "
+          f"below the host's, measured beside it)")
     print(f"{'gear':<18}" + "".join(f"{g:>9}" for g in DRIVELINE_GEARS))
     ok = True
     for psi in DRIVELINE_PSI:
         row = [cells[psi, g] for g in DRIVELINE_GEARS]
-        print(f"{f'{psi:.0f} psi RTF':<18}" + "".join(f"{rtf:>8.0f}x" for rtf, _ in row))
-        print(f"{f'{psi:.0f} psi own':<18}" + "".join(f"{own:>7.2f}us" for _, own in row))
-        missed = [g for g, (rtf, own) in zip(DRIVELINE_GEARS, row) if rtf < target or own >= host_us]
+        print(f"{f'{psi:.0f} psi RTF':<18}" + "".join(f"{rtf:>8.0f}x" for rtf, _, _ in row))
+        print(f"{f'{psi:.0f} psi own':<18}" + "".join(f"{own:>7.2f}us" for _, own, _ in row))
+        print(f"{f'{psi:.0f} psi host':<18}" + "".join(f"{host:>7.2f}us" for _, _, host in row))
+        missed = [g for g, (rtf, own, host) in zip(DRIVELINE_GEARS, row) if rtf < target or own >= host]
         ok &= not missed
         print(f"{'':<18}{'ok' if not missed else 'MISSED in gear ' + ', '.join(map(str, missed))}")
     return ok

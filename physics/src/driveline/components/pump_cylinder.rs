@@ -301,7 +301,11 @@ impl PumpCylinder {
     /// The two event functions of the chamber at a crank state: sealed, its
     /// pressure above the outlet threshold and above the inlet threshold (a
     /// valve opens where one changes sign); with a valve open, the flow it
-    /// passes (it shuts where the plunger reverses) and a constant.
+    /// passes (it shuts where the plunger reverses) and a constant. The flow
+    /// is taken as A L1 omega sin theta, the displaced flow without the rod's
+    /// factor 1 + L1 cos theta / sqrt(L2^2 - L1^2 sin^2 theta), which is
+    /// positive (L2 > L1): the same sign and the same zeros, without the
+    /// root, at the root finder's many calls per event.
     #[inline]
     pub fn events(
         &self,
@@ -312,18 +316,17 @@ impl PumpCylinder {
         p_s: f64,
         p_d: f64,
     ) -> [f64; 2] {
-        let k = self.kinematics(cos_t, sin_t);
-        let volume_rate = k.dvolume_dangle * omega;
+        let plunger_flow = || self.area() * self.crank_radius * omega * sin_t;
         match chamber.mode {
             ChamberMode::Sealed => {
-                let p = self.sealed_pressure(&k, chamber);
+                let p = self.sealed_pressure(&self.kinematics(cos_t, sin_t), chamber);
                 [
                     p - self.outlet_threshold(p_d),
                     p - self.inlet_threshold(p_s),
                 ]
             }
-            ChamberMode::Discharging => [-volume_rate, 1.0],
-            ChamberMode::Filling => [volume_rate, 1.0],
+            ChamberMode::Discharging => [-plunger_flow(), 1.0],
+            ChamberMode::Filling => [plunger_flow(), 1.0],
         }
     }
 

@@ -1,7 +1,7 @@
 //! The integrator every Spool model runs on: an adapter over diffsol's BDF, ESDIRK34 and
-//! Tsitouras 5(4) solvers. Its parts: `system` (what a model provides), `options`, `error`, `equations` (the
-//! model as diffsol sees it, with the finite-difference Jacobian), `snapshot` (what a restored
-//! run continues from); this module holds the integrator and its stepping loop.
+//! Tsitouras 5(4) solvers. Its parts: `system` (what a model provides), `options`, `error`,
+//! `equations` (the model as diffsol sees it, with the finite-difference Jacobian), `snapshot`
+//! (what a restored run continues from); this module holds the integrator and its stepping loop.
 //!
 //! Why it looks the way it does:
 //!

@@ -85,7 +85,7 @@ def mode0(engine):
 def jacobi_rigid_shaft_speed(engine):
     """`couple`'s exchange in the other order: the shaft integrates the engine's torque at the start of the step."""
     shaft = RigidShaft(INERTIA, SPEED, load_step)
-    _, torque0 = shaft.start(0.0)
+    [(_, torque0)] = shaft.start(0.0)
     port = MachineAdapter(shaft, SPEED)
     with Instance(engine, "jacobi") as inst:
         inst.initialize(parameters={"shaft_mode": 1},

@@ -177,3 +177,10 @@ def test_sweep_and_class_figures_have_labelled_axes_with_units(drawn, tmp_path):
                for p, d, c in ((10, 3.0, "G3"), (30, 9.0, "G2"))]
     plots.class_figure({"engine": classes}, tmp_path / "classes.png")
     assert_axes_labelled(drawn)
+
+
+def test_the_fleet_figure_has_labelled_axes_with_units(drawn, tmp_path):
+    out = write_result(run_scenario("microgrid", {"gensets": "simplified,simplified", "step-at-s": 0.5,
+                                                  "after-s": 1.0, "fmu": str(DIST)}), tmp_path)
+    assert [p.name for p in out.rglob("*.png")] == ["fleet.png"] == [name for name, _ in drawn]
+    assert_axes_labelled(drawn)

@@ -611,6 +611,48 @@ class Participant(Protocol):
     def do_step(self, t: float, h: float) -> object: ...
 
 
+class Prefixed:
+    """A participant whose variables are named ``prefix + name``: several units of one FMU
+    in one run (their trace columns would otherwise repeat). Sets strip the prefix."""
+
+    def __init__(self, inner: Participant, prefix: str):
+        self.inner = inner
+        self.prefix = prefix
+        self.name = f"{prefix.rstrip('.')} ({inner.name})"
+
+    @property
+    def warnings(self) -> list[str]:
+        return [f"{self.prefix.rstrip('.')}: {w}" for w in self.inner.warnings]
+
+    @property
+    def log(self) -> list[LogMessage]:
+        return self.inner.log
+
+    @property
+    def output_names(self) -> list[str]:
+        return [self.prefix + n for n in self.inner.output_names]
+
+    @property
+    def units(self) -> dict[str, str | None]:
+        return {self.prefix + n: u for n, u in self.inner.units.items()}
+
+    @property
+    def display_units(self) -> dict[str, DisplayUnit]:
+        return {self.prefix + n: d for n, d in self.inner.display_units.items()}
+
+    def outputs(self) -> dict[str, object]:
+        return {self.prefix + n: v for n, v in self.inner.outputs().items()}
+
+    def get(self, names: Sequence[str]) -> dict[str, object]:
+        return {self.prefix + n: v for n, v in self.inner.get([n.removeprefix(self.prefix) for n in names]).items()}
+
+    def set(self, values: Mapping[str, object]) -> None:
+        self.inner.set({n.removeprefix(self.prefix): v for n, v in values.items()})
+
+    def do_step(self, t: float, h: float) -> object:
+        return self.inner.do_step(t, h)
+
+
 @dataclass(frozen=True)
 class Connection:
     """An output of one participant that feeds an input of another."""
@@ -725,6 +767,17 @@ class Trace:
     @property
     def time(self) -> np.ndarray:
         return self["time"]
+
+    def unit(self, prefix: str) -> "Trace":
+        """One unit of a multi-unit run: its columns (``prefix + name``) as ``name``, beside the
+        columns no unit owns (time, the island's)."""
+        owned = [n for n in self.names if "." in n and not n.startswith(prefix)]
+        keep = [k for k, n in enumerate(self.names) if n not in owned]
+        names = [self.names[k].removeprefix(prefix) for k in keep]
+        rename = dict(zip((self.names[k] for k in keep), names))
+        return Trace(names, self.data[:, keep], {rename[n]: u for n, u in self.units.items() if n in rename},
+                     [w for w in self.warnings if w.startswith(prefix.rstrip("."))], self.log,
+                     {rename[n]: d for n, d in self.display.items() if n in rename})
 
     def in_display_units(self) -> "Trace":
         """The same trace with each column that has a display unit converted to it (rpm, lbf.ft, bar, kW)."""

@@ -48,9 +48,10 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Mapping, Protocol
+from typing import Callable, Mapping, Protocol, Sequence
 
-from .cosim import Connection, DisplayUnit, Fmu, Instance, LogMessage, ParticipantError, TimeGrid, Trace, run_coupled
+from .cosim import (Connection, DisplayUnit, Fmu, Instance, LogMessage, ParticipantError, Prefixed, TimeGrid, Trace,
+                    run_coupled)
 from .units import W_PER_KW, rpm_to_rads
 
 #: Below this machine speed (per unit) the island has collapsed and the run
@@ -62,22 +63,23 @@ COLLAPSE_SPEED_PU = 0.1
 
 
 class Machine(Protocol):
-    """What `couple` needs of a machine model that owns the rotor.
+    """What `couple` needs of a machine model that owns the rotors of `units` engines.
 
-    `start` returns the machine speed (per unit) and the torque [N.m] the
-    engine must deliver to hold it (the engine trims to it at
-    initialization); `advance` integrates to `t_next` with the torque last
+    `start` returns, per unit, the machine speed (per unit) and the torque
+    [N.m] its engine must deliver to hold it (the engine trims to it at
+    initialization); `advance` integrates to `t_next` with the torques last
     given to `set_torque`; `observe` returns the machine's own columns for
     the trace (same keys every call); `columns` names each with its unit.
     """
 
     columns: Mapping[str, str]
+    units: int
 
-    def start(self, t0: float) -> tuple[float, float]: ...
+    def start(self, t0: float) -> Sequence[tuple[float, float]]: ...
 
-    def speed_pu(self) -> float: ...
+    def speed_pu(self, unit: int) -> float: ...
 
-    def set_torque(self, torque_nm: float) -> None: ...
+    def set_torque(self, unit: int, torque_nm: float) -> None: ...
 
     def advance(self, t_next: float) -> None: ...
 
@@ -134,13 +136,20 @@ class CoupledRun:
     warnings: list[str] = field(default_factory=list)
 
 
-class MachineAdapter:
-    """A `Machine` as a participant of `cosim.run_coupled`, beside the engine's `Instance`.
+def unit_prefix(unit: int, units: int) -> str:
+    """The prefix of unit `unit`'s columns: none for one unit (the names a one-engine run always had),
+    ``u1.``, ``u2.``, ... for several."""
+    return "" if units == 1 else f"u{unit + 1}."
 
-    Outputs: the machine's ``speed`` in the engine's rad/s (for
-    ``shaft_speed``), ``speed_pu`` (for the collapse check) and its own
-    columns, the only ones the trace records, with the units the machine declares.
-    Input: ``torque`` [N.m], the engine's brake torque.
+
+class MachineAdapter:
+    """A `Machine` as a participant of `cosim.run_coupled`, beside the engines' `Instance`s.
+
+    Outputs, per unit (prefixed by `unit_prefix`): the machine's ``speed`` in
+    the engine's rad/s (for ``shaft_speed``) and ``speed_pu`` (for the
+    collapse check); then its own columns, the only ones the trace records,
+    with the units the machine declares. Inputs, per unit: ``torque`` [N.m],
+    the engine's brake torque.
     """
 
     name = "the machine model"
@@ -150,65 +159,119 @@ class MachineAdapter:
     def __init__(self, machine: Machine, rated_speed: float):
         self.machine = machine
         self.rated_speed = rated_speed
+        self.prefixes = [unit_prefix(i, machine.units) for i in range(machine.units)]
+        self.torque_inputs = {p + "torque": i for i, p in enumerate(self.prefixes)}
         self.output_names = tuple(machine.columns)
         self.units: Mapping[str, str | None] = dict(machine.columns)
         self.warnings: list[str] = []
         self.log: list[LogMessage] = []
 
     def outputs(self) -> dict[str, float]:
-        w = self.machine.speed_pu()
-        return {"speed": w * self.rated_speed, "speed_pu": w, **self.machine.observe()}
+        out: dict[str, float] = {}
+        for i, p in enumerate(self.prefixes):
+            w = self.machine.speed_pu(i)
+            out[p + "speed"], out[p + "speed_pu"] = w * self.rated_speed, w
+        return {**out, **self.machine.observe()}
 
     def set(self, values: Mapping[str, float]):
         for name, value in values.items():
-            if name != "torque":
-                raise KeyError(f"{self.name} has no input {name!r} (only torque)")
-            self.machine.set_torque(value)
+            if name not in self.torque_inputs:
+                raise KeyError(f"{self.name} has no input {name!r} (only {', '.join(self.torque_inputs)})")
+            self.machine.set_torque(self.torque_inputs[name], value)
 
     def do_step(self, t: float, h: float):
         self.machine.advance(t + h)  # t_k+1 to the bit on a grid from 0: t_k+1 - t_k is exact (Sterbenz)
 
 
-def couple(fmu: Fmu, machine: Machine, grid: TimeGrid, speed_setpoint: float, *,
-           parameters: Mapping[str, object] | None = None, collapse_speed_pu: float = COLLAPSE_SPEED_PU,
-           instance_name: str | None = None) -> CoupledRun:
-    """Run the engine FMU in ``shaft_mode`` 1 under `machine` on the communication points of `grid`.
+class SpeedBias(Protocol):
+    """A load-sharing controller (`spool.sharing`): ``start``, each unit's ``speed_bias`` [rad/s] at the
+    steady start, and the biases at t from each engine's outputs at t (its own names)."""
 
-    `speed_setpoint` [rad/s] is the engine's commanded speed and the machine's
-    rated speed (1 per unit). The engine is initialized trimmed to the torque
-    the machine asks for at its starting speed (the start value of
-    ``load_torque`` in mode 1). The two run on `cosim.run_coupled`,
-    Gauss-Seidel with the engine first (the module docstring has the
-    exchange), and stop early once the machine's speed is below
-    `collapse_speed_pu`. Row k of the trace holds t_k, the inputs set for the
-    step starting at t_k (``shaft_speed`` is the machine's speed at t_k), the
-    engine's outputs at t_k and the machine's columns at t_k.
+    start: Sequence[float]
 
-    Raises `FmuError` (with the partial trace) when the FMU refuses a value,
-    `GridError` (with the partial trace and the engine's state) when the
+    def __call__(self, t: float, outputs: Sequence[Mapping[str, object]]) -> Sequence[float]: ...
+
+
+#: Builds the controller in initialization mode from the engines and each one's trim torque [N.m].
+SharingFactory = Callable[[Sequence[Instance], Sequence[float]], SpeedBias]
+
+
+def couple(fmus: Fmu | Sequence[Fmu], machine: Machine, grid: TimeGrid, speed_setpoint: float, *,
+           parameters: Mapping[str, object] | Sequence[Mapping[str, object]] | None = None,
+           speed_bias: SharingFactory | None = None,
+           collapse_speed_pu: float = COLLAPSE_SPEED_PU, instance_name: str | None = None) -> CoupledRun:
+    """Run engine FMUs in ``shaft_mode`` 1 under `machine`, one per unit, on the communication points of `grid`.
+
+    `speed_setpoint` [rad/s] is every engine's commanded speed and the
+    machines' rated speed (1 per unit). Each engine is initialized trimmed to
+    the torque its machine asks for at its starting speed (the start value of
+    ``load_torque`` in mode 1), with its unit's `parameters` (one mapping for
+    all, or one per unit). `speed_bias`, given the instances in
+    initialization mode and their trim torques, returns the load-sharing
+    controller: its start biases are set before the instances leave
+    initialization mode (a drooping unit starts steady only at the bias that
+    puts its reference at the shaft's speed), and it sets each unit's
+    ``speed_bias`` every step (none: the biases stay 0). The participants run on
+    `cosim.run_coupled`, Gauss-Seidel with the engines first (the module
+    docstring has the exchange), and stop early once a machine's speed is
+    below `collapse_speed_pu`. Row k of the trace holds t_k, the inputs set
+    for the step starting at t_k (``shaft_speed`` is the machine's speed at
+    t_k), the engines' outputs at t_k and the machine's columns at t_k; with
+    several units each engine's columns carry its `unit_prefix`.
+
+    Raises `FmuError` (with the partial trace) when an FMU refuses a value,
+    `GridError` (with the partial trace and the engines' state) when the
     machine model fails.
     """
+    fmus = [fmus] if isinstance(fmus, Fmu) else list(fmus)
+    n = machine.units
+    if len(fmus) != n:
+        raise ValueError(f"{len(fmus)} engine FMUs for a machine model of {n} units")
+    params = [parameters or {}] * n if parameters is None or isinstance(parameters, Mapping) else list(parameters)
     t0 = grid.time(0)
-    speed0_pu, torque0 = machine.start(t0)
-    inst = Instance(fmu, instance_name or f"{fmu.model_identifier}-grid-port")
+    starts = machine.start(t0)
+    prefixes = [unit_prefix(i, n) for i in range(n)]
+    names = [instance_name or f"{f.model_identifier}-grid-port" for f in fmus]
+    insts = [Instance(f, nm if n == 1 else f"{nm}-{i + 1}") for i, (f, nm) in enumerate(zip(fmus, names))]
+    engines = [inst if n == 1 else Prefixed(inst, p) for inst, p in zip(insts, prefixes)]
     port = MachineAdapter(machine, speed_setpoint)
     try:
-        inst.initialize(parameters={**(parameters or {}), "shaft_mode": 1},
-                        inputs={"speed_setpoint": speed_setpoint, "shaft_speed": speed0_pu * speed_setpoint,
-                                "load_torque": torque0},
-                        start_time=t0, stop_time=grid.time(grid.steps))
-        trace = run_coupled(grid, [inst, port], lambda t, ys: [{"speed_setpoint": speed_setpoint}, {}],
-                            connections=[Connection(inst, "brake_torque", port, "torque"),
-                                         Connection(port, "speed", inst, "shaft_speed")],
-                            recorded=["speed_setpoint", "shaft_speed"], gauss_seidel=True,
-                            until=lambda t, ys: ys[1]["speed_pu"] < collapse_speed_pu)
-        inst.terminate()
+        for inst, p, (w0, torque0) in zip(insts, params, starts):
+            inst.enter(parameters={**p, "shaft_mode": 1},
+                       inputs={"speed_setpoint": speed_setpoint, "shaft_speed": w0 * speed_setpoint,
+                               "load_torque": torque0},
+                       start_time=t0, stop_time=grid.time(grid.steps))
+        bias = speed_bias(insts, [torque0 for _, torque0 in starts]) if speed_bias else None
+        for inst, b in zip(insts, bias.start if bias else []):
+            inst.set({"speed_bias": b})
+        for inst in insts:
+            inst.exit_initialization_mode()
+        sharing = ["speed_bias"] if bias else []
+
+        def inputs(t, ys):
+            own = [{k.removeprefix(pre): v for k, v in y.items()} for y, pre in zip(ys[:n], prefixes)]
+            b = bias(t, own) if bias else [0.0] * n
+            common = [{pre + "speed_setpoint": speed_setpoint, **({pre + "speed_bias": x} if bias else {})}
+                      for pre, x in zip(prefixes, b)]
+            return [*common, {}]
+
+        connections = [c for e, pre in zip(engines, prefixes)
+                       for c in (Connection(e, pre + "brake_torque", port, pre + "torque"),
+                                 Connection(port, pre + "speed", e, pre + "shaft_speed"))]
+        recorded = [pre + name for pre in prefixes for name in ("speed_setpoint", *sharing, "shaft_speed")]
+        trace = run_coupled(grid, [*engines, port], inputs, connections=connections, recorded=recorded,
+                            gauss_seidel=True,
+                            until=lambda t, ys: min(ys[n][pre + "speed_pu"] for pre in prefixes) < collapse_speed_pu)
+        for inst in insts:
+            inst.terminate()
     except GridError as e:
-        raise GridError(e.what, e.grid_messages, engine_state(inst.outputs()), e.trace) from None
+        state = {pre + k: v for inst, pre in zip(insts, prefixes) for k, v in engine_state(inst.outputs()).items()}
+        raise GridError(e.what, e.grid_messages, state, e.trace) from None
     finally:
-        inst.free()
+        for inst in insts:
+            inst.free()
     collapsed = float(trace.time[-1]) if len(trace.time) <= grid.steps else None
-    return CoupledRun(trace, collapsed, list(inst.warnings))
+    return CoupledRun(trace, collapsed, [w for inst in insts for w in inst.warnings])
 
 
 # --------------------------------------------------------------------------
@@ -226,6 +289,7 @@ class RigidShaft:
     """
 
     columns = {"load_torque": "N.m"}
+    units = 1
 
     def __init__(self, inertia_kgm2: float, rated_speed: float, load_torque: Callable[[float], float]):
         self.inertia = float(inertia_kgm2)
@@ -238,12 +302,12 @@ class RigidShaft:
     def start(self, t0):
         self.t = t0
         self.torque = self.load(t0)
-        return 1.0, self.torque
+        return [(1.0, self.torque)]
 
-    def speed_pu(self):
+    def speed_pu(self, unit):
         return self.omega / self.rated_speed
 
-    def set_torque(self, torque_nm):
+    def set_torque(self, unit, torque_nm):
         self.torque = torque_nm
 
     def advance(self, t_next):
@@ -277,15 +341,21 @@ RATED_POWER_FACTOR = 0.8
 
 
 @dataclass(frozen=True)
-class IslandSpec:
-    """The islanded grid around one engine: machine rating and inertia, load and its step.
-
-    `inertia_h` [s, machine base] is the whole rotating train: alternator,
-    flywheel and the engine's crankshaft (the FMU carries none in shaft_mode 1).
-    """
+class Alternator:
+    """One genset's alternator: rating [MVA] and the inertia constant [s, on that rating] of its whole
+    rotating train (alternator, flywheel and the engine's crankshaft: the FMU carries none in shaft_mode 1)."""
 
     machine_mva: float
     inertia_h: float
+
+
+@dataclass(frozen=True)
+class IslandSpec:
+    """The islanded grid: one alternator per genset on its own bus and cable to the load's
+    switchboard, the load and its step. The units start sharing the load in proportion to their
+    ratings."""
+
+    alternators: tuple[Alternator, ...]
     rated_rpm: float
     from_kw: float
     to_kw: float
@@ -298,8 +368,25 @@ class IslandSpec:
         """Four-pole machine: 60 Hz at 1800 rpm, 50 Hz at 1500 rpm."""
         return self.rated_rpm / 30.0
 
+    @property
+    def machine_mva(self) -> float:
+        """The island's generating capacity [MVA]."""
+        return sum(a.machine_mva for a in self.alternators)
+
+    @property
+    def inertia_h(self) -> float:
+        """The island's inertia constant on its capacity [s]."""
+        return sum(a.inertia_h * a.machine_mva for a in self.alternators) / self.machine_mva
+
     def check(self):
-        for name in ("machine_mva", "inertia_h", "rated_rpm", "voltage_kv"):
+        if not self.alternators:
+            raise ValueError("the island needs at least one genset")
+        for a in self.alternators:
+            for name in ("machine_mva", "inertia_h"):
+                v = getattr(a, name)
+                if not (math.isfinite(v) and v > 0):
+                    raise ValueError(f"{name.replace('_', '-')} must be a positive number, got {v}")
+        for name in ("rated_rpm", "voltage_kv"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name.replace('_', '-')} must be a positive number, got {v}")
@@ -357,37 +444,50 @@ def _andes_codegen_lock():
 
 
 class AndesIsland:
-    """One GENROU + SEXS machine, a line and a constant-power PQ load in ANDES, as a `Machine`.
+    """One GENROU + SEXS machine per genset, each on its own bus and cable to a constant-power PQ
+    load's switchboard, in ANDES, as a `Machine` of as many units.
 
     Built, power-flowed and initialized for time-domain simulation by
-    `start`; a failure there raises `GridError` with ANDES's own messages.
-    Each `advance` runs ANDES's trapezoidal TDS to the next communication
-    point in one step of exactly that length (``tstep`` is the communication
-    step plus a hair, ``tf`` the point rounded to the nanosecond, so no
-    1e-17 s remainders), with ``save_every = 0`` (ANDES would otherwise
-    unpack its whole stored series on every call).
+    `start` (the first unit is the power flow's slack, the others PV buses
+    at their share of the load, in proportion to their ratings); a failure
+    there raises `GridError` with ANDES's own messages. Each `advance` runs
+    ANDES's trapezoidal TDS to the next communication point in one step of
+    exactly that length (``tstep`` is the communication step plus a hair,
+    ``tf`` the point rounded to the nanosecond, so no 1e-17 s remainders),
+    with ``save_every = 0`` (ANDES would otherwise unpack its whole stored
+    series on every call).
     """
 
-    columns = {"frequency_hz": "Hz", "machine_speed_pu": "pu", "terminal_voltage_pu": "pu", "load_voltage_pu": "pu",
-               "electrical_power_w": "W", "electrical_torque": "N.m", "load_power_w": "W", "field_voltage_pu": "pu"}
+    #: Per unit (prefixed by `unit_prefix`) or for the island; in the order of the columns.
+    UNIT_COLUMNS = {"machine_speed_pu": "pu", "terminal_voltage_pu": "pu", "electrical_power_w": "W",
+                    "electrical_torque": "N.m", "field_voltage_pu": "pu"}
 
     def __init__(self, spec: IslandSpec, step_s: float, stop_s: float):
         spec.check()
         self.spec = spec
         self.step_s = step_s
         self.stop_s = stop_s
+        self.units = len(spec.alternators)
         self.rated_speed = rpm_to_rads(spec.rated_rpm)
-        #: N.m per unit of machine torque.
-        self.base_torque = spec.machine_mva * 1e6 / self.rated_speed
+        self.prefixes = [unit_prefix(i, self.units) for i in range(self.units)]
+        per = [{p + name: unit for name, unit in self.UNIT_COLUMNS.items()} for p in self.prefixes]
+        pick = lambda *names: {k: v for d in per for k, v in d.items() if k.split(".")[-1] in names}  # noqa: E731
+        self.columns = {"frequency_hz": "Hz", **pick("machine_speed_pu", "terminal_voltage_pu"),
+                        "load_voltage_pu": "pu", **pick("electrical_power_w", "electrical_torque"),
+                        "load_power_w": "W", **pick("field_voltage_pu")}
         self.system = None
         self._log = _Capture()
 
     # -- conversions --------------------------------------------------------
-    def torque_to_system_pu(self, torque_nm: float) -> float:
-        return torque_nm / self.base_torque * self.spec.machine_mva / SYSTEM_BASE_MVA
+    def base_torque(self, unit: int) -> float:
+        """N.m per unit of machine `unit`'s torque."""
+        return self.spec.alternators[unit].machine_mva * 1e6 / self.rated_speed
 
-    def torque_from_system_pu(self, tm: float) -> float:
-        return tm * SYSTEM_BASE_MVA / self.spec.machine_mva * self.base_torque
+    def torque_to_system_pu(self, unit: int, torque_nm: float) -> float:
+        return torque_nm / self.base_torque(unit) * self.spec.alternators[unit].machine_mva / SYSTEM_BASE_MVA
+
+    def torque_from_system_pu(self, unit: int, tm: float) -> float:
+        return tm * SYSTEM_BASE_MVA / self.spec.alternators[unit].machine_mva * self.base_torque(unit)
 
     def _load_pu(self, kw: float) -> tuple[float, float]:
         p = kw * W_PER_KW / 1e6 / SYSTEM_BASE_MVA
@@ -404,18 +504,21 @@ class AndesIsland:
             ss = andes.System(default_config=True, no_output=True)
         ss.config.freq = s.frequency_hz
         ss.config.mva = SYSTEM_BASE_MVA
-        vn, sn, fn = s.voltage_kv, s.machine_mva, s.frequency_hz
+        vn, fn = s.voltage_kv, s.frequency_hz
         p0, q0 = self._load_pu(s.from_kw)
         p1, q1 = self._load_pu(s.to_kw)
-        ss.add("Bus", dict(idx="gen", name="alternator", Vn=vn, v0=1.0))
         ss.add("Bus", dict(idx="load", name="switchboard", Vn=vn, v0=1.0))
-        ss.add("Slack", dict(idx="gen-pf", bus="gen", Sn=sn, Vn=vn, v0=1.0, a0=0.0, p0=p0))
-        ss.add("Line", dict(idx="cable", bus1="gen", bus2="load", Sn=sn, fn=fn, Vn1=vn, Vn2=vn,
-                            r=LINE_R_PU, x=LINE_X_PU))
+        for i, alt in enumerate(s.alternators):
+            sn, bus, share = alt.machine_mva, f"gen{i + 1}", alt.machine_mva / s.machine_mva
+            ss.add("Bus", dict(idx=bus, name=f"alternator {i + 1}", Vn=vn, v0=1.0))
+            static = dict(idx=f"{bus}-pf", bus=bus, Sn=sn, Vn=vn, v0=1.0, p0=p0 * share)
+            ss.add("Slack", {**static, "a0": 0.0}) if i == 0 else ss.add("PV", static)
+            ss.add("Line", dict(idx=f"cable{i + 1}", bus1=bus, bus2="load", Sn=sn, fn=fn, Vn1=vn, Vn2=vn,
+                                r=LINE_R_PU, x=LINE_X_PU))
+            ss.add("GENROU", dict(idx=f"machine{i + 1}", bus=bus, gen=f"{bus}-pf", Sn=sn, Vn=vn, fn=fn,
+                                  M=2.0 * alt.inertia_h, **GENROU_DATA))
+            ss.add("SEXS", dict(idx=f"avr{i + 1}", syn=f"machine{i + 1}", **SEXS_DATA))
         ss.add("PQ", dict(idx="load", bus="load", Vn=vn, p0=p0, q0=q0))
-        ss.add("GENROU", dict(idx="machine", bus="gen", gen="gen-pf", Sn=sn, Vn=vn, fn=fn,
-                              M=2.0 * s.inertia_h, **GENROU_DATA))
-        ss.add("SEXS", dict(idx="avr", syn="machine", **SEXS_DATA))
         ss.add("Alter", dict(idx="step-p", model="PQ", dev="load", src="Ppf", attr="v", method="=",
                              amount=p1, t=s.step_time_s))
         if q0 or q1:
@@ -435,7 +538,7 @@ class AndesIsland:
         tds = ss.TDS.config
         tds.save_every = 0
         tds.no_tqdm = 1
-        tds.criteria = 0  # one machine: no angle-separation criterion to apply
+        tds.criteria = 0  # machines on one switchboard: no angle-separation criterion to apply
         tds.tstep = self.step_s * (1 + 1e-6)
         tds.tf = self.stop_s
         return ss
@@ -450,24 +553,25 @@ class AndesIsland:
             if not ss.setup():
                 raise GridError("ANDES rejected the island's data at setup()", self._log.messages)
             if not ss.PFlow.run():
-                raise GridError(f"ANDES's power flow of the island did not converge ({self.spec.from_kw:g} kW on a "
-                                f"{self.spec.machine_mva:g} MVA machine)", self._log.messages)
+                raise GridError(f"ANDES's power flow of the island did not converge ({self.spec.from_kw:g} kW on "
+                                f"{self.spec.machine_mva:g} MVA of machines)", self._log.messages)
             ss.TDS.init()
             if ss.TDS.test_ok is False or not ss.TDS.initialized:
                 raise GridError("ANDES could not initialise the island for time-domain simulation",
                                 self._log.messages)
-            vf = float(ss.GENROU.vf.v[0])
-            if not SEXS_DATA["EMIN"] <= vf <= SEXS_DATA["EMAX"]:
-                # ANDES only warns; but the exciter cannot hold this field voltage, so there is no steady start
-                raise GridError(f"the machine needs a field voltage of {vf:.3g} pu at the initial load, outside the "
-                                f"exciter's range [{SEXS_DATA['EMIN']:g}, {SEXS_DATA['EMAX']:g}] pu: the "
-                                f"{self.spec.machine_mva:g} MVA machine is overloaded", self._log.messages)
+            for i, alt in enumerate(self.spec.alternators):
+                vf = float(ss.GENROU.vf.v[i])
+                if not SEXS_DATA["EMIN"] <= vf <= SEXS_DATA["EMAX"]:
+                    # ANDES only warns; but the exciter cannot hold this field voltage, so there is no steady start
+                    raise GridError(f"machine {i + 1} needs a field voltage of {vf:.3g} pu at the initial load, "
+                                    f"outside the exciter's range [{SEXS_DATA['EMIN']:g}, {SEXS_DATA['EMAX']:g}] "
+                                    f"pu: the {alt.machine_mva:g} MVA machine is overloaded", self._log.messages)
         except GridError:
             logger.removeHandler(self._log)
             raise
         self.system = ss
-        self._n_messages = len(self._log.messages)
-        return float(ss.GENROU.omega.v[0]), self.torque_from_system_pu(float(ss.GENROU.tm0.v[0]))
+        return [(float(ss.GENROU.omega.v[i]), self.torque_from_system_pu(i, float(ss.GENROU.tm0.v[i])))
+                for i in range(self.units)]
 
     def close(self):
         logging.getLogger("andes").removeHandler(self._log)
@@ -478,11 +582,11 @@ class AndesIsland:
         return list(self._log.messages)
 
     # -- the Machine interface ------------------------------------------------
-    def speed_pu(self):
-        return float(self.system.GENROU.omega.v[0])
+    def speed_pu(self, unit):
+        return float(self.system.GENROU.omega.v[unit])
 
-    def set_torque(self, torque_nm):
-        self.system.GENROU.set("tm0", "machine", self.torque_to_system_pu(torque_nm))
+    def set_torque(self, unit, torque_nm):
+        self.system.GENROU.set("tm0", f"machine{unit + 1}", self.torque_to_system_pu(unit, torque_nm))
 
     def advance(self, t_next):
         ss = self.system
@@ -497,23 +601,32 @@ class AndesIsland:
     def observe(self):
         ss = self.system
         g = ss.GENROU
-        w = float(g.omega.v[0])
         sb_w = SYSTEM_BASE_MVA * 1e6
-        return {
-            "frequency_hz": w * self.spec.frequency_hz,
-            "machine_speed_pu": w,
-            "terminal_voltage_pu": float(ss.Bus.v.v[0]),
-            "load_voltage_pu": float(ss.Bus.v.v[1]),
-            "electrical_power_w": float(g.Pe.v[0]) * sb_w,
-            "electrical_torque": self.torque_from_system_pu(float(g.te.v[0])),
+        weights = [a.inertia_h * a.machine_mva for a in self.spec.alternators]
+        speeds = [float(g.omega.v[i]) for i in range(self.units)]
+        out = {
+            # the island's frequency: the machines' centre of inertia (one machine: its own)
+            "frequency_hz": sum(w * x for w, x in zip(weights, speeds)) / sum(weights) * self.spec.frequency_hz,
+            "load_voltage_pu": float(ss.Bus.v.v[ss.Bus.idx2uid("load")]),
             "load_power_w": float(ss.PQ.Ppf.v[0]) * sb_w,
-            "field_voltage_pu": float(g.vf.v[0]),
         }
+        for i, p in enumerate(self.prefixes):
+            out.update({
+                p + "machine_speed_pu": speeds[i],
+                p + "terminal_voltage_pu": float(ss.Bus.v.v[ss.Bus.idx2uid(f"gen{i + 1}")]),
+                p + "electrical_power_w": float(g.Pe.v[i]) * sb_w,
+                p + "electrical_torque": self.torque_from_system_pu(i, float(g.te.v[i])),
+                p + "field_voltage_pu": float(g.vf.v[i]),
+            })
+        return {k: out[k] for k in self.columns}
 
 
-def run_island(fmu: Fmu, spec: IslandSpec, stop_s: float, step_s: float, *,
-               parameters: Mapping[str, object] | None = None) -> tuple[CoupledRun, AndesIsland]:
-    """The engine FMU under the ANDES island from t = 0 to `stop_s` in communication steps of `step_s`."""
+def run_island(fmus: Fmu | Sequence[Fmu], spec: IslandSpec, stop_s: float, step_s: float, *,
+               parameters: Mapping[str, object] | Sequence[Mapping[str, object]] | None = None,
+               speed_bias: SharingFactory | None = None
+               ) -> tuple[CoupledRun, AndesIsland]:
+    """The engine FMUs (one per alternator of `spec`) under the ANDES island from t = 0 to `stop_s`
+    in communication steps of `step_s`; `parameters` and `speed_bias` as for `couple`."""
     grid = TimeGrid.from_seconds(0.0, stop_s, step_s)
     k_step = spec.step_time_s / grid.step
     if abs(k_step - round(k_step)) > 1e-6 or not 0 < spec.step_time_s < stop_s:
@@ -521,7 +634,7 @@ def run_island(fmu: Fmu, spec: IslandSpec, stop_s: float, step_s: float, *,
                          f"(a multiple of the {grid.step} s step) inside the run")
     island = AndesIsland(spec, grid.step, grid.time(grid.steps))
     try:
-        run = couple(fmu, island, grid, island.rated_speed, parameters=parameters)
+        run = couple(fmus, island, grid, island.rated_speed, parameters=parameters, speed_bias=speed_bias)
         run.warnings.extend(island.messages)
         return run, island
     finally:

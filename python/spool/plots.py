@@ -399,8 +399,10 @@ def frac_figure(case, out_dir: Path):
 
 
 def case_figures(case, out_dir: Path) -> list[Path]:
-    """Every PNG of one case: speed (or frequency), torque, engine states."""
+    """Every PNG of one case: speed (or frequency), torque, engine states; a fleet's one figure."""
     out_dir = Path(out_dir)
+    if case.kind == "fleet":
+        return [fleet_figure(case, out_dir / "fleet.png")]
     paths = [speed_figure(case, out_dir / "speed.png"), torque_figure(case, out_dir / "torque.png")]
     if case.kind == "ramp" and "smoke_limited" in case.trace and "fuel_limit_smoke" in case.trace:
         paths.append(load_acceptance_figure(case, out_dir / "load_acceptance.png"))
@@ -410,6 +412,7 @@ def case_figures(case, out_dir: Path) -> list[Path]:
         paths.append(grid_figure(case, out_dir / "grid.png"))
     if case.kind == "frac":
         paths.extend(frac_figure(case, out_dir))
+
     extra = engine_figure(case, out_dir / "engine.png")
     if extra:
         paths.append(extra)
@@ -585,6 +588,16 @@ def regimes_figure(rows: list[dict], keys: list[str], path: Path, title: str = "
 CLASS_COLORS = {"G3": "#2e8b57", "G2": "#9acd32", "G1": "#e0a030", None: "#c0392b"}
 
 
+def _event_panel(ax, case, ylabel: str, *, xlabel: str | None = None, legend_size: float = 8, loc: str = "best"):
+    """A time panel's furniture: the event's line, the labels, the legend and the grid."""
+    _mark_event(ax, case)
+    ax.set_ylabel(ylabel)
+    if xlabel:
+        ax.set_xlabel(xlabel)
+    ax.legend(fontsize=legend_size, loc=loc)
+    ax.grid(alpha=0.3)
+
+
 def grid_figure(case, path: Path):
     """The island as the power-system model saw it: frequency with the ISO 8528-5 limits, voltages, powers."""
     tr, s = case.trace, case.summary
@@ -607,19 +620,41 @@ def grid_figure(case, path: Path):
     ax1.grid(alpha=0.3)
     ax2.plot(t, tr["terminal_voltage_pu"], color="C1", lw=1.4, label="alternator terminal")
     ax2.plot(t, tr["load_voltage_pu"], color="C4", lw=1.2, ls="--", label="load switchboard")
-    _mark_event(ax2, case)
-    ax2.set_ylabel("voltage [pu]")
-    ax2.legend(fontsize=8)
-    ax2.grid(alpha=0.3)
+    _event_panel(ax2, case, "voltage [pu]")
     ax3.plot(t, tr["load_power_w"] / 1000, color="0.3", lw=1.2, ls="--", label="load (constant power)")
     ax3.plot(t, tr["electrical_power_w"] / 1000, color="C0", lw=1.2, label="alternator electrical power")
     if "mechanical_power" in tr:
         ax3.plot(t, tr["mechanical_power"] / 1000, color="C1", lw=1.4, label="engine mechanical power")
-    _mark_event(ax3, case)
-    ax3.set_ylabel("power [kW]")
-    ax3.set_xlabel("time [s]")
-    ax3.legend(fontsize=8)
-    ax3.grid(alpha=0.3)
+    _event_panel(ax3, case, "power [kW]", xlabel="time [s]")
+    return _finish(fig, path)
+
+
+def fleet_figure(case, path: Path):
+    """Several gensets on one island: the frequency with the ISO 8528-5 class's band, each unit's
+    mechanical power stacked against the load, and each unit's load fraction."""
+    tr, s = case.trace, case.summary
+    t = tr.time
+    units = s["units"]
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    ax1.plot(t, tr["frequency_hz"], color="C0", lw=1.6, label="island frequency (centre of inertia)")
+    band = s.get("iso8528_band_pct")
+    if band is not None:
+        for sign in (-1, 1):
+            ax1.axhline(s["rated_frequency_hz"] * (1 + sign * band / 100.0), color="C4", lw=0.8, ls="-.",
+                        label=f"{s['iso8528_class']} band +-{band:g} %" if sign < 0 else None)
+    ax1.set_title(f"{len(units)} gensets, {s['sharing']} sharing: nadir {s['frequency_nadir_hz']:.2f} Hz, "
+                  f"final {s['final_frequency_hz']:.3f} Hz, {s['iso8528_class'] or 'no ISO 8528-5 class'}",
+                  fontsize=10)
+    _event_panel(ax1, case, "frequency [Hz]")
+    powers = [tr[f"u{i + 1}.mechanical_power"] / 1000 for i in range(len(units))]
+    labels = [f"unit {i + 1}: {u['engine']} ({u['rated_power_kw']:.0f} kW, droop {u['droop']:g})"
+              for i, u in enumerate(units)]
+    ax2.stackplot(t, *powers, labels=labels, alpha=0.7)
+    ax2.plot(t, tr["load_power_w"] / 1000, color="0.2", lw=1.2, ls="--", label="load (constant power)")
+    _event_panel(ax2, case, "mechanical power [kW]", legend_size=7, loc="lower right")
+    for i, u in enumerate(units):
+        ax3.plot(t, tr[f"u{i + 1}.mechanical_power"] / (u["rated_power_kw"] * 1000), lw=1.3, label=labels[i])
+    _event_panel(ax3, case, "load fraction [1]", xlabel="time [s]", legend_size=7)
     return _finish(fig, path)
 
 

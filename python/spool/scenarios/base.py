@@ -286,6 +286,13 @@ def max_torque_at(fmu: Fmu, speed: float, parameters: Mapping[str, object] | Non
                      "parameter: give the maximum torque with --max-torque-lbft")
 
 
+def rated_power(fmu: Fmu, speed: float, parameters: Mapping[str, object] | None = None) -> float:
+    """The engine's ``rated_power`` [W] (a calculated parameter), read after a steady start at `speed`."""
+    with Instance(fmu, "spool-rating") as inst:
+        inst.initialize(parameters=dict(parameters or {}), inputs={"speed_setpoint": speed, "load_torque": 0.0})
+        return float(inst.get(["rated_power"])["rated_power"])
+
+
 def afr_limit(fmu: Fmu, parameters: Mapping[str, object]) -> float | None:
     """The smoke-limit air-fuel ratio (DieselEngine's ``afr_min``), if the FMU has one (used by the plots)."""
     v = fmu.variables.get("afr_min")
@@ -330,7 +337,7 @@ class Scenario:
         for o in self.all_options():
             if opts[o.dest] is not None and o.type in (int, float) and not isinstance(opts[o.dest], bool):
                 opts[o.dest] = o.type(opts[o.dest])
-            if o.choices and opts[o.dest] not in o.choices:
+            if o.choices and opts[o.dest] is not None and opts[o.dest] not in o.choices:
                 raise ValueError(f"--{o.name} must be one of {', '.join(map(str, o.choices))}")
             o.check(opts[o.dest])
         return opts

@@ -96,3 +96,17 @@ def test_every_fleet_summary_field_is_documented():
     documented = documented_summary_fields()
     assert set(s) <= documented, sorted(set(s) - documented)
     assert set(s["units"][0]) <= documented, sorted(set(s["units"][0]) - documented)
+
+
+def test_a_pv_drop_is_picked_up_by_the_gensets():
+    """Half of a 30 % PV share lost over 1 s (a cloud) on two diesels: the gensets take it up."""
+    case = fleet("pv", gensets="diesel,diesel", **{"from-kw": 1500.0, "to-kw": 1500.0, "pv-kw": 450.0,
+                                                   "pv-drop-pct": 50.0, "pv-drop-s": 1.0, "after-s": 15.0})
+    s, tr = case.summary, case.trace
+    assert not s["stalled"]
+    assert tr["pv_power_w"][0] == pytest.approx(450e3, rel=1e-3)
+    assert tr["pv_power_w"][-1] == pytest.approx(225e3, rel=1e-3), "the plant rode through the dip"
+    picked_up = sum(u["final_power_kw"] for u in s["units"])
+    assert picked_up == pytest.approx(1500.0 - 225.0, rel=0.02)
+    assert s["frequency_nadir_hz"] < s["rated_frequency_hz"] - 0.1
+    assert s["frequency_recovery_time_s"] is not None and s["iso8528_class"] in ("G1", "G2", "G3")

@@ -199,6 +199,32 @@ def current_rss_kib() -> float:
     return pages * resource.getpagesize() / 1024
 
 
+#: Gensets per island in the fleet's scaling table, and the simulated time of each run [s].
+FLEET_UNITS = (1, 2, 4, 8)
+FLEET_SIM_S = 10.0
+
+
+def fleet_table(dist: Path):
+    """Wall time of `spool run microgrid --gensets diesel,...` per simulated second and per unit, at
+    1, 2, 4 and 8 diesel units (a 200 -> 400 kW step per unit): the cost should grow linearly with
+    the units (reported, no target)."""
+    from .scenarios import run_scenario
+
+    def run(n):
+        opts = {"gensets": ",".join(["diesel"] * n), "from-kw": 200.0 * n, "to-kw": 400.0 * n,
+                "step-at-s": 1.0, "after-s": FLEET_SIM_S - 1.0, "fmu": str(dist)}
+        t0 = time.perf_counter()
+        run_scenario("microgrid", opts)
+        return time.perf_counter() - t0
+
+    run(1)  # ANDES's first import and code generation
+    print(f"fleet on one ANDES island, {FLEET_SIM_S:g} s simulated, 10 ms steps (wall time, set-up included):")
+    print(f"{'units':>6}{'wall s':>9}{'per sim s':>11}{'per sim s and unit':>20}")
+    for n in FLEET_UNITS:
+        wall = run(n)
+        print(f"{n:>6}{wall:>9.2f}{wall / FLEET_SIM_S:>10.3f}s{wall / FLEET_SIM_S / n:>19.3f}s")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--dist", default=os.environ.get("SPOOL_DIST", "dist"))
@@ -244,6 +270,8 @@ def main(argv=None) -> int:
     driveline = dist / "FracDriveline.fmu"
     if driveline in paths:
         ok &= driveline_table(driveline, trivial)
+    if not a.only:
+        fleet_table(dist)
     return 0 if ok else 1
 
 

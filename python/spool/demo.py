@@ -36,6 +36,12 @@ DEMO_RUNS = (
     ("microgrid-simplified", "microgrid", {"engine": "simplified"}, "SimplifiedDiesel"),
     ("microgrid-diesel", "microgrid", {"engine": "diesel"}, "DieselEngine"),
     ("microgrid-gas", "microgrid", {"engine": "gas"}, "GasEngine"),
+    # three 2500 hp gensets, isochronous load sharing, 27 % -> 45 %; and a cloud over a PV plant
+    ("microgrid-fleet", "microgrid", {"gensets": "diesel,diesel,gas", "param": ["engine_size=1"], "from-kw": 1500.0,
+                                      "to-kw": 2500.0, "after-s": 30.0}, "GasEngine"),
+    ("microgrid-pv-drop", "microgrid", {"gensets": "diesel,diesel", "from-kw": 1500.0, "to-kw": 1500.0,
+                                        "pv-kw": 450.0, "pv-drop-pct": 50.0, "pv-drop-s": 1.0, "after-s": 15.0},
+     "DieselEngine"),
     ("frac-shift-diesel-3000psi", "frac-shift", {"engine": "diesel", "pressure-psi": 3000.0}, "FracDriveline"),
     ("frac-shift-diesel-12000psi", "frac-shift", {"engine": "diesel", "pressure-psi": 12000.0}, "FracDriveline"),
     ("frac-shift-gas-3000psi", "frac-shift", {"engine": "gas", "pressure-psi": 3000.0}, "FracDriveline"),

@@ -46,9 +46,12 @@ import fcntl
 import logging
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Protocol, Sequence
+
+import numpy as np
 
 from .cosim import (Connection, DisplayUnit, Fmu, Instance, LogMessage, ParticipantError, Prefixed, TimeGrid, Trace,
                     run_coupled)
@@ -350,6 +353,30 @@ class Alternator:
 
 
 @dataclass(frozen=True)
+class PvPlant:
+    """A converter-interfaced PV plant on the island (no inertia): its output [kW] before the event,
+    and the drop: by `drop_pct` % of it, linearly over `drop_s` seconds from the island's event time
+    (a cloud)."""
+
+    kw: float
+    drop_pct: float = 0.0
+    drop_s: float = 1.0
+
+    def output_kw(self, t: float, t_event: float) -> float:
+        """The plant's commanded output at t [kW]."""
+        done = min(max((t - t_event) / self.drop_s, 0.0), 1.0)
+        return self.kw * (1.0 - self.drop_pct / 100.0 * done)
+
+
+#: PVD1's frequency-trip curve (Hz): IEEE 1547-2018 category III ride-through, so that the plant stays
+#: on through a genset island's excursions (ANDES's defaults, 59.5-60.5 Hz, trip it at the first
+#: dip). Its voltage-trip curve is ANDES's (0.88-1.2 pu).
+PV_FREQUENCY_TRIP_HZ = dict(ft0=56.5, ft1=57.0, ft2=61.8, ft3=62.0)
+#: The plant's converter rating over its output before the event.
+PV_HEADROOM = 1.2
+
+
+@dataclass(frozen=True)
 class IslandSpec:
     """The islanded grid: one alternator per genset on its own bus and cable to the load's
     switchboard, the load and its step. The units start sharing the load in proportion to their
@@ -362,6 +389,13 @@ class IslandSpec:
     step_time_s: float
     load_pf: float = 1.0
     voltage_kv: float = 0.48
+    #: A PV plant carrying part of the load, whose drop starts at `step_time_s`.
+    pv: PvPlant | None = None
+
+    @property
+    def genset_kw(self) -> float:
+        """What the gensets carry at the start: the load less the PV plant's output."""
+        return self.from_kw - (self.pv.kw if self.pv else 0.0)
 
     @property
     def frequency_hz(self) -> float:
@@ -396,6 +430,16 @@ class IslandSpec:
                 raise ValueError(f"{name.replace('_', '-')} must be a non-negative number of kW, got {v}")
         if not 0 < self.load_pf <= 1:
             raise ValueError(f"load-pf must be in (0, 1], got {self.load_pf}")
+        if self.pv is not None:
+            if not (math.isfinite(self.pv.kw) and self.pv.kw > 0):
+                raise ValueError(f"pv-kw must be a positive number of kW, got {self.pv.kw}")
+            if not 0.0 <= self.pv.drop_pct <= 100.0:
+                raise ValueError(f"pv-drop-pct must be between 0 and 100, got {self.pv.drop_pct}")
+            if not (math.isfinite(self.pv.drop_s) and self.pv.drop_s > 0):
+                raise ValueError(f"pv-drop-s must be a positive number of seconds, got {self.pv.drop_s}")
+            if self.genset_kw < 0:
+                raise ValueError(f"the PV plant's {self.pv.kw:g} kW exceed the {self.from_kw:g} kW load before "
+                                 "the step: the gensets would have to absorb power")
 
 
 def inertia_h_from_j(inertia_kgm2: float, machine_mva: float, rated_speed: float) -> float:
@@ -424,6 +468,15 @@ def andes_version() -> str:
     import andes
 
     return andes.__version__
+
+
+@contextlib.contextmanager
+def _quiet_andes():
+    """PVD1's equations evaluate complex expressions and keep their real part, on purpose: numpy's
+    warning about it would reach the user at every run with a PV plant."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=np.exceptions.ComplexWarning, module="andes")
+        yield
 
 
 @contextlib.contextmanager
@@ -475,6 +528,8 @@ class AndesIsland:
         self.columns = {"frequency_hz": "Hz", **pick("machine_speed_pu", "terminal_voltage_pu"),
                         "load_voltage_pu": "pu", **pick("electrical_power_w", "electrical_torque"),
                         "load_power_w": "W", **pick("field_voltage_pu")}
+        if spec.pv:
+            self.columns["pv_power_w"] = "W"
         self.system = None
         self._log = _Capture()
 
@@ -507,17 +562,27 @@ class AndesIsland:
         vn, fn = s.voltage_kv, s.frequency_hz
         p0, q0 = self._load_pu(s.from_kw)
         p1, q1 = self._load_pu(s.to_kw)
+        pg = self._load_pu(s.genset_kw)[0]
         ss.add("Bus", dict(idx="load", name="switchboard", Vn=vn, v0=1.0))
         for i, alt in enumerate(s.alternators):
             sn, bus, share = alt.machine_mva, f"gen{i + 1}", alt.machine_mva / s.machine_mva
             ss.add("Bus", dict(idx=bus, name=f"alternator {i + 1}", Vn=vn, v0=1.0))
-            static = dict(idx=f"{bus}-pf", bus=bus, Sn=sn, Vn=vn, v0=1.0, p0=p0 * share)
+            static = dict(idx=f"{bus}-pf", bus=bus, Sn=sn, Vn=vn, v0=1.0, p0=pg * share)
             ss.add("Slack", {**static, "a0": 0.0}) if i == 0 else ss.add("PV", static)
             ss.add("Line", dict(idx=f"cable{i + 1}", bus1=bus, bus2="load", Sn=sn, fn=fn, Vn1=vn, Vn2=vn,
                                 r=LINE_R_PU, x=LINE_X_PU))
             ss.add("GENROU", dict(idx=f"machine{i + 1}", bus=bus, gen=f"{bus}-pf", Sn=sn, Vn=vn, fn=fn,
                                   M=2.0 * alt.inertia_h, **GENROU_DATA))
             ss.add("SEXS", dict(idx=f"avr{i + 1}", syn=f"machine{i + 1}", **SEXS_DATA))
+        if s.pv:
+            sn = s.pv.kw * W_PER_KW / 1e6 * PV_HEADROOM
+            ss.add("Bus", dict(idx="pv", name="PV plant", Vn=vn, v0=1.0))
+            ss.add("PV", dict(idx="pv-pf", bus="pv", Sn=sn, Vn=vn, v0=1.0, p0=self._load_pu(s.pv.kw)[0]))
+            ss.add("Line", dict(idx="pv-cable", bus1="pv", bus2="load", Sn=sn, fn=fn, Vn1=vn, Vn2=vn,
+                                r=LINE_R_PU, x=LINE_X_PU))
+            # active power first (pqflag 1): the plant keeps its output within its current limit
+            ss.add("PVD1", dict(idx="pv", bus="pv", gen="pv-pf", Sn=sn, fn=fn, pqflag=1, frflag=1,
+                                **PV_FREQUENCY_TRIP_HZ))
         ss.add("PQ", dict(idx="load", bus="load", Vn=vn, p0=p0, q0=q0))
         ss.add("Alter", dict(idx="step-p", model="PQ", dev="load", src="Ppf", attr="v", method="=",
                              amount=p1, t=s.step_time_s))
@@ -555,7 +620,8 @@ class AndesIsland:
             if not ss.PFlow.run():
                 raise GridError(f"ANDES's power flow of the island did not converge ({self.spec.from_kw:g} kW on "
                                 f"{self.spec.machine_mva:g} MVA of machines)", self._log.messages)
-            ss.TDS.init()
+            with _quiet_andes():
+                ss.TDS.init()
             if ss.TDS.test_ok is False or not ss.TDS.initialized:
                 raise GridError("ANDES could not initialise the island for time-domain simulation",
                                 self._log.messages)
@@ -591,9 +657,13 @@ class AndesIsland:
     def advance(self, t_next):
         ss = self.system
         target = round(t_next, 9)
+        if self.spec.pv:  # the cloud: the plant's reference at the end of the step, as a load step is
+            ss.PVD1.set("pref0", "pv", self._load_pu(self.spec.pv.output_kw(target, self.spec.step_time_s))[0],
+                        attr="v")
         ss.TDS.config.tf = target
         mark = len(self._log.messages)
-        ok = ss.TDS.run(no_summary=True)
+        with _quiet_andes():
+            ok = ss.TDS.run(no_summary=True)
         if not ok or abs(float(ss.dae.t) - target) > 1e-9 or ss.TDS.busted:
             raise GridError(f"ANDES's time-domain simulation stopped at t = {float(ss.dae.t):.6g} s "
                             f"short of {target:.6g} s", self._log.messages[mark:])
@@ -610,6 +680,8 @@ class AndesIsland:
             "load_voltage_pu": float(ss.Bus.v.v[ss.Bus.idx2uid("load")]),
             "load_power_w": float(ss.PQ.Ppf.v[0]) * sb_w,
         }
+        if self.spec.pv:  # active current times the voltage at the plant's bus
+            out["pv_power_w"] = float(ss.PVD1.Ipout_y.v[0]) * float(ss.Bus.v.v[ss.Bus.idx2uid("pv")]) * sb_w
         for i, p in enumerate(self.prefixes):
             out.update({
                 p + "machine_speed_pu": speeds[i],

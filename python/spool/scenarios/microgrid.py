@@ -8,12 +8,19 @@ import numpy as np
 
 from .. import metrics
 from ..cosim import ENGINE_FMUS, Fmu
-from ..microgrid import (RATED_POWER_FACTOR, Alternator, IslandSpec, andes_version, inertia_h_from_j, run_island,
-                         unit_prefix)
+from ..microgrid import (RATED_POWER_FACTOR, Alternator, IslandSpec, PvPlant, andes_version, inertia_h_from_j,
+                         run_island, unit_prefix)
 from ..sharing import DroopStart, IsochronousSharing
 from ..units import W_PER_KW, rpm_to_rads
 from .base import (GENSET_INERTIA_KGM2, TABLE_RPM, Case, Option, Scenario, case_summary, frequency_line,
                    max_torque_at, open_engine, rated_power)
+
+def pv_plant(opts) -> PvPlant | None:
+    """The PV plant the options describe, if any."""
+    if opts["pv_kw"] is None:
+        return None
+    return PvPlant(opts["pv_kw"], opts["pv_drop_pct"], opts["pv_drop_s"])
+
 
 #: The droop of every unit with --sharing droop and no --droop: 4 %, a common genset setting.
 DEFAULT_DROOP = 0.04
@@ -58,6 +65,11 @@ class Microgrid(Scenario):
         Option("inertia-h", float, None, "inertia constant of alternator + flywheel + engine crankshaft on the "
                                          "machine rating [s] (default: genset-load-step's 100 kg m^2 as "
                                          "H = J omega^2 / (2 S), 0.79 s at 2.24 MVA and 1800 rpm)", above=0.0),
+        Option("pv-kw", float, None, "a PV plant (converter-interfaced, no inertia) carrying this much of the load "
+                                     "before the event [kW]", above=0.0),
+        Option("pv-drop-pct", float, 50.0, "with --pv-kw: the PV output falls by this much [% of --pv-kw] from "
+                                           "--step-at-s on (a cloud)", at_least=0.0),
+        Option("pv-drop-s", float, 1.0, "with --pv-kw: over this time [s]", above=0.0),
         Option("load-pf", float, 1.0, "power factor of the load, before and after the step", above=0.0),
         Option("rpm", float, TABLE_RPM, "commanded speed = the machine's synchronous speed [rpm] (four poles: "
                                         "1800 is 60 Hz, 1500 is 50 Hz)", above=0.0),
@@ -72,7 +84,8 @@ class Microgrid(Scenario):
         h = opts["inertia_h"] or inertia_h_from_j(GENSET_INERTIA_KGM2, mva, speed)
         to_kw = opts["to_kw"] if opts["to_pct"] is None else opts["to_pct"] / 100.0 * rated_w / W_PER_KW
         return IslandSpec(alternators=(Alternator(mva, h),), rated_rpm=opts["rpm"], from_kw=opts["from_kw"],
-                          to_kw=to_kw, step_time_s=opts["step_at_s"], load_pf=opts["load_pf"]), rated_w
+                          to_kw=to_kw, step_time_s=opts["step_at_s"], load_pf=opts["load_pf"],
+                          pv=pv_plant(opts)), rated_w
 
     def plan(self, opts) -> tuple[list[str], list[float], str]:
         """Each unit's engine and droop, and the sharing, from the options (ValueError naming the option)."""
@@ -160,7 +173,7 @@ class Microgrid(Scenario):
         total_kw = sum(rated) / W_PER_KW
         to_kw = opts["to_kw"] if opts["to_pct"] is None else opts["to_pct"] / 100.0 * total_kw
         spec = IslandSpec(alternators=alternators, rated_rpm=opts["rpm"], from_kw=opts["from_kw"], to_kw=to_kw,
-                          step_time_s=opts["step_at_s"], load_pf=opts["load_pf"])
+                          step_time_s=opts["step_at_s"], load_pf=opts["load_pf"], pv=pv_plant(opts))
         run, _ = run_island(fmus, spec, spec.step_time_s + opts["after_s"], opts["dt_s"], parameters=params,
                             speed_bias=self.speed_bias(sharing, droops))
         trace, t_step = run.trace, spec.step_time_s

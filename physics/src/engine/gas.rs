@@ -980,11 +980,18 @@ impl GasPlant {
         };
         let mut attempt = |tol: f64| {
             solve(self.initial_guess(inputs), inputs, tol).or_else(|r| {
-                let from_wot = wot().filter(|(_, o)| o.brake_torque > load);
-                let first = match &from_wot {
-                    Some((y, _)) => {
-                        solve(y.clone(), inputs, tol).or_else(|_| settle(y.clone(), tol))
+                let first = match wot() {
+                    // Wide open makes no more than the load: no throttle
+                    // position carries it, and a transient could only stall.
+                    Some((_, o)) if o.brake_torque <= load => return Err(r),
+                    // At the edge of wide open the throttle's and the
+                    // wastegate's kinks meet: Newton from the wide-open
+                    // point or nothing (a transient there runs its whole
+                    // horizon for a point that is then refused anyway).
+                    Some((y, o)) if load > (1.0 - WIDE_OPEN_EDGE) * o.brake_torque => {
+                        return solve(y, inputs, tol).map_err(|s| s.min(r));
                     }
+                    Some((y, _)) => solve(y.clone(), inputs, tol).or_else(|_| settle(y, tol)),
                     None => Err(r),
                 };
                 first

@@ -189,7 +189,7 @@ class Microgrid(Scenario):
             units.append(dict(engine=fmu.model_identifier, droop=d, rated_power_kw=r / W_PER_KW,
                               final_power_kw=power / W_PER_KW, final_load_fraction=power / r,
                               min_speed_rpm=float(np.min(view["shaft_speed"][after])) * 30.0 / np.pi,
-                              stalled=stalled, regime=limits[-1]["regime"]))
+                              stalled=stalled, **limits[-1]))
         stalled = any(u["stalled"] for u in units) or run.collapsed_at_s is not None
         setpoint = np.full_like(t, speed)
         island_speed = trace["frequency_hz"] / spec.frequency_hz * speed

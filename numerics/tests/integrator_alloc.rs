@@ -63,7 +63,6 @@ fn advance_to_does_not_allocate_in_steady_stepping() {
     for (hmax, method) in [
         (None, Method::Bdf),
         (Some(0.4e-3), Method::Bdf),
-        (None, Method::Esdirk34),
         (None, Method::Tsit45),
     ] {
         let mut integ = integrator_with(hmax, method);

@@ -1,5 +1,5 @@
-//! The integrator every Spool model runs on: an adapter over diffsol's BDF, ESDIRK34 and
-//! Tsitouras 5(4) solvers. Its parts: `system` (what a model provides), `options`, `error`,
+//! The integrator every Spool model runs on: an adapter over diffsol's BDF and Tsitouras 5(4)
+//! solvers. Its parts: `system` (what a model provides), `options`, `error`,
 //! `equations` (the model as diffsol sees it, with the finite-difference Jacobian), `snapshot`
 //! (what a restored run continues from); this module holds the integrator and its stepping loop.
 //!
@@ -35,7 +35,7 @@ use diffsol::ode_solver::state::StateCommon;
 use diffsol::{
     Bdf, BdfState, DiffsolError, ExplicitRk, NalgebraContext, NalgebraLU, OdeSolverConfig,
     OdeSolverMethod, OdeSolverOptions, OdeSolverProblem, OdeSolverState, OdeSolverStopReason,
-    RkState, Sdirk, StateRef, StateRefMut, Tableau, Vector,
+    RkState, StateRef, StateRefMut, Tableau, Vector,
 };
 use self_cell::self_cell;
 
@@ -55,7 +55,6 @@ pub use system::{Event, OdeSystem};
 
 type Problem = OdeSolverProblem<Equations>;
 type BdfSolver<'a> = Bdf<'a, Equations, NalgebraLU<f64>>;
-type SdirkSolver<'a> = Sdirk<'a, Equations, NalgebraLU<f64>>;
 type ExplicitSolver<'a> = ExplicitRk<'a, Equations>;
 
 /// The solver of one [`Method`]. One lives per integrator, so the variants' difference in size
@@ -63,7 +62,6 @@ type ExplicitSolver<'a> = ExplicitRk<'a, Equations>;
 #[allow(clippy::large_enum_variant)]
 enum Solver<'a> {
     Bdf(BdfSolver<'a>),
-    Esdirk(SdirkSolver<'a>),
     Tsit45(ExplicitSolver<'a>),
 }
 
@@ -71,7 +69,6 @@ impl Solver<'_> {
     fn state(&self) -> StateRef<'_, V> {
         match self {
             Solver::Bdf(s) => s.state(),
-            Solver::Esdirk(s) => s.state(),
             Solver::Tsit45(s) => s.state(),
         }
     }
@@ -79,7 +76,6 @@ impl Solver<'_> {
     fn state_mut(&mut self) -> StateRefMut<'_, V> {
         match self {
             Solver::Bdf(s) => s.state_mut(),
-            Solver::Esdirk(s) => s.state_mut(),
             Solver::Tsit45(s) => s.state_mut(),
         }
     }
@@ -350,7 +346,7 @@ impl<S: OdeSystem> Integrator<S> {
             Method::Bdf => h,
             // a one-step method restarts at full order: the step it had reached fits better than
             // the heuristic's cautious guess, and its error test rejects it if not
-            Method::Esdirk34 | Method::Tsit45 => {
+            Method::Tsit45 => {
                 let current = self.cell.with_dependent(|_, s| s.state().h);
                 if current.is_finite() && current > h {
                     clamp_step(current, self.max_internal_step)
@@ -427,7 +423,6 @@ impl<S: OdeSystem> Integrator<S> {
             problem.eqn.take_nonfinite();
             match solver {
                 Solver::Bdf(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
-                Solver::Esdirk(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
                 Solver::Tsit45(s) => advance_solver(s, t_end, limits, event_y, &mut on_step),
             }
             .map_err(|e| (e, problem.eqn.take_nonfinite()))
@@ -641,20 +636,6 @@ fn new_solver<'a>(
                 problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
                 refresh_jacobian(&mut s);
                 Solver::Bdf(s)
-            }),
-            Method::Esdirk34 => Sdirk::new(
-                problem,
-                RkState::new_from_common(common),
-                Tableau::esdirk34(),
-                NalgebraLU::default(),
-            )
-            .map(|mut s| {
-                // Sdirk::new leaves the factorisation to the first Jacobian update: make that
-                // one the warm-up's
-                refresh_jacobian(&mut s);
-                problem.eqn.warm_up_lu.store(false, Ordering::Relaxed);
-                refresh_jacobian(&mut s);
-                Solver::Esdirk(s)
             }),
             Method::Tsit45 => {
                 ExplicitRk::new(problem, RkState::new_from_common(common), Tableau::tsit45())

@@ -25,13 +25,11 @@ pub enum Method {
     /// small first step.
     #[default]
     Bdf,
-    /// ESDIRK34, a four-stage, third-order, L-stable singly diagonally implicit Runge-Kutta
-    /// method. It carries no history between steps, so a restart keeps the step size the
-    /// solver had reached: the method for a model that restarts often, at every event.
-    Esdirk34,
     /// Tsitouras 5(4), an explicit seven-stage Runge-Kutta pair with a free error estimate
     /// (first same as last): no Jacobian and no Newton iteration, for a non-stiff model whose
-    /// step is set by accuracy; like ESDIRK34 it carries no history across a restart.
+    /// step is set by accuracy. It carries no history between steps, so a restart keeps the
+    /// step size the solver had reached: the method for a model that restarts often, at every
+    /// event.
     Tsit45,
 }
 

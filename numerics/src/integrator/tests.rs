@@ -207,7 +207,7 @@ fn snapshot_restore_is_bit_identical() {
 
 #[test]
 fn snapshot_restore_with_reset_in_between_is_bit_identical() {
-    for method in [Method::Bdf, Method::Esdirk34, Method::Tsit45] {
+    for method in [Method::Bdf, Method::Tsit45] {
         let mut opts = stiff_opts(1e-6);
         opts.method = method;
         let mut integ = Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, opts).unwrap();
@@ -401,39 +401,6 @@ fn ok2() -> IntegratorOptions {
     IntegratorOptions::new(1e-6, vec![1e-9, 1e-9])
 }
 
-fn esdirk(mut o: IntegratorOptions) -> IntegratorOptions {
-    o.method = Method::Esdirk34;
-    o
-}
-
-#[test]
-fn esdirk_matches_analytic_and_handles_stiffness() {
-    let w = 2.0 * std::f64::consts::PI;
-    let opts = esdirk(IntegratorOptions::new(1e-9, vec![1e-11, 1e-10]));
-    let mut integ = Integrator::new(Oscillator { w }, 0.0, &[1.0, 0.0], opts).unwrap();
-    for i in 1..=20 {
-        let t = 0.25 * i as f64;
-        integ.advance_to(t, |_, _| {}).unwrap();
-        let x = integ.state()[0];
-        assert!((x - (w * t).cos()).abs() < 1e-5, "t = {t}: x = {x}");
-    }
-    // the stiff system: the same answer as BDF within the tolerances of both
-    let (mut a, mut b) = (
-        Integrator::new(StiffSix::default(), 0.0, &STIFF_Y0, stiff_opts(1e-7)).unwrap(),
-        Integrator::new(
-            StiffSix::default(),
-            0.0,
-            &STIFF_Y0,
-            esdirk(stiff_opts(1e-7)),
-        )
-        .unwrap(),
-    );
-    a.advance_to(30.0, |_, _| {}).unwrap();
-    b.advance_to(30.0, |_, _| {}).unwrap();
-    let err = weighted_err(b.state(), a.state(), &stiff_opts(1e-5));
-    assert!(err < 1.0, "ESDIRK vs BDF: {err} tolerances apart");
-}
-
 #[test]
 fn tsit45_matches_analytic_and_bdf_on_a_mildly_stiff_system() {
     let w = 2.0 * std::f64::consts::PI;
@@ -481,7 +448,7 @@ impl OdeSystem for Ball {
 
 #[test]
 fn events_are_located_and_restarted_from() {
-    for method in [Method::Bdf, Method::Esdirk34, Method::Tsit45] {
+    for method in [Method::Bdf, Method::Tsit45] {
         let mut opts = IntegratorOptions::new(1e-9, vec![1e-12, 1e-12]);
         opts.method = method;
         let mut integ = Integrator::new(Ball, 0.0, &[1.0, 0.0], opts).unwrap();

@@ -583,7 +583,8 @@ impl DrivelinePlant {
     /// -180 /s in first gear, while accuracy holds the steps to a few
     /// milliseconds between valve events, inside the explicit method's
     /// stability region; it then needs no Jacobian and no Newton iteration,
-    /// about a quarter of the cost of ESDIRK34 per valve event. A one-step
+    /// about a quarter of the cost per valve event of the implicit ESDIRK34
+    /// it ran on before. A one-step
     /// method, it restarts at the valve events (20 per crank revolution) at
     /// full order with the step size it had. Slipping near coupling, the
     /// converter's torque falls with the turbine speed at up to about

@@ -584,9 +584,8 @@ impl DrivelinePlant {
     /// milliseconds between valve events, inside the explicit method's
     /// stability region; it then needs no Jacobian and no Newton iteration,
     /// about a quarter of the cost per valve event of the implicit ESDIRK34
-    /// it ran on before. A one-step
-    /// method, it restarts at the valve events (20 per crank revolution) at
-    /// full order with the step size it had. Slipping near coupling, the
+    /// it ran on before. A one-step method, it restarts at the valve events
+    /// (20 per crank revolution) at full order with the step size it had. Slipping near coupling, the
     /// converter's torque falls with the turbine speed at up to about
     /// 400 N.m s/rad against the turbine inertia of 1 kg m^2 (Table 4-1's
     /// last rows): a mode of about -400 /s, which the error test keeps

@@ -194,9 +194,9 @@ impl EstimatedModel for DieselPlant {
     }
 
     /// The estimate also schedules the governor's gains.
-    fn port_inputs(&self, port: &PortInputs, load: f64) -> DieselInputs {
+    fn port_inputs(&self, port: &PortInputs, speed: f64, load: f64) -> DieselInputs {
         DieselInputs {
-            speed_setpoint: port.commanded_speed(self.params().rated_speed, load),
+            speed_setpoint: speed,
             load_torque: port.load_torque,
             gains: self.governor_gains(load),
         }

@@ -195,10 +195,8 @@ impl EstimatedModel for GasPlant {
         GasPlant::new(p, maps.clone()).map_err(|e| e.to_string())
     }
 
-    /// A stalled engine is shut down (gas off, throttle shut) with its
-    /// governor commanded to zero.
-    fn port_inputs(&self, port: &PortInputs, load: f64) -> GasInputs {
-        let speed = port.commanded_speed(self.params().rated_speed, load);
+    /// A stalled engine is shut down (gas off, throttle shut).
+    fn port_inputs(&self, port: &PortInputs, speed: f64, _load: f64) -> GasInputs {
         GasInputs {
             shut_down: port.stalled,
             ..self.inputs(speed, port.load_torque)

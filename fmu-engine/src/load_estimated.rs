@@ -49,8 +49,10 @@ pub trait EstimatedModel: StatePlant {
     fn load_maps(resources: &Path) -> Result<Self::Maps, String>;
     /// The plant for the fixed parameters now in `values`.
     fn build(maps: &Self::Maps, values: &Values) -> Result<Self, String>;
-    /// The plant's inputs from the port's at the governor's load estimate.
-    fn port_inputs(&self, port: &PortInputs, load: f64) -> Self::Inputs;
+    /// The plant's inputs from the port's, with the governor regulating to
+    /// `speed` (its reference at the load estimate, 0 once stalled) and its
+    /// load estimate `load`.
+    fn port_inputs(&self, port: &PortInputs, speed: f64, load: f64) -> Self::Inputs;
     /// The outputs as the FMU shows them (a stalled engine's may differ).
     fn shown(out: Self::Outputs, _port: &PortInputs) -> Self::Outputs {
         out
@@ -65,7 +67,9 @@ pub struct LoadEstimated<P> {
 
 impl<P: EstimatedModel> LoadEstimated<P> {
     fn inputs(&self, y: &[f64], port: &PortInputs) -> P::Inputs {
-        self.plant.port_inputs(port, y[self.plant.dim()])
+        let load = y[self.plant.dim()];
+        let speed = port.commanded_speed(self.plant.rated_speed(), load);
+        self.plant.port_inputs(port, speed, load)
     }
 }
 

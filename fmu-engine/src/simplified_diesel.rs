@@ -246,7 +246,7 @@ impl EnginePlant for Simplified {
         // one lock per evaluation: the right-hand side is the hot path
         self.memory.update(|m| {
             let reference = port
-                .speed_reference(port::RPM_1800)
+                .speed_reference(self.rated_speed())
                 .at(m.governor.torque_pu(y));
             m.governor
                 .rates(y, reference, port.speed_setpoint, y[X_SPEED], dy);

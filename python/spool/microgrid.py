@@ -511,7 +511,7 @@ class AndesIsland:
     series on every call).
     """
 
-    #: Per unit (prefixed by `unit_prefix`) or for the island; in the order of the columns.
+    #: Each unit's columns (prefixed by `unit_prefix`) and their units.
     UNIT_COLUMNS = {"machine_speed_pu": "pu", "terminal_voltage_pu": "pu", "electrical_power_w": "W",
                     "electrical_torque": "N.m", "field_voltage_pu": "pu"}
 
@@ -523,11 +523,14 @@ class AndesIsland:
         self.units = len(spec.alternators)
         self.rated_speed = rpm_to_rads(spec.rated_rpm)
         self.prefixes = [unit_prefix(i, self.units) for i in range(self.units)]
-        per = [{p + name: unit for name, unit in self.UNIT_COLUMNS.items()} for p in self.prefixes]
-        pick = lambda *names: {k: v for d in per for k, v in d.items() if k.split(".")[-1] in names}  # noqa: E731
-        self.columns = {"frequency_hz": "Hz", **pick("machine_speed_pu", "terminal_voltage_pu"),
-                        "load_voltage_pu": "pu", **pick("electrical_power_w", "electrical_torque"),
-                        "load_power_w": "W", **pick("field_voltage_pu")}
+
+        def per_unit(*names):
+            return {p + n: self.UNIT_COLUMNS[n] for p in self.prefixes for n in names}
+
+        # one unit's in the order a one-engine island always had them
+        self.columns = {"frequency_hz": "Hz", **per_unit("machine_speed_pu", "terminal_voltage_pu"),
+                        "load_voltage_pu": "pu", **per_unit("electrical_power_w", "electrical_torque"),
+                        "load_power_w": "W", **per_unit("field_voltage_pu")}
         if spec.pv:
             self.columns["pv_power_w"] = "W"
         self.system = None

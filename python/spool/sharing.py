@@ -21,6 +21,7 @@ from typing import Mapping, Sequence
 
 from .cosim import Instance
 
+
 def max_torque(inst: Instance) -> float:
     """The engine's maximum torque at its speed now [N.m], in initialization mode: the output the
     state-based engines show it in, or SimplifiedDiesel's 1 per unit."""

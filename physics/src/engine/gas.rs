@@ -972,6 +972,9 @@ impl GasPlant {
         let settle = |y0: Vec<f64>, tol: f64| {
             settle_steady(y0, scale, tol, 600.0, |y, dy| self.rhs(y, inputs, dy))
         };
+        // Within 1 % of the wide-open torque the throttle is on its stop and
+        // the wastegate shut: the steady state sits on both kinks.
+        let at_wide_open_edge = |wot_torque: f64| load > (1.0 - WIDE_OPEN_EDGE) * wot_torque;
         let mut wot_cache: Option<Option<(Vec<f64>, GasOutputs)>> = None;
         let mut wot = || {
             wot_cache
@@ -984,11 +987,10 @@ impl GasPlant {
                     // Wide open makes no more than the load: no throttle
                     // position carries it, and a transient could only stall.
                     Some((_, o)) if o.brake_torque <= load => return Err(r),
-                    // At the edge of wide open the throttle's and the
-                    // wastegate's kinks meet: Newton from the wide-open
-                    // point or nothing (a transient there runs its whole
-                    // horizon for a point that is then refused anyway).
-                    Some((y, o)) if load > (1.0 - WIDE_OPEN_EDGE) * o.brake_torque => {
+                    // At the edge: Newton from the wide-open point or nothing
+                    // (a transient there runs its whole horizon for a point
+                    // that is then refused anyway).
+                    Some((y, o)) if at_wide_open_edge(o.brake_torque) => {
                         return solve(y, inputs, tol).map_err(|s| s.min(r));
                     }
                     Some((y, _)) => solve(y.clone(), inputs, tol).or_else(|_| settle(y, tol)),
@@ -1034,13 +1036,11 @@ impl GasPlant {
             }
             Err(residual) => match wot().map(|(_, o)| o.brake_torque) {
                 Some(t) if load > t => Err(beyond_wot(Some(t))),
-                // Within 1 % of the wide-open torque the throttle is on its
-                // stop and the wastegate shut: the steady state sits on both
-                // kinks, and Newton's path there turns on digits (it found
-                // or missed such points as the rotors' bearing friction moved
-                // by 1e-4 N.m). Say where the load is instead of "not
+                // At the edge Newton's path turns on digits (it found or
+                // missed such points as the rotors' bearing friction moved
+                // by 1e-4 N.m): say where the load is instead of "not
                 // converged".
-                Some(t) if load > (1.0 - WIDE_OPEN_EDGE) * t => Err(point.infeasible(format!(
+                Some(t) if at_wide_open_edge(t) => Err(point.infeasible(format!(
                     "is within {:.0} % of what the turbocharger supplies with the throttle wide open ({t:.0} N.m at that speed): no steady start was found this close to the edge; start at a lower load",
                     100.0 * WIDE_OPEN_EDGE
                 ))),

@@ -11,15 +11,33 @@ from ..cosim import ENGINE_FMUS, Fmu
 from ..microgrid import (RATED_POWER_FACTOR, Alternator, IslandSpec, PvPlant, andes_version, inertia_h_from_j,
                          run_island, unit_prefix)
 from ..sharing import DroopStart, IsochronousSharing
-from ..units import W_PER_KW, rpm_to_rads
+from ..units import W_PER_KW, rads_to_rpm, rpm_to_rads
 from .base import (GENSET_INERTIA_KGM2, TABLE_RPM, Case, Option, Scenario, case_summary, frequency_line,
                    max_torque_at, open_engine, rated_power)
+
 
 def pv_plant(opts) -> PvPlant | None:
     """The PV plant the options describe, if any."""
     if opts["pv_kw"] is None:
         return None
     return PvPlant(opts["pv_kw"], opts["pv_drop_pct"], opts["pv_drop_s"])
+
+
+def island_fields(spec: IslandSpec, opts, run, rated_kw: float, voltages, engine_stalled: bool,
+                  grid_model: str) -> dict:
+    """The island's summary fields a one-genset and a fleet run both report (docs/summary.md): the
+    load step against the rating, the machines, the terminal voltages after the step, the run."""
+    fields = dict(
+        from_kw=spec.from_kw, to_kw=spec.to_kw, step_kw=spec.to_kw - spec.from_kw, rated_power_kw=rated_kw,
+        step_pct_of_rated=100.0 * (spec.to_kw - spec.from_kw) / rated_kw, rpm=opts["rpm"],
+        machine_mva=spec.machine_mva, inertia_h_s=spec.inertia_h, load_pf=spec.load_pf,
+        step_time_s=spec.step_time_s, dt_s=opts["dt_s"], min_terminal_voltage_pu=float(np.min(voltages)),
+        max_terminal_voltage_pu=float(np.max(voltages)), engine_stalled=engine_stalled,
+        grid_collapsed_at_s=run.collapsed_at_s, grid_model=f"ANDES {andes_version()}: {grid_model}",
+    )
+    if run.warnings:
+        fields["grid_warnings"] = run.warnings
+    return fields
 
 
 #: The droop of every unit with --sharing droop and no --droop: 4 %, a common genset setting.
@@ -139,19 +157,9 @@ class Microgrid(Scenario):
         summary.update(metrics.frequency_summary(trace.time, trace["shaft_speed"], trace["speed_setpoint"],
                                                  t_step, stalled))
         after = trace.time >= t_step
-        v = trace["terminal_voltage_pu"]
-        summary.update(
-            from_kw=spec.from_kw, to_kw=spec.to_kw, step_kw=spec.to_kw - spec.from_kw,
-            rated_power_kw=rated_w / W_PER_KW, step_pct_of_rated=100.0 * (spec.to_kw - spec.from_kw) * W_PER_KW / rated_w,
-            rpm=opts["rpm"], machine_mva=spec.machine_mva, inertia_h_s=spec.inertia_h,
-            equivalent_inertia_kgm2=spec.inertia_h / inertia_h_from_j(1.0, spec.machine_mva, speed),
-            load_pf=spec.load_pf, step_time_s=t_step, dt_s=opts["dt_s"],
-            min_terminal_voltage_pu=float(np.min(v[after])), max_terminal_voltage_pu=float(np.max(v[after])),
-            engine_stalled=fmu_stalled, grid_collapsed_at_s=run.collapsed_at_s,
-            grid_model=f"ANDES {andes_version()}: GENROU + SEXS, line, constant-power PQ",
-        )
-        if run.warnings:
-            summary["grid_warnings"] = run.warnings
+        summary.update(island_fields(spec, opts, run, rated_w / W_PER_KW, trace["terminal_voltage_pu"][after],
+                                     fmu_stalled, "GENROU + SEXS, line, constant-power PQ"))
+        summary["equivalent_inertia_kgm2"] = spec.inertia_h / inertia_h_from_j(1.0, spec.machine_mva, speed)
         name = f"{spec.from_kw:g}-{spec.to_kw:.0f}kW"
         summary["case"] = name
         params["shaft_mode"] = 1
@@ -188,9 +196,10 @@ class Microgrid(Scenario):
             limits.append(metrics.limit_summary(t, view, t_step, stalled))
             units.append(dict(engine=fmu.model_identifier, droop=d, rated_power_kw=r / W_PER_KW,
                               final_power_kw=power / W_PER_KW, final_load_fraction=power / r,
-                              min_speed_rpm=float(np.min(view["shaft_speed"][after])) * 30.0 / np.pi,
+                              min_speed_rpm=float(rads_to_rpm(np.min(view["shaft_speed"][after]))),
                               stalled=stalled, **limits[-1]))
-        stalled = any(u["stalled"] for u in units) or run.collapsed_at_s is not None
+        engine_stalled = any(u["stalled"] for u in units)
+        stalled = engine_stalled or run.collapsed_at_s is not None
         setpoint = np.full_like(t, speed)
         island_speed = trace["frequency_hz"] / spec.frequency_hz * speed
         summary = metrics.speed_summary(t, island_speed, setpoint, t_step, stalled)
@@ -203,16 +212,9 @@ class Microgrid(Scenario):
             engine=",".join(u["engine"] for u in units), sharing=sharing, units=units,
             regime="stall" if stalled else worst,
             final_frequency_hz=float(np.mean(trace["frequency_hz"][final])),
-            from_kw=spec.from_kw, to_kw=spec.to_kw, step_kw=spec.to_kw - spec.from_kw, rated_power_kw=total_kw,
-            step_pct_of_rated=100.0 * (spec.to_kw - spec.from_kw) / total_kw, rpm=opts["rpm"],
-            machine_mva=spec.machine_mva, inertia_h_s=spec.inertia_h, load_pf=spec.load_pf, step_time_s=t_step,
-            dt_s=opts["dt_s"], min_terminal_voltage_pu=float(voltages.min()),
-            max_terminal_voltage_pu=float(voltages.max()), engine_stalled=any(u["stalled"] for u in units),
-            grid_collapsed_at_s=run.collapsed_at_s,
-            grid_model=f"ANDES {andes_version()}: {len(names)} x (GENROU + SEXS, cable), constant-power PQ",
         )
-        if run.warnings:
-            summary["grid_warnings"] = run.warnings
+        summary.update(island_fields(spec, opts, run, total_kw, voltages, engine_stalled,
+                                     f"{len(names)} x (GENROU + SEXS, cable), constant-power PQ"))
         name = f"{len(names)}units-{spec.from_kw:g}-{spec.to_kw:.0f}kW"
         summary["case"] = name
         return Case(name, fmus[0], trace, summary, t_step, t_step, {"droop": droops}, "fleet",

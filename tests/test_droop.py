@@ -14,6 +14,7 @@ import pytest
 
 from exercise import DIST
 from spool.cosim import Fmu, Instance
+from spool.frac import GAS_2500HP
 from spool.units import rpm_to_rads
 
 SETPOINT = rpm_to_rads(1800.0)
@@ -83,35 +84,39 @@ def test_droop_is_tunable_on_every_engine():
 
 
 @pytest.mark.parametrize("model", list(ENGINES))
-def test_the_rating_is_readable(model):
-    """rated_power and rated_speed are calculated parameters a master reads after initialization."""
-    start, _ = run(model, 0.0, 0.0, ENGINES[model], stop_s=0.01)
+def test_the_rating_is_a_fixed_parameter_within_what_the_engine_makes(model):
+    """rated_power and rated_speed are fixed parameters whose defaults are the engine's data; the
+    default rating starts (it is at most what the engine makes at its rated speed, plus 3 %) and
+    reads back as set."""
+    fmu = Fmu.open(DIST / f"{model}.fmu")
     power, speed = RATINGS[model]
-    assert start["rated_speed"] == pytest.approx(speed, rel=1e-9)
-    assert start["rated_power"] == pytest.approx(power, rel=0.03)
-    v = Fmu.open(DIST / f"{model}.fmu").variables["rated_power"]
-    assert (v.causality, v.unit, v.start) == ("calculatedParameter", "W", None)
+    for name, unit, value in (("rated_power", "W", power), ("rated_speed", "rad/s", speed)):
+        v = fmu.variables[name]
+        assert (v.causality, v.variability, v.unit) == ("parameter", "fixed", unit), f"{model} {name}"
+        assert v.start == pytest.approx(value, rel=1e-3), f"{model} {name}"
+    start, _ = run(model, 0.0, 0.0, ENGINES[model], stop_s=0.01)
+    assert start["rated_power"] == fmu.variables["rated_power"].start
 
 
-def test_the_frac_size_gas_engine_is_rated_at_2500_hp():
-    fmu = Fmu.open(DIST / "GasEngine.fmu")
-    with Instance(fmu, "size") as inst:
-        inst.initialize(parameters={"engine_size": 1}, inputs={"speed_setpoint": SETPOINT, "load_torque": 3000.0})
-        got = inst.get(["rated_power", "rated_speed"])
-    assert got["rated_speed"] == pytest.approx(rpm_to_rads(1900.0))
-    assert got["rated_power"] == pytest.approx(1864e3, rel=0.03)
-
-
-def test_a_calculated_parameter_is_listed_and_cannot_be_set():
-    from fmpy import read_model_description
-
+@pytest.mark.parametrize("model", list(ENGINES))
+def test_a_rating_beyond_the_engine_is_refused_with_what_it_makes(model):
     from spool.cosim import FmuError
 
+    fmu = Fmu.open(DIST / f"{model}.fmu")
+    power, _ = RATINGS[model]
+    with Instance(fmu, "over") as inst:
+        with pytest.raises(FmuError, match="rated_power .* is more than this engine makes"):
+            inst.initialize(parameters={"rated_power": 1.2 * power},
+                            inputs={"speed_setpoint": SETPOINT, "load_torque": 1000.0})
+
+
+def test_engine_size_1_scales_the_gas_engine_to_its_rating():
+    """engine_size 1 at 2500 hp and 1900 rpm (the frac study's engine) carries its rated torque."""
     fmu = Fmu.open(DIST / "GasEngine.fmu")
-    md = read_model_description(str(fmu.path))
-    unknowns = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
-    assert unknowns["rated_power"] == unknowns["rated_speed"] == {"engine_size"}
-    with Instance(fmu, "set") as inst:
-        inst.instantiate()
-        with pytest.raises(FmuError, match="rated_power"):
-            inst.set({"rated_power": 1e6})
+    torque = 0.98 * GAS_2500HP["rated_power"] / GAS_2500HP["rated_speed"]
+    with Instance(fmu, "size") as inst:
+        inst.initialize(parameters=GAS_2500HP,
+                        inputs={"speed_setpoint": GAS_2500HP["rated_speed"], "load_torque": torque})
+        got = inst.outputs()
+    assert got["mechanical_power"] == pytest.approx(0.98 * 1864e3, rel=1e-3)
+    assert got["load_fraction"] == pytest.approx(0.98, abs=0.01)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import pytest
 
 from exercise import DIST
+from spool.frac import GAS_2500HP
 from spool.scenarios import run_scenario
 
 _runs: dict = {}
@@ -68,7 +69,7 @@ STEP = {"from-kw": 1000.0, "to-kw": 2000.0, "after-s": 8.0}
 
 def test_a_gas_engine_in_place_of_a_diesel_of_the_same_rating_deepens_the_nadir():
     diesels = fleet("two-diesels", gensets="diesel,diesel", **STEP).summary
-    mixed = fleet("mixed", gensets="diesel,gas", param=["engine_size=1"], **STEP).summary
+    mixed = fleet("mixed", gensets="diesel,gas", param=[GAS_2500HP], **STEP).summary
     d, g = mixed["units"]
     assert g["rated_power_kw"] == pytest.approx(d["rated_power_kw"], rel=0.03), "the same rating"
     assert mixed["frequency_nadir_hz"] < diesels["frequency_nadir_hz"] - 1.0, \

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from exercise import DIST
-from spool.frac import CLUTCH_CLOSED_S, GEAR_COMMAND_S, GEAR_ENGAGED_S, choose_gears, run_frac, start_coupled
+from spool.frac import (CLUTCH_CLOSED_S, GAS_2500HP, GEAR_COMMAND_S, GEAR_ENGAGED_S, choose_gears, run_frac,
+                        start_coupled)
 from spool.cosim import Fmu, TimeGrid, run_coupled
 from spool.scenarios import run_scenario
 from spool.metrics import running_mean
@@ -57,7 +58,7 @@ def test_coupled_start_is_consistent():
 
 
 #: engine -> (FMU, its parameters in the frac study, bound on the revolution-mean speed's drift).
-START_ENGINES = {"diesel": ("DieselEngine", {}, 5e-4), "gas": ("GasEngine", {"engine_size": 1}, 1e-3)}
+START_ENGINES = {"diesel": ("DieselEngine", {}, 5e-4), "gas": ("GasEngine", GAS_2500HP, 1e-3)}
 
 
 @pytest.mark.parametrize("engine", sorted(START_ENGINES))

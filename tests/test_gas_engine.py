@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 
 from conftest import DIST
+from spool.frac import GAS_2500HP
 from spool.scenarios import run_scenario
 
 #: Rated brake power of each engine size, kW (engine_size 0: QSK60G-class 1456 kWm at 1800 rpm;
 #: 1: the same engine scaled to 2500 hp for the frac study).
 RATED_KW = {0: 1456.0, 1: 1864.0}
+SIZES = {0: {"engine_size": 0}, 1: GAS_2500HP}
 STEP_AT_S = 2.0
 RUN_S = 60.0
 TAIL_S = 20.0
@@ -40,7 +42,7 @@ def steps():
         rated = RATED_KW[size]
         result = run_scenario("genset-load-step", {
             "engine": "gas", "from-kw": a / 100 * rated, "to-kw": b / 100 * rated, "step-at-s": STEP_AT_S,
-            "after-s": RUN_S - STEP_AT_S, "fmu": str(DIST), "param": [f"engine_size={size}"]})
+            "after-s": RUN_S - STEP_AT_S, "fmu": str(DIST), "param": [SIZES[size]]})
         out[(size, a, b)] = result.cases[0]
     return out
 

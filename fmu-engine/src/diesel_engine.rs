@@ -13,12 +13,15 @@
 
 use crate::load_estimated::{EstimatedModel, LoadEstimated};
 use spool_physics::engine::diesel::*;
+use spool_physics::engine::series::{DESIGN_AIR_FUEL_RATIO, Rating, size_diesel};
 
 use std::path::Path;
 
 use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
-use spool_fmi::units::{DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, METRE, METRE3, RPM_PER_RAD_S};
+use spool_fmi::units::{
+    DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, METRE, METRE3, RPM_PER_RAD_S, W_PER_HP,
+};
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
 use crate::engine_fmu::{EngineFmu, PortInputs};
@@ -27,6 +30,8 @@ use crate::engine_port as port;
 // Value references the adapter reads itself (every other variable is one
 // row of TABLE below, with the field it fills or shows).
 const LOAD_FILTER_TIME: RealVar = RealVar(24);
+const TURBO_SIZING: IntVar = IntVar(3);
+const DESIGN_AFR: RealVar = RealVar(40);
 const SHARING: port::SharingVars = port::SharingVars {
     speed_bias: RealVar(36),
     droop: RealVar(37),
@@ -122,13 +127,32 @@ const TABLE: &[Row] = &[
     Row::param(port::turbo_rundown_time(RealVar(35)), |p, x| p.turbo_rundown_time = x),
     Row::adapter(port::speed_bias(SHARING.speed_bias)),
     Row::adapter(port::droop(SHARING.droop)),
-    Row::adapter(port::rated_power(SHARING.rated_power, &[])),
-    Row::adapter(port::rated_speed(SHARING.rated_speed, &[])),
+    Row::adapter(port::rated_power(SHARING.rated_power, 2500.0 * W_PER_HP,
+        "rated brake power (2500 hp, Table 2-1): the base of per-unit quantities; with turbo_sizing 1 the engine is sized for it at rated_speed")),
+    Row::param(port::rated_speed(SHARING.rated_speed, 1900.0 / RPM_PER_RAD_S,
+        "rated speed (1900 rpm, Table 2-1): the speed droop is a fraction of; with turbo_sizing 1 the speed the engine is sized at"), |p, x| p.rated_speed = x),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 1) or 2 (permutation 2, QSK50-class default)")
         .fixed()
         .start(2.0)
         .range(1.0, 2.0), |p, x| p.turbo_stages = x as u32),
+    Row::param(Var::integer(IntVar(2), "turbochargers", "turbochargers in parallel in each stage (N_TC, eq. 59; QSK50: 2)")
+        .fixed()
+        .start(2.0)
+        .range(1.0, 16.0), |p, x| {
+            p.hp.parallel = x;
+            p.lp.parallel = x;
+            p.single.parallel = x;
+        }),
+    Row::adapter(Var::real(DESIGN_AFR, "design_air_fuel_ratio", "air-fuel ratio at the rating the turbocharger is sized for with turbo_sizing 1 (eq. 56; 23: lambda 1.6, clear of the one-stage smoke limit of 20)")
+        .fixed()
+        .unit(DIMENSIONLESS)
+        .start(DESIGN_AIR_FUEL_RATIO)
+        .range(15.0, 40.0)),
+    Row::adapter(Var::integer(TURBO_SIZING, "turbo_sizing", "0: the wheels as given; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage: set turbo_stages 1); the sizing sets the wheels, rotor inertia, manifold volumes, friction, maximum torque and fueling, governor gains and the one-stage smoke limit (afr_min 20) and checks the engine at its rating")
+        .fixed()
+        .start(0.0)
+        .range(0.0, 1.0)),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "smoke_limited", "fuel is held at the smoke limit now").output(), |o| f64::from(u8::from(o.smoke_limited))),
 ];
@@ -165,6 +189,37 @@ model takes; everything else behaves as in shaft_mode 0.</p>",
     default_step: 0.01,
 };
 
+/// The engine of the chapter 5 series for `rated_power` at `air_fuel_ratio`
+/// and the parameters in `p` (rated speed, displacement, turbochargers), scaled from the default
+/// QSK50-class plant and checked at its rating (`series`); the shaft inertia
+/// stays the user's (the driven machine is not the engine's to size).
+fn sized(
+    p: DieselParams,
+    maps: &DieselMaps,
+    rated_power: f64,
+    air_fuel_ratio: f64,
+) -> Result<DieselPlant, String> {
+    if p.turbo_stages != 1 {
+        return Err("the chapter 5 method sizes one turbocharger stage: set turbo_stages 1".into());
+    }
+    let rating = Rating {
+        power: rated_power,
+        speed: p.rated_speed,
+        displacement: p.displacement,
+        turbochargers: p.single.parallel,
+        air_fuel_ratio,
+    };
+    let reference = DieselParams {
+        displacement: DieselParams::default().displacement,
+        ..p.clone()
+    };
+    let mut engine = size_diesel(&rating, &reference, maps).map_err(|e| e.to_string())?;
+    engine.params.crank_inertia = p.crank_inertia;
+    let plant = engine.plant().map_err(|e| e.to_string())?;
+    engine.check(&plant).map_err(|e| e.to_string())?;
+    Ok(plant)
+}
+
 /// The FMU: the shared engine port around the diesel plant and its load
 /// estimate.
 pub type DieselEngine = EngineFmu<LoadEstimated<DieselPlant>>;
@@ -190,7 +245,11 @@ impl EstimatedModel for DieselPlant {
     fn build(maps: &DieselMaps, v: &Values) -> Result<DieselPlant, String> {
         let mut p = DieselParams::default();
         declared::read_params(TABLE, v, &mut p);
-        DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string())
+        if v.integer(TURBO_SIZING) == 0 {
+            return DieselPlant::new(p, maps.clone()).map_err(|e| e.to_string());
+        }
+        sized(p, maps, v.real(SHARING.rated_power), v.real(DESIGN_AFR))
+            .map_err(|e| format!("turbo_sizing 1: {e}"))
     }
 
     /// The estimate also schedules the governor's gains.

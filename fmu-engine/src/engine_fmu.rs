@@ -125,6 +125,26 @@ impl PortInputs {
     }
 }
 
+/// How far a declared rating may exceed what the engine makes at its rated
+/// speed (the 3 % of a sized engine's check).
+const RATING_TOLERANCE: f64 = 0.03;
+
+/// A rating above what the engine makes at its rated speed is a user's error:
+/// say what the engine makes and how to get the rating asked for.
+fn check_rating<P: EnginePlant>(plant: &P, rated_power: f64) -> Result<(), String> {
+    let w = plant.rated_speed();
+    let most = plant.max_torque(w) * w;
+    if rated_power > most * (1.0 + RATING_TOLERANCE) {
+        return Err(format!(
+            "rated_power {:.0} kW is more than this engine makes at rated_speed {:.0} rpm ({:.0} kW at its maximum torque); lower rated_power, or build an engine for it (DieselEngine: turbo_sizing 1 with its displacement; GasEngine: engine_size 1)",
+            rated_power / 1e3,
+            w * RPM_PER_RAD_S,
+            most / 1e3
+        ));
+    }
+    Ok(())
+}
+
 /// Inputs and parameters the right-hand side reads, held over a step.
 #[derive(Debug, Clone, Copy)]
 struct PortHeld {
@@ -289,6 +309,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
         let p = port::PORT;
         let plant = P::build(&self.maps, values)?;
+        check_rating(&plant, values.real(P::SHARING.rated_power))?;
         let held = PortHeld::new(&p, &P::SHARING, values, false);
         let load = held.port.load_torque;
         // The steady point: speed error zero at the speed the shaft turns at.
@@ -313,9 +334,6 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
                 load * LBFFT_PER_NM
             )
         })?;
-        let rated = plant.rated_speed();
-        values.set_real(P::SHARING.rated_speed, rated);
-        values.set_real(P::SHARING.rated_power, plant.max_torque(rated) * rated);
         plant.start_history(time, &y);
         self.integrator = Some(Self::new_integrator(plant, held, time, &y)?);
         self.write_outputs(values)?;

@@ -112,6 +112,7 @@ macro_rules! steady_speed_knowns {
             "load_torque",
             "shaft_speed",
             "shaft_mode",
+            "rated_speed",
             $($extra),*
         ]
     };
@@ -176,31 +177,28 @@ pub struct SharingVars {
     pub rated_speed: RealVar,
 }
 
-/// The engine's rated power, computed at initialization; `knowns`: the
-/// parameters it follows from.
-pub const fn rated_power(v: RealVar, knowns: &'static [&'static str]) -> Var {
-    Var::real(
-        v,
-        "rated_power",
-        "rated power: the maximum torque at rated_speed times rated_speed (computed; what a master builds per-unit quantities on)",
-    )
-    .calculated()
-    .unit(WATT)
-    .display("kW")
-    .initially_depends_on(knowns)
+/// The engine's rated power: the base of its per-unit quantities, checked
+/// at the start against what the engine makes at `rated_speed` (a rating may
+/// be below it, as a prime rating is below a standby one); with
+/// `turbo_sizing` 1 the engine is sized for it.
+pub const fn rated_power(v: RealVar, start: f64, description: &'static str) -> Var {
+    Var::real(v, "rated_power", description)
+        .fixed()
+        .unit(WATT)
+        .display("kW")
+        .start(start)
+        .range(1e3, 1e8)
 }
 
-/// The engine's rated speed, computed at initialization.
-pub const fn rated_speed(v: RealVar, knowns: &'static [&'static str]) -> Var {
-    Var::real(
-        v,
-        "rated_speed",
-        "rated speed: the speed droop is a fraction of (computed)",
-    )
-    .calculated()
-    .unit(RAD_PER_S)
-    .display("rpm")
-    .initially_depends_on(knowns)
+/// The engine's rated speed: the speed droop is a fraction of, and where the
+/// rating is checked (or, with `turbo_sizing` 1, sized).
+pub const fn rated_speed(v: RealVar, start: f64, description: &'static str) -> Var {
+    Var::real(v, "rated_speed", description)
+        .fixed()
+        .unit(RAD_PER_S)
+        .display("rpm")
+        .start(start)
+        .range(50.0, 500.0)
 }
 
 pub const fn speed_bias(v: RealVar) -> Var {

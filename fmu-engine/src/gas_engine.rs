@@ -112,14 +112,16 @@ const TABLE: &[Row] = &[
     Row::adapter(port::load_filter_time(LOAD_FILTER_TIME, 0.1, "time constant of the governor's load estimate that droop acts on (an engine controller's filter)")),
     Row::adapter(port::speed_bias(SHARING.speed_bias)),
     Row::adapter(port::droop(SHARING.droop)),
-    Row::adapter(port::rated_power(SHARING.rated_power, &["engine_size"])),
-    Row::adapter(port::rated_speed(SHARING.rated_speed, &["engine_size"])),
+    Row::adapter(port::rated_power(SHARING.rated_power, 1456.0e3,
+        "rated brake power (QSK60G-class gas rating 1456 kWm): the base of per-unit quantities; with engine_size 1 the engine is scaled to it (2500 hp for the frac study)")),
+    Row::adapter(port::rated_speed(SHARING.rated_speed, port::RPM_1800,
+        "rated speed (1800 rpm): the speed droop is a fraction of; with engine_size 1 the speed the scaled engine is rated at (1900 rpm for the frac study)")),
     Row::adapter(port::shaft_mode()),
     Row::param(Var::integer(IntVar(1), "turbo_stages", "turbocharger stages: 1 (permutation 3, QSK60G-class default) or 2 (permutation 4)")
         .fixed()
         .start(1.0)
         .range(1.0, 2.0), |p, x| p.turbo_stages = x as u32),
-    Row::adapter(Var::integer(ENGINE_SIZE, "engine_size", "0: QSK60G-class, 60.3 L, 1456 kWm at 1800 rpm; 1: the same engine scaled by the chapter 5 method to the diesel's 2500 hp at 1900 rpm (77 L), for the frac study")
+    Row::adapter(Var::integer(ENGINE_SIZE, "engine_size", "0: QSK60G-class, 60.3 L, 1456 kWm at 1800 rpm; 1: the same engine scaled to rated_power at rated_speed by the chapter 5 similarity rules (the frac study's engine: rated_power 2500 hp, rated_speed 1900 rpm, 77 L)")
         .fixed()
         .start(0.0)
         .range(0.0, 1.0)),
@@ -144,8 +146,9 @@ measured air flow, saturated between zero and its maximum. Compressor, turbine, 
 (chapter 2) with the gas engine's maps (<code>gas_*.json</code>) and the generic turbocharger maps of chapter 5.</p>\n\
 <p>What limits a load step is what limits the real engine: the air-fuel ratio window leaves no fuel to add without air, so torque follows the \
 manifold pressure, which follows the throttle and, once the throttle is wide open, the turbocharger's spool-up.</p>\n\
-<p>engine_size 1 is the same engine scaled to 2500 hp (displacement with power at the same mean effective pressure, wheel diameters with its square \
-root, inertias and volumes accordingly) for the frac driveline study.</p>\n\
+<p>engine_size 1 is the same engine scaled to rated_power at rated_speed by the torque ratio k to the default engine there (displacement, volumes, \
+friction and the fuel limit x k at the same mean effective pressure, wheel diameters and the throttle bore x sqrt(k), rotor inertia x k^2.5, crankshaft \
+inertia x k^(5/3)); the frac driveline study's engine is rated_power 2500 hp (1864 kW) at rated_speed 1900 rpm (77 L).</p>\n\
 <p>A stall (speed below stall_speed) latches <code>stalled</code>, shuts the gas off and closes the throttle; the turbocharger rotor then runs down against its bearings (turbo_rundown_time) and the manifolds empty back through the compressor to ambient; shaft_mode 1 drives the engine by shaft_speed (see DieselEngine).</p>",
     variables: &VARIABLES,
     resources: &GasMaps::FILES,
@@ -187,9 +190,15 @@ impl EstimatedModel for GasPlant {
 
     fn build(maps: &GasMaps, v: &Values) -> Result<GasPlant, String> {
         let mut p = if v.integer(ENGINE_SIZE) == 1 {
-            GasParams::frac_2500hp()
+            // the torque ratio to the default engine at the rated speed
+            let w = v.real(SHARING.rated_speed);
+            let k = v.real(SHARING.rated_power) / (maps.max_torque.eval(w) * w);
+            GasParams::scaled(k, w)
         } else {
-            GasParams::default()
+            GasParams {
+                rated_speed: v.real(SHARING.rated_speed),
+                ..GasParams::default()
+            }
         };
         declared::read_params(TABLE, v, &mut p);
         GasPlant::new(p, maps.clone()).map_err(|e| e.to_string())

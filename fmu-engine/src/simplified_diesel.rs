@@ -84,8 +84,10 @@ const TABLE: &[Row] = &[
         .tunable().unit(DIMENSIONLESS).start(0.0).range(-1.0, 1.0), |g, x| g.limit_min = x),
     Row::adapter(port::shaft_mode()),
     Row::adapter(port::speed_bias(SHARING.speed_bias)),
-    Row::adapter(port::rated_power(SHARING.rated_power, &["max_torque"])),
-    Row::adapter(port::rated_speed(SHARING.rated_speed, &[])),
+    Row::adapter(port::rated_power(SHARING.rated_power, 7000.0 / LBFFT_PER_NM * port::RPM_1800,
+        "rated power, the base of per-unit quantities: max_torque at rated_speed (1789 kW at the defaults); at most max_torque x rated_speed")),
+    Row::adapter(port::rated_speed(SHARING.rated_speed, port::RPM_1800,
+        "rated speed: the speed droop is a fraction of (1800 rpm, where max_torque is given)")),
     Row::adapter(port::stalled()),
 ];
 
@@ -95,7 +97,7 @@ static INFO: ModelInfo = ModelInfo {
     identifier: "SimplifiedDiesel",
     description: "Transfer-function diesel engine of power-system studies (governor, actuator, dead time, torque limit): the baseline of dissertation Table 2-3",
     documentation: "<h2>Model</h2>\n<p>Dissertation Figure 2-1 (the SimPowerSystems <em>Diesel Engine Governor</em>, after Yeager &amp; Willis 1993). \
-The per-unit speed error e = (omega_ref - engine_speed)/speed_setpoint, with the reference omega_ref = speed_setpoint + speed_bias - droop * 1800 rpm * governor_output (rated speed 1800 rpm, the speed max_torque is given at), drives the electric control box \
+The per-unit speed error e = (omega_ref - engine_speed)/speed_setpoint, with the reference omega_ref = speed_setpoint + speed_bias - droop * rated_speed * governor_output (rated_speed 1800 rpm by default, the speed max_torque is given at), drives the electric control box \
 (1 + T3 s)/(1 + T1 s + T1 T2 s<sup>2</sup>) and the actuator K (1 + T4 s)/(s (1 + T5 s)(1 + T6 s)), whose integrator is clamped to \
 [torque_limit_min, torque_limit_max] (clamping anti-windup). After the dead time TD the per-unit torque times max_torque acts on the shaft: \
 J d(omega)/dt = brake_torque - load_torque.</p>\n<p>The dead time is exact on any step sequence: the actuator output's history is kept on a \
@@ -128,6 +130,7 @@ struct Memory {
 /// The transfer-function engine as the engine FMU's plant.
 pub struct Simplified {
     dead_time: f64,
+    rated_speed: f64,
     memory: Held<Memory>,
 }
 
@@ -173,6 +176,7 @@ impl EnginePlant for Simplified {
         let dead_time = v.real(DEAD_TIME);
         Ok(Simplified {
             dead_time,
+            rated_speed: v.real(SHARING.rated_speed),
             memory: Held::new(Memory {
                 governor: governor(v),
                 delay: DeadTime::new(dead_time, 0.0, 0.0),
@@ -204,9 +208,8 @@ impl EnginePlant for Simplified {
 
     const SHARING: port::SharingVars = SHARING;
 
-    /// The speed max_torque is given at, the per-unit base of the tests.
     fn rated_speed(&self) -> f64 {
-        port::RPM_1800
+        self.rated_speed
     }
 
     fn max_torque(&self, _omega: f64) -> f64 {

@@ -151,6 +151,20 @@ impl Table1D {
         &self.x
     }
 
+    /// The same breakpoints with each value replaced by `f(x, y)`.
+    pub fn mapped(&self, f: impl Fn(f64, f64) -> f64) -> Table1D {
+        Table1D {
+            x: self.x.clone(),
+            y: self
+                .x
+                .points()
+                .iter()
+                .zip(&self.y)
+                .map(|(&x, &y)| f(x, y))
+                .collect(),
+        }
+    }
+
     pub fn values(&self) -> &[f64] {
         &self.y
     }

@@ -273,12 +273,12 @@ fn compressor_wheel_is_the_chapter_5_match() {
         .unwrap();
     println!("{m:#?}");
     assert!(
-        (m.air_mass_flow - 2.39).abs() < 0.01,
+        (m.compressor.air_mass_flow - 2.39).abs() < 0.01,
         "eq. 56 gives the data sheet air flow"
     );
-    assert!((m.compressor_diameter / p.params().single.compressor_diameter - 1.0).abs() < 0.005);
+    assert!((m.compressor.diameter / p.params().single.compressor_diameter - 1.0).abs() < 0.005);
     // eqs. 61-65 land within a few percent of the calibrated turbine wheel
-    assert!((m.turbine_diameter / p.params().single.turbine_diameter - 1.0).abs() < 0.05);
+    assert!((m.turbine.diameter / p.params().single.turbine_diameter - 1.0).abs() < 0.05);
 }
 
 #[test]

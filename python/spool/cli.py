@@ -18,7 +18,7 @@ from pathlib import Path
 from .cosim import FmuError
 from .demo import run_demo
 from .results import TRACE_UNITS, write_result
-from .scenarios import SCENARIOS, Scenario, run_scenario
+from .scenarios import SCENARIOS, Scenario, read_start_values, run_scenario
 from .sensitivity import DEFAULT_REL, run_sensitivity
 from .sensitivity import summary_line as sensitivity_line
 from .sweep import parse_grid, run_sweep, summary_line
@@ -66,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = run_scenarios.add_parser(scenario.name, help=_help(scenario.help), description=desc, allow_abbrev=False)
         parser.scenario_parsers[("run", scenario.name)] = p
         _add_scenario_options(p, scenario)
+        p.add_argument("--params", type=Path, default=None, metavar="FILE",
+                       help="a JSON object of FMU parameter start values (what `spool turbo size --fmu-params` "
+                            "writes); --param values given too take precedence")
         p.add_argument("--out", type=Path, default=None, help="output folder (default: out/SCENARIO)")
         p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
         p.add_argument("--units", choices=TRACE_UNITS, default="si",
@@ -150,6 +153,8 @@ def main(argv=None) -> int:
         if args.command == "demo":
             return run_demo(args.out, args.fmu)
         if args.command == "run":
+            if args.params is not None:
+                options["param"] = [read_start_values(args.params), *options.get("param", [])]
             out = args.out or Path("out") / args.scenario
             SCENARIOS[args.scenario].normalize(options)  # the options' own errors first
             _check_out(out)

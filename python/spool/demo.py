@@ -12,6 +12,7 @@ import shutil
 from pathlib import Path
 
 from .cosim import FmuError, dist_dir
+from .frac import GAS_2500HP
 from .metrics import largest_step_per_class, steps_worse_than_bigger
 from .plots import class_figure
 from .results import write_json, write_result
@@ -37,7 +38,7 @@ DEMO_RUNS = (
     ("microgrid-diesel", "microgrid", {"engine": "diesel"}, "DieselEngine"),
     ("microgrid-gas", "microgrid", {"engine": "gas"}, "GasEngine"),
     # three 2500 hp gensets, isochronous load sharing, 27 % -> 45 %; and a cloud over a PV plant
-    ("microgrid-fleet", "microgrid", {"gensets": "diesel,diesel,gas", "param": ["engine_size=1"], "from-kw": 1500.0,
+    ("microgrid-fleet", "microgrid", {"gensets": "diesel,diesel,gas", "param": [GAS_2500HP], "from-kw": 1500.0,
                                       "to-kw": 2500.0, "after-s": 30.0}, "GasEngine"),
     ("microgrid-pv-drop", "microgrid", {"gensets": "diesel,diesel", "from-kw": 1500.0, "to-kw": 1500.0,
                                         "pv-kw": 450.0, "pv-drop-pct": 50.0, "pv-drop-s": 1.0, "after-s": 15.0},

@@ -52,6 +52,9 @@ CLUTCH_CLOSED_S = 32.0
 RATED_POWER_W = 2500 * W_PER_HP
 RATED_TORQUE_NM = RATED_POWER_W / rpm_to_rads(1900.0)
 LOAD_LIMIT = 0.85
+#: GasEngine as the frac study's engine (section 4.3: "a natural gas engine of similar power"): the
+#: QSK60G-class engine scaled to the diesel's rating (``engine_size`` 1, rated 2500 hp at 1900 rpm).
+GAS_2500HP = {"engine_size": 1, "rated_power": RATED_POWER_W, "rated_speed": rpm_to_rads(1900.0)}
 #: Pump speed held: the mean after the shift within this much of the mean before it.
 PUMP_HOLD_PCT = 3.0
 
@@ -136,8 +139,8 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
     eng_fmu = Fmu.open(find_fmu(ENGINE_FMUS[engine], fmu_option))
     drv_fmu = Fmu.open(find_fmu("FracDriveline", fmu_option))
     eng_params = dict(eng_params or {})
-    if engine == "gas":
-        eng_params.setdefault("engine_size", 1)  # the 2500 hp gas engine of the frac study
+    if engine == "gas" and eng_params.get("engine_size", 1) == 1:
+        eng_params = {**GAS_2500HP, **eng_params}
     drv_params = dict(drv_params or {})
     p_d, p_s = pressure_psi * PA_PER_PSI, suction_psi * PA_PER_PSI
     g0 = from_gear or choose_gears(drv_fmu, p_d - p_s, drv_params)

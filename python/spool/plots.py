@@ -725,6 +725,37 @@ def class_figure(series: dict, path: Path, x_field: str = "step_pct_of_rated", t
     return _finish(fig, path)
 
 
+def series_figure(engines: list[dict], path: Path):
+    """Load acceptance against engine size (`spool run engine-series`): for each ISO 8528-5 class the
+    largest load step from no load that stays in it, in % of the rating (top) and in kW (bottom),
+    against the rated power. An engine with no step in a class is drawn at zero, hollow."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.5, 7), sharex=True)
+    sized = sorted((e for e in engines if "largest_step_pct" in e), key=lambda e: e["power_kw"])
+    kw = np.array([e["power_kw"] for e in sized])
+    for cls in ("G3", "G2", "G1"):
+        pct = np.array([_num(e["largest_step_pct"].get(cls)) for e in sized])
+        none = np.isnan(pct)
+        color = CLASS_COLORS[cls]
+        for ax, y in ((ax1, pct), (ax2, pct / 100.0 * kw)):
+            ax.plot(kw, np.where(none, 0.0, y), "-o", color=color, lw=1.6, label=f"{cls}")
+            if none.any():
+                ax.plot(kw[none], np.zeros(none.sum()), "o", mfc="white", color=color, ms=9)
+    for e in sized:
+        ax1.annotate(f"{e['displacement_l']:g} L\n{e['bmep_bar']:.1f} bar", (e["power_kw"], 0), textcoords="offset points",
+                     xytext=(0, -26), ha="center", fontsize=7, color="0.35", annotation_clip=False)
+    ax1.set_ylabel("largest step [% of rated power]")
+    ax1.set_title("load acceptance from no load of engines sized by the chapter 5 method "
+                  "(one stage, genset H 0.9 s)", fontsize=10)
+    ax2.set_ylabel("largest step [kW]")
+    ax2.set_xlabel("rated power [kW]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+        ax.legend(title="ISO 8528-5 class", fontsize=8, title_fontsize=8)
+    ax1.set_ylim(bottom=0)
+    ax2.set_ylim(bottom=0)
+    return _finish(fig, path)
+
+
 def tornado_figure(rows: list[dict], metric: str, rel: float, path: Path, title: str = ""):
     """One bar per parameter from the metric at -rel to the metric at +rel, around the nominal run's,
     widest on top; an end where the outcome flips (a stall appears or goes) is marked and named."""

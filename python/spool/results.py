@@ -83,5 +83,7 @@ def write_result(result: Result, out_dir: str | os.PathLike, plots: bool = True,
         Trace(["case"] + traces[0].names, stacked, traces[0].units).write_csv(out / "trace.csv")
         if plots:
             overlay_figure(result.cases, out / "ramps.png", result.scenario)
+    if plots and result.figures is not None:
+        result.figures(out)
     write_json(out / "summary.json", result.summary)
     return out

@@ -51,8 +51,8 @@ P_REF = 100e3
 SIZE_OPTIONS = [
     ("speed-rpm", "engine speed at the design point, rpm (default 1800)"),
     ("afr", "air-fuel ratio at the design point (default 23)"),
-    ("thermal-efficiency", "brake thermal efficiency, eq. 56 (default 0.39)"),
-    ("volumetric-efficiency", "volumetric efficiency, eq. 57 (default 0.835)"),
+    ("thermal-efficiency", "brake thermal efficiency, eq. 56 (default: DieselEngine's maps at full load less its friction)"),
+    ("volumetric-efficiency", "volumetric efficiency, eq. 57 (default: DieselEngine's map at full load)"),
     ("lhv-mj-kg", "fuel lower heating value, MJ/kg (default 42.8)"),
     ("manifold-temperature-k", "intake manifold temperature, K (default 325)"),
     ("ambient-pressure-kpa", "atmospheric pressure, kPa (default 100)"),
@@ -61,7 +61,7 @@ SIZE_OPTIONS = [
     ("aftercooler-loss-kpa", "aftercooler pressure loss, eq. 58 (default 0)"),
     ("surge-margin", "design point keeps P_idx <= 1 - margin (default 0.12)"),
     ("parallel", "turbochargers in parallel (default 1)"),
-    ("exhaust-temperature-k", "turbine inlet temperature, K (default 840)"),
+    ("exhaust-temperature-k", "turbine inlet temperature, K (default: DieselEngine's exhaust map at full load)"),
     ("turbine-outlet-loss-kpa", "turbine outlet pressure above ambient, kPa (default 0)"),
     ("mechanical-efficiency", "rotor mechanical efficiency (default 1)"),
     ("compressor-map", "compressor map JSON (default: the shipped generic map)"),
@@ -402,6 +402,10 @@ def add_turbo_parser(subparsers) -> argparse.ArgumentParser:
         for o, h in SIZE_OPTIONS:
             s.add_argument(f"--{o}", help=h)
         s.add_argument("--json", action="store_true", help="print JSON")
+        if name == "size":
+            s.add_argument("--fmu-params", metavar="FILE",
+                           help="write the DieselEngine start values that build this engine (turbo_sizing 1) "
+                                "as JSON: for `spool run ... --params FILE` or fmpy's start_values")
         if name == "points":
             s.add_argument("--compressor-diameter", help="compressor wheel diameter, m (default: sized)")
             s.add_argument("--turbine-diameter", help="turbine wheel diameter, m (default: sized)")
@@ -446,6 +450,8 @@ def run_turbo(args) -> int:
             names = ["power-kw", "displacement-l"] + [o for o, _ in SIZE_OPTIONS] + ["json"]
             if cmd == "points":
                 names += ["compressor-diameter", "turbine-diameter", "loads", "label", "table-5-1"]
+            else:
+                names += ["fmu-params"]
             sys.stdout.write(call([cmd] + _passthrough(args, names)))
         elif cmd == "plot":
             files = plot(args.maps, args.out, args.diameter, args.points, args.table_5_1)

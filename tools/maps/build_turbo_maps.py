@@ -182,6 +182,19 @@ def fit_compressor(t):
 
 # ------------------------------------------------------------------- turbine
 C0T_MAX = 1.7794  # the turbine map's top tip Mach number (Table 8-4)
+# The tabulated turbine map goes on past Table 8-4's last column with the same
+# fit and the same spacing, to c0 = 80 x 1.7794 / 59 = 2.413. Table 8-4 ends
+# at the top speed of the turbocharger the maps came from, whose turbine wheel
+# was about the size of its compressor wheel (177 and 189 mm, Figures 5-1 and
+# 5-2). The chapter-5 match of this turbine family to an engine (eqs. 61-65,
+# exhaust at 840 K) gives a turbine wheel about 1.2-1.3 times the compressor
+# wheel at the compressor's design speed, c0 of about 2.0: the family's flow
+# coefficient chokes at 0.098 while the compressor runs at 0.19-0.21, so only
+# a larger wheel passes the exhaust at the low expansion ratio (2.6-3.0) that
+# balances the compressor's torque. A tip speed of c0 / 2 x a = 550 m/s at
+# 840 K is at the limit of a nickel-alloy wheel; 2.41 leaves room for a
+# transient beyond it.
+C0T_TABLE_COLUMNS = 81
 K_HEAD = 1.25  # the throttling's decay length in centrifugal heads (docstring); also in turbo-tool/src/normalize.rs
 
 
@@ -243,7 +256,7 @@ def fit_turbine(t):
 def grid_axes(t):
     c0c = np.linspace(0.0, 2.7902, N)
     xc = np.linspace(0.0, 1.0, N)
-    c0t = np.linspace(0.0, 1.7794, N)
+    c0t = C0T_MAX / (N - 1) * np.arange(C0T_TABLE_COLUMNS)
     ert = 1.0 + 3.0 * (np.arange(N) / (N - 1)) ** 1.5
     return c0c, xc, c0t, ert
 
@@ -308,7 +321,8 @@ def main():
     turb = {
         "kind": "turbine_map",
         "description": "Generic non-dimensional turbine map (dissertation chapter 5; Appendix I eq. 70, Tables 8-4, 8-5). Scale by wheel diameter D: mdot = N_TC * phi * D^2 * p_in / sqrt(R T_in), c0 = omega D / sqrt(gamma R T_in).",
-        "source": "Fit by tools/maps/build_turbo_maps.py to the printed corners of dissertation Tables 8-4, 8-5: nozzle flow with a centrifugal-head throttling term that fades over the rotor's own centrifugal head (the isentropic pressure ratio of the tip speed) and a small drop of the choked flow with speed; efficiency a parabola in blade speed ratio (modeling notes), 0.1 floor as printed. Expansion-ratio axis 1 + 3 (i/59)^1.5, the spacing the printed axis implies.",
+        "source": "Fit by tools/maps/build_turbo_maps.py to the printed corners of dissertation Tables 8-4, 8-5: nozzle flow with a centrifugal-head throttling term that fades over the rotor's own centrifugal head (the isentropic pressure ratio of the tip speed) and a small drop of the choked flow with speed; efficiency a parabola in blade speed ratio (modeling notes), 0.1 floor as printed. Expansion-ratio axis 1 + 3 (i/59)^1.5, the spacing the printed axis implies. The c0 axis keeps the printed spacing (1.7794 / 59) past Table 8-4's last column (1.7794, columns 0-59 as printed) to 2.413 (80 x 1.7794 / 59): the same fitted forms extrapolated, because the chapter-5 match of this turbine family to Table 5-1's engines puts the turbine at c0 of about 2.0 (see the script's C0T_TABLE_COLUMNS).",
+        "printed_c0_max": C0T_MAX,
         "fit_max_abs_error_at_printed_corners": {k: round(v, 6) for k, v in res.items() if k.startswith("turb")},
         "fit_parameters": {"flow": list(map(float, tf)), "efficiency": list(map(float, te))},
         "gas": {"gamma": G_EXH, "R_J_per_kgK": 286.0},

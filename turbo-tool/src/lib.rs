@@ -23,6 +23,7 @@ use serde_json::{Value, json};
 use spool_physics::engine::components::compressor::CompressorMap;
 use spool_physics::engine::components::turbine::TurbineMap;
 use spool_physics::engine::diesel::{DieselMaps, DieselOutputs, DieselParams, DieselPlant, MapSet};
+use spool_physics::engine::series::{self, DESIGN_AIR_FUEL_RATIO, Rating};
 use spool_physics::engine::turbo_sizing::{self as sizing, SizingInputs, SizingResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -41,20 +42,26 @@ usage:
       --efficiency-floor F (default 0.2 compressor, 0.1 turbine), --tolerance T (default 0.01).
       Without --out the map is printed; the fit report goes to stderr.
       `spool-turbo normalize --help` lists the CSV columns and their units.
-  spool-turbo size --power-kw W --displacement-l V [--speed-rpm N] [--afr R] [--json] [options]
-      options (defaults): --thermal-efficiency 0.39 --volumetric-efficiency 0.835 --afr 23 --lhv-mj-kg 42.8
-      --manifold-temperature-k 325 --ambient-pressure-kpa 100 --ambient-temperature-k 298
-      --filter-loss-kpa 0 --aftercooler-loss-kpa 0 --surge-margin 0.12 --parallel 1
-      --exhaust-temperature-k 840 --turbine-outlet-loss-kpa 0 --mechanical-efficiency 1
+  spool-turbo size --power-kw W --displacement-l V [--speed-rpm N] [--afr R] [--parallel N] [--json]
+                   [--fmu-params FILE] [options]
+      Sizes the wheels (eqs. 56-65) with DieselEngine's own assumptions at the rating (its maps' volumetric
+      and thermal efficiency and exhaust temperature at full load, its friction, 325 K manifold, 100 kPa
+      and 298 K ambient; speed 1800 rpm, AFR 23, one turbocharger by default), then builds the engine
+      DieselEngine's turbo_sizing 1 builds and checks it at its rating (power within 3 %, AFR within
+      5 %, both wheels inside their maps, the surge margin kept). --fmu-params writes the start values
+      that build it. Options that change the calculation only (not the engine):
+      --thermal-efficiency --volumetric-efficiency --lhv-mj-kg --manifold-temperature-k
+      --ambient-pressure-kpa --ambient-temperature-k --filter-loss-kpa --aftercooler-loss-kpa
+      --surge-margin (0.12) --exhaust-temperature-k --turbine-outlet-loss-kpa --mechanical-efficiency (1)
       --compressor-map MAP.json --turbine-map MAP.json (default: the shipped generic maps)
   spool-turbo points --power-kw W --displacement-l V [--compressor-diameter D --turbine-diameter D]
       [--loads 20,40,60,80,100] [--speed-rpm N] [--parallel N] [--compressor-map F] [--turbine-map F]
       [--label NAME] [--json]
   spool-turbo points --table-5-1 [--loads ...] [--json]
       Section 5.3: the four gensets of Table 5-1 sized with the plant's own assumptions and simulated.
-      Steady states of a one-stage DieselPlant scaled to the engine (max torque W / omega at N,
-      friction, volumes and inertias with displacement); without the diameters it sizes them first
-      (the size options apply).
+      Steady states of the one-stage engine of the series for the rating (engine::series: max torque
+      through W at N, friction, volumes and inertias with displacement); without the diameters it
+      sizes them first (the size options apply).
 ";
 
 /// Parsed `--name value` options and bare flags.
@@ -266,20 +273,38 @@ pub fn normalize(o: &Options) -> Result<(String, String), String> {
 
 // ------------------------------------------------------------ size
 
-/// Sizing inputs from the options (the defaults of [`SizingInputs::new`]).
-pub fn sizing_inputs(o: &Options) -> Result<SizingInputs, String> {
-    let mut s = SizingInputs::new(
+/// The rating the options name: `--power-kw`, `--displacement-l`,
+/// `--speed-rpm` (1800), `--parallel` (1), `--afr` (the design 23).
+pub fn rating(o: &Options) -> Result<Rating, String> {
+    let mut r = Rating::new(
         o.required("power-kw")? * 1e3,
+        o.num("speed-rpm")?.unwrap_or(1800.0) * RPM,
         o.required("displacement-l")? * 1e-3,
     );
+    r.turbochargers = o.num("parallel")?.unwrap_or(1.0);
+    r.air_fuel_ratio = o.num("afr")?.unwrap_or(DESIGN_AIR_FUEL_RATIO);
+    Ok(r)
+}
+
+/// The shipped DieselEngine plant (parameters and maps), the reference the
+/// series is scaled from.
+fn reference_engine() -> Result<(DieselParams, DieselMaps), String> {
+    let maps = DieselMaps::from_dir(&resources_dir()).map_err(|e| e.to_string())?;
+    Ok((DieselParams::default(), maps))
+}
+
+/// Sizing inputs from the options: the DieselEngine plant's own assumptions
+/// at the rating (`series::sizing_inputs`), each overridden by its option.
+pub fn sizing_inputs(o: &Options) -> Result<SizingInputs, String> {
+    let r = rating(o)?;
+    let (p, maps) = reference_engine()?;
+    let mut s = series::sizing_inputs(&r, &p, &maps).map_err(|e| e.to_string())?;
     let set = |name: &str, f: &mut f64, scale: f64| -> Result<(), String> {
         if let Some(v) = o.num(name)? {
             *f = v * scale;
         }
         Ok(())
     };
-    set("speed-rpm", &mut s.speed_rpm, 1.0)?;
-    set("afr", &mut s.air_fuel_ratio, 1.0)?;
     set("thermal-efficiency", &mut s.thermal_efficiency, 1.0)?;
     set("lhv-mj-kg", &mut s.lhv, 1e6)?;
     set("volumetric-efficiency", &mut s.volumetric_efficiency, 1.0)?;
@@ -289,13 +314,29 @@ pub fn sizing_inputs(o: &Options) -> Result<SizingInputs, String> {
     set("filter-loss-kpa", &mut s.filter_loss, 1e3)?;
     set("aftercooler-loss-kpa", &mut s.aftercooler_loss, 1e3)?;
     set("surge-margin", &mut s.surge_margin, 1.0)?;
-    set("parallel", &mut s.parallel, 1.0)?;
     set("exhaust-temperature-k", &mut s.exhaust_temperature, 1.0)?;
     set("turbine-outlet-loss-kpa", &mut s.turbine_outlet_loss, 1e3)?;
     set("mechanical-efficiency", &mut s.mechanical_efficiency, 1.0)?;
     s.validate().map_err(|e| e.to_string())?;
     Ok(s)
 }
+
+/// The assumption options: given, the calculation is no longer the
+/// DieselEngine's own.
+const ASSUMPTIONS: [&str; 12] = [
+    "thermal-efficiency",
+    "lhv-mj-kg",
+    "volumetric-efficiency",
+    "manifold-temperature-k",
+    "ambient-pressure-kpa",
+    "ambient-temperature-k",
+    "filter-loss-kpa",
+    "aftercooler-loss-kpa",
+    "surge-margin",
+    "exhaust-temperature-k",
+    "turbine-outlet-loss-kpa",
+    "mechanical-efficiency",
+];
 
 /// The sizing result as JSON (diameters first, then the design points).
 pub fn sizing_json(s: &SizingInputs, r: &SizingResult, tm: &TurbineMap) -> Value {
@@ -318,22 +359,111 @@ pub fn sizing_json(s: &SizingInputs, r: &SizingResult, tm: &TurbineMap) -> Value
     })
 }
 
+/// The DieselEngine of the series for the rating (`series::size_diesel` on
+/// the shipped plant, what `turbo_sizing` 1 builds), checked at its rating:
+/// JSON (with the FMU start values that build it) and text.
+fn series_engine(r: &Rating) -> (Value, String) {
+    let result = reference_engine().and_then(|(p, maps)| {
+        let e = series::size_diesel(r, &p, &maps).map_err(|e| e.to_string())?;
+        let c = e.check(&e.plant().map_err(|e| e.to_string())?);
+        Ok((e, c))
+    });
+    let (e, check) = match result {
+        Ok(v) => v,
+        Err(m) => {
+            let text = format!("\n  DieselEngine with turbo_sizing 1: cannot be built: {m}");
+            return (json!({"error": m}), text);
+        }
+    };
+    let params = fmu_start_values(r, &e);
+    let (checks, text) = match check {
+        Ok(c) => (
+            json!({"passed": true, "brake_power_kw": c.power / 1e3, "air_fuel_ratio": c.air_fuel_ratio,
+                   "compressor_c0": c.compressor_c0, "compressor_p_idx": c.compressor_p_idx,
+                   "turbine_c0": c.turbine_c0, "turbine_expansion_ratio": c.turbine_expansion_ratio}),
+            format!(
+                "checks passed at {:.0} rpm and rated torque: {:.1} kW (within 3 %), AFR {:.2} (within 5 % of {:.1}), \
+                 compressor c0 {:.3} P_idx {:.3} (margin {:.2}), turbine c0 {:.3} ER {:.3}, inside both maps",
+                r.speed / RPM,
+                c.power / 1e3,
+                c.air_fuel_ratio,
+                r.air_fuel_ratio,
+                c.compressor_c0,
+                c.compressor_p_idx,
+                e.inputs.surge_margin,
+                c.turbine_c0,
+                c.turbine_expansion_ratio
+            ),
+        ),
+        Err(m) => (
+            json!({"passed": false, "error": m.to_string()}),
+            format!("checks failed: {m}"),
+        ),
+    };
+    let d = &e.sizing;
+    let text = format!(
+        "\n  DieselEngine with turbo_sizing 1 (one stage, its own maps' assumptions at the rating: eta_th {:.3}, eta_v {:.3}, T_u {:.0} K): \
+         D_C = {:.4} m, D_T = {:.4} m, rotor inertia {:.2e} kg.m2\n  {text}",
+        e.inputs.thermal_efficiency,
+        e.inputs.volumetric_efficiency,
+        e.inputs.exhaust_temperature,
+        d.compressor.diameter,
+        d.turbine.diameter,
+        e.params.single.inertia
+    );
+    let v = json!({
+        "compressor_diameter_m": d.compressor.diameter,
+        "turbine_diameter_m": d.turbine.diameter,
+        "rotor_inertia_kgm2": e.params.single.inertia,
+        "bmep_bar": r.bmep() / 1e5,
+        "checks": checks,
+        "fmu_params": params,
+    });
+    (v, text)
+}
+
+/// The DieselEngine start values that build the engine `e` of rating `r`
+/// (`spool run ... --params FILE`, fmpy's `start_values`): the sizing
+/// switches, the rating, and the crankshaft inertia the series scales (the
+/// FMU keeps `shaft_inertia` as given).
+fn fmu_start_values(r: &Rating, e: &series::SizedDiesel) -> Value {
+    json!({
+        "turbo_sizing": 1,
+        "turbo_stages": 1,
+        "rated_power": r.power,
+        "rated_speed": r.speed,
+        "displacement": r.displacement,
+        "turbochargers": r.turbochargers.round() as i64,
+        "design_air_fuel_ratio": r.air_fuel_ratio,
+        "shaft_inertia": e.params.crank_inertia,
+    })
+}
+
 /// `size`: the JSON result and a human-readable text.
 pub fn size(o: &Options) -> Result<(Value, String), String> {
     let s = sizing_inputs(o)?;
+    let r = rating(o)?;
     let (cm, tm) = turbo_maps(o.str("compressor-map"), o.str("turbine-map"))?;
+    let own_assumptions = ASSUMPTIONS.iter().all(|n| o.str(n).is_none())
+        && o.str("compressor-map").is_none()
+        && o.str("turbine-map").is_none();
+    let fmu_params = o.str("fmu-params").map(PathBuf::from);
     o.check_unused()?;
-    let r = sizing::size(&s, &cm, &tm).map_err(|e| e.to_string())?;
-    let c = &r.compressor;
-    let t = &r.turbine;
-    let text = format!(
-        "engine {:.0} kW, {:.1} L at {:.0} rpm, AFR {:.1}, {} turbocharger(s)\n  \
+    let r_sized = sizing::size(&s, &cm, &tm).map_err(|e| e.to_string())?;
+    let (engine, engine_text) = series_engine(&r);
+    let mut v = sizing_json(&s, &r_sized, &tm);
+    v["engine"] = engine;
+    let c = &r_sized.compressor;
+    let t = &r_sized.turbine;
+    let mut text = format!(
+        "engine {:.0} kW, {:.1} L at {:.0} rpm (BMEP {:.1} bar), AFR {:.1}, {} turbocharger(s)\n  \
          air {:.3} kg/s (eq. 56), manifold {:.1} kPa (eq. 57), compressor PR {:.3} (eq. 58)\n  \
          compressor design point P_idx {:.3}, c0 {:.3}, phi {:.4}, eta {:.3} -> D_C = {:.4} m (eq. 59), rotor {:.0} rpm\n  \
          turbine ER {:.3}, c0 {:.3}, phi {:.4}, eta {:.3} -> D_T = {:.4} m (eqs. 61-65)",
         s.power / 1e3,
         s.displacement * 1e3,
         s.speed_rpm,
+        r.bmep() / 1e5,
         s.air_fuel_ratio,
         s.parallel,
         c.air_mass_flow,
@@ -351,7 +481,6 @@ pub fn size(o: &Options) -> Result<(Value, String), String> {
         t.efficiency,
         t.diameter
     );
-    let mut text = text;
     if t.c0 > tm.flow.y_axis().last() {
         text.push_str(&format!(
             "\n  note: the turbine's c0 {:.3} lies beyond the map's {:.3}; the map is read at its edge, as the engine models read it",
@@ -359,7 +488,33 @@ pub fn size(o: &Options) -> Result<(Value, String), String> {
             tm.flow.y_axis().last()
         ));
     }
-    Ok((sizing_json(&s, &r, &tm), text))
+    if !own_assumptions {
+        text.push_str("\n  (options above change this calculation only; the DieselEngine sizes with its own assumptions and maps:)");
+    }
+    text.push_str(&engine_text);
+    if let Some(path) = fmu_params {
+        let params = &v["engine"]["fmu_params"];
+        if params.is_null() || v["engine"]["checks"]["passed"] != json!(true) {
+            return Err(format!(
+                "--fmu-params: the DieselEngine cannot be sized for this rating, so there are no start values to write{}",
+                engine_text
+            ));
+        }
+        if (r.turbochargers - r.turbochargers.round()).abs() > 1e-9 {
+            return Err(
+                "--fmu-params: the FMU's turbochargers is a whole number; give --parallel as one"
+                    .into(),
+            );
+        }
+        let body = serde_json::to_string_pretty(params).map_err(|e| e.to_string())?;
+        std::fs::write(&path, body + "\n")
+            .map_err(|e| format!("--fmu-params: cannot write {}: {e}", path.display()))?;
+        text.push_str(&format!(
+            "\n  wrote {} (DieselEngine start values: spool run ... --params FILE, or fmpy's start_values)",
+            path.display()
+        ));
+    }
+    Ok((v, text))
 }
 
 // ------------------------------------------------------------ gensets (section 5.3)
@@ -385,109 +540,30 @@ pub const TABLE_5_1: [(f64, f64); 4] = [
     (2515.0, 77.6),
 ];
 
-/// The QSK50 displacement the shipped plant parameters are for, m^3.
-const BASE_DISPLACEMENT: f64 = 0.0503;
-
-fn scale_field(text: &str, path: &[&str], factor: f64) -> Result<String, String> {
-    let mut v: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-    let mut node = &mut v;
-    for p in path {
-        node = node
-            .get_mut(*p)
-            .ok_or_else(|| format!("map has no field {}", path.join(".")))?;
+impl Genset {
+    /// Its rating at the design air-fuel ratio.
+    pub fn rating(&self) -> Rating {
+        Rating {
+            turbochargers: self.parallel,
+            ..Rating::new(self.power, self.speed_rpm * RPM, self.displacement)
+        }
     }
-    let arr = node
-        .as_array_mut()
-        .ok_or_else(|| format!("{} is not an array", path.join(".")))?;
-    for x in arr.iter_mut() {
-        let f = x.as_f64().ok_or("not a number")?;
-        *x = json!(f * factor);
-    }
-    Ok(v.to_string())
 }
 
-/// The diesel plant of one genset: the shipped one-stage plant (Appendix II
-/// permutation 1) with the given wheels on the given compressor and turbine maps, scaled
-/// to the engine: maximum torque and maximum fueling curves by
-/// (power / omega) / tau_max,QSK50(omega) so that 100 % load is the rated
-/// power at `speed_rpm`; friction, manifold volumes and crankshaft inertia
-/// with displacement (equal friction mean effective pressure, volumes as
-/// multiples of V_d, modeling notes); governor gains with the torque scale;
-/// the one-stage smoke limit (`DieselParams::ONE_STAGE_AFR_MIN`);
-/// rotor inertia with D_C^5 (modeling notes). Speed-load maps (volumetric and
-/// thermal efficiency, exhaust temperature: Tables 8-6 to 8-8) are per load
-/// and shared.
+/// The diesel plant of one genset: the one-stage engine of the series
+/// (`series::engine_with_wheels`: the shipped plant carried to the genset's
+/// rating) with the given wheels on the given compressor and turbine maps.
 pub fn genset_plant(
     g: &Genset,
     compressor: &CompressorMap,
     turbine: &TurbineMap,
 ) -> Result<DieselPlant, String> {
-    let res = resources_dir();
-    let base = DieselMaps::from_dir(&res).map_err(|e| e.to_string())?;
-    let w = g.speed_rpm * RPM;
-    let factor = g.power / w / base.max_torque.eval(w);
-    let r = g.displacement / BASE_DISPLACEMENT;
-    let mut p = DieselParams {
-        turbo_stages: 1,
-        displacement: g.displacement,
-        afr_min: DieselParams::ONE_STAGE_AFR_MIN,
-        ..DieselParams::default()
-    };
-    p.volume_compressor_interstage *= r;
-    p.volume_intake *= r;
-    p.volume_exhaust *= r;
-    p.volume_turbine_interstage *= r;
-    p.friction.power_idle *= r;
-    p.friction.power_rated *= r;
-    p.crank_inertia *= r;
-    p.single.compressor_diameter = g.compressor_diameter;
-    p.single.turbine_diameter = g.turbine_diameter;
-    p.single.parallel = g.parallel;
-    p.single.inertia *= (g.compressor_diameter / 0.13).powi(5);
-    let (friction, lhv) = (p.friction, p.lhv);
-    let maps = DieselMaps::load(|name| {
-        let text = std::fs::read_to_string(res.join(name)).map_err(|e| e.to_string())?;
-        match name {
-            "max_torque.json" => scale_field(&text, &["values", "data"], factor),
-            "max_fueling.json" => {
-                // the fuel for the scaled maximum torque plus the scaled
-                // friction at full load (as build_engine_maps.py derives the
-                // shipped curve), with 5 % headroom so that 100 % load is
-                // not held on the limit
-                let mut v: Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
-                let unit = v["speed"]["unit"].as_str().unwrap_or("rpm");
-                let to_rad = if unit == "rpm" { RPM } else { 1.0 };
-                let speeds: Vec<f64> = v["speed"]["values"]
-                    .as_array()
-                    .ok_or("max_fueling.json: no speed.values")?
-                    .iter()
-                    .filter_map(Value::as_f64)
-                    .collect();
-                let data: Vec<Value> = speeds
-                    .iter()
-                    .map(|&n| {
-                        let om = n * to_rad;
-                        let tau = factor * base.max_torque.eval(om) + friction.torque(om);
-                        let eta = base.thermal_efficiency.eval(om, 1.0);
-                        json!(1.05 * tau * om / (eta * lhv))
-                    })
-                    .collect();
-                v["values"]["data"] = Value::Array(data);
-                v["values"]["unit"] = json!("kg/s");
-                Ok(v.to_string())
-            }
-            "gain_schedule.json" => {
-                let t = scale_field(&text, &["kp", "values"], factor)?;
-                let t = scale_field(&t, &["ki", "values"], factor)?;
-                scale_field(&t, &["kd", "values"], factor)
-            }
-            _ => Ok(text),
-        }
-    });
-    let mut maps = maps.map_err(|e| e.to_string())?;
+    let (p, mut maps) = reference_engine()?;
     maps.compressor = compressor.clone();
     maps.turbine = turbine.clone();
-    DieselPlant::new(p, maps).map_err(|e| e.to_string())
+    let wheels = (g.compressor_diameter, g.turbine_diameter);
+    let (params, maps) = series::engine_with_wheels(&g.rating(), &p, &maps, wheels);
+    DieselPlant::new(params, maps).map_err(|e| e.to_string())
 }
 
 /// One steady operating point on the normalized maps.
@@ -521,27 +597,12 @@ pub fn operating_points(
         .collect()
 }
 
-/// Sizing inputs for a Table 5-1 engine that make the assumptions of
-/// eqs. 56-65 the plant's own at 1800 rpm, full load: thermal efficiency from
-/// Table 8-8 as shipped less the plant's friction (scaled with displacement),
-/// volumetric efficiency (Table 8-6) and exhaust temperature (Table 8-7) as
-/// shipped, the plant's ambient and manifold temperature, no filter or
-/// aftercooler loss (the plant has none), one turbocharger, and the default
-/// air-fuel ratio of 23.
+/// Sizing inputs for a Table 5-1 engine at 1800 rpm: the plant's own
+/// assumptions (`series::sizing_inputs`) at the design air-fuel ratio.
 pub fn table_5_1_inputs(power_kw: f64, displacement_l: f64) -> Result<SizingInputs, String> {
-    let base = DieselMaps::from_dir(&resources_dir()).map_err(|e| e.to_string())?;
-    let p = DieselParams::default();
-    let w = 1800.0 * RPM;
-    let friction = p.friction.torque(w) * w * displacement_l * 1e-3 / BASE_DISPLACEMENT;
-    let mut s = SizingInputs::new(power_kw * 1e3, displacement_l * 1e-3);
-    s.air_fuel_ratio = 23.0;
-    s.thermal_efficiency = base.thermal_efficiency.eval(w, 1.0) * s.power / (s.power + friction);
-    s.volumetric_efficiency = base.volumetric_efficiency.eval(w, 1.0);
-    s.exhaust_temperature = base.exhaust_temperature.eval(w, 1.0);
-    s.manifold_temperature = p.intake_manifold_temperature;
-    s.ambient_pressure = p.ambient.pressure;
-    s.ambient_temperature = p.ambient.temperature;
-    Ok(s)
+    let (p, maps) = reference_engine()?;
+    let r = Rating::new(power_kw * 1e3, 1800.0 * RPM, displacement_l * 1e-3);
+    series::sizing_inputs(&r, &p, &maps).map_err(|e| e.to_string())
 }
 
 /// One engine of the section 5.3 study.

@@ -57,14 +57,6 @@ fn shipped(name: &str) -> Result<Value, String> {
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))
 }
 
-/// The last value of the map's `c0` axis.
-fn top_c0(m: &Value) -> Result<f64, String> {
-    numbers(&m["c0"]["values"], "c0")?
-        .last()
-        .copied()
-        .ok_or_else(|| "the map's c0 axis is empty".into())
-}
-
 /// The forms of the shipped generic compressor map.
 pub fn compressor_form() -> Result<CompressorForm, String> {
     let m = shipped("compressor_map.json")?;
@@ -97,7 +89,11 @@ pub fn turbine_form() -> Result<TurbineForm, String> {
     Ok(TurbineForm {
         gamma: Device::Turbine.gas().gamma(),
         flow: array(&q["flow"], "flow")?,
-        c0_ref: top_c0(&m)?,
+        // the choke term's reference is Table 8-4's last column, which the
+        // tabulated map goes beyond
+        c0_ref: m["printed_c0_max"]
+            .as_f64()
+            .ok_or("turbine_map.json: `printed_c0_max` is not a number")?,
         efficiency: array(&q["efficiency"], "efficiency")?,
         efficiency_floor: NormalizeOptions::new(Device::Turbine, TURBINE_DIAMETER).efficiency_floor,
     })

@@ -54,12 +54,19 @@ fn compressor_csv(m: &CompressorMap, d: f64) -> String {
 /// Turbine data from the generic map at `d`: speed lines at every sixth c0
 /// node, expansion ratios from about 1.2 to 4, points at the efficiency floor
 /// left out (a manufacturer does not measure them).
+/// Table 8-4's last column: the turbine's data stay within it (the shipped
+/// map's columns beyond are the fit extrapolated, `tools/maps/build_turbo_maps.py`).
+const TABLE_8_4_C0_MAX: f64 = 1.7794;
+
 fn turbine_csv(m: &TurbineMap, d: f64) -> String {
     let g = GasProperties::EXHAUST;
     let er = m.flow.x_axis().points().to_vec();
     let c = m.flow.y_axis().points().to_vec();
     let mut s = String::from("corrected_speed,expansion_ratio,corrected_mass_flow,efficiency\n");
-    let n = c.len();
+    let n = c
+        .iter()
+        .take_while(|&&c| c <= TABLE_8_4_C0_MAX + 1e-9)
+        .count();
     for j in (6..n).step_by(6).chain([n - 1]) {
         for i in (10..er.len()).step_by(4).chain([er.len() - 1]) {
             let eta = m.efficiency.node(i, j);
@@ -80,13 +87,14 @@ fn turbine_csv(m: &TurbineMap, d: f64) -> String {
     s
 }
 
-/// Largest |a - b| / max(|b|, 10 % of max |b|) over b's grid nodes, and the
-/// same over the nodes inside the data's span (x >= `x_data` and
-/// c0 >= `c_data`).
+/// Largest |a - b| / max(|b|, 10 % of max |b|) over b's grid nodes up to
+/// tip Mach number `c_max`, and the same over the nodes inside the data's
+/// span (x >= `x_data` and c0 >= `c_data`).
 fn compare(
     a: &Table2D,
     b: &Table2D,
     (x_data, c_data): (f64, f64),
+    c_max: f64,
     skip_last_row: bool,
 ) -> (f64, f64) {
     let (xs, cs) = (b.x_axis().points(), b.y_axis().points());
@@ -98,7 +106,7 @@ fn compare(
         xs.len()
     };
     for (i, &x) in xs.iter().enumerate().take(nr) {
-        for (j, &c) in cs.iter().enumerate() {
+        for (j, &c) in cs.iter().enumerate().take_while(|(_, c)| **c <= c_max) {
             let r = b.node(i, j);
             let e = (a.eval(x, c) - r).abs() / r.abs().max(0.1 * scale);
             all = all.max(e);
@@ -123,8 +131,14 @@ fn compressor_round_trip_at_189_mm() {
     )
     .unwrap();
     let c_data = norm::tip_mach(lines[0].speed, D_C, &GasProperties::AIR);
-    let (fa, fd) = compare(&n.map.flow, &m.flow, (0.0, c_data), true);
-    let (ea, ed) = compare(&n.map.efficiency, &m.efficiency, (0.0, c_data), false);
+    let (fa, fd) = compare(&n.map.flow, &m.flow, (0.0, c_data), f64::INFINITY, true);
+    let (ea, ed) = compare(
+        &n.map.efficiency,
+        &m.efficiency,
+        (0.0, c_data),
+        f64::INFINITY,
+        false,
+    );
     let mut se = 0.0f64;
     for &c in m.surge.axis().points() {
         se = se.max((n.map.surge.eval(c) - m.surge.eval(c)).abs() / m.surge.eval(c));
@@ -165,7 +179,7 @@ fn turbine_round_trip_at_177_mm() {
     )
     .unwrap();
     let c_data = norm::tip_mach(lines[0].speed, D_T, &GasProperties::EXHAUST);
-    let (fa, fd) = compare(&n.map.flow, &m.flow, (1.0, c_data), false);
+    let (fa, fd) = compare(&n.map.flow, &m.flow, (1.0, c_data), TABLE_8_4_C0_MAX, false);
     // Below the data's lowest expansion ratio (1.21) the throttling of a
     // slow rotor fades within 0.01 in expansion ratio (its centrifugal head):
     // a feature narrower than either table's grid there, so the two tables
@@ -174,8 +188,20 @@ fn turbine_round_trip_at_177_mm() {
         .iter()
         .flat_map(|l| l.points.iter().map(|p| p.ratio))
         .fold(f64::INFINITY, f64::min);
-    let (_, fe) = compare(&n.map.flow, &m.flow, (er_data, 0.0), false);
-    let (ea, ed) = compare(&n.map.efficiency, &m.efficiency, (1.0, c_data), false);
+    let (_, fe) = compare(
+        &n.map.flow,
+        &m.flow,
+        (er_data, 0.0),
+        TABLE_8_4_C0_MAX,
+        false,
+    );
+    let (ea, ed) = compare(
+        &n.map.efficiency,
+        &m.efficiency,
+        (1.0, c_data),
+        TABLE_8_4_C0_MAX,
+        false,
+    );
     println!(
         "turbine round trip (D = 177 mm): flow {:.3} % (data span {:.3} %), efficiency {:.3} % (data span {:.3} %); residuals flow max {:.2e}, efficiency max {:.2e}; grid {}x{}, interpolation {:.3} %",
         100.0 * fa,

@@ -2,9 +2,9 @@
 //! once: the parameter and steady-state error types with the checks of a
 //! steady state's inputs, the turbocharger train
 //! (one stage, or two in series with interstage plenums: Appendix II
-//! permutations 1-4), and the chapter-5 matching of the generic
-//! non-dimensional maps to an engine (equations 56-65). The steady-state
-//! solvers they use are `spool_numerics::steady`.
+//! permutations 1-4). The steady-state solvers they use are
+//! `spool_numerics::steady`; the chapter-5 matching of the maps to an engine
+//! is `turbo_sizing`.
 //!
 //! Nothing here knows which engine uses it: the diesel feeds the
 //! high-pressure compressor into its intake manifold, the gas engine into its
@@ -18,7 +18,6 @@ use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::rotor::Rotor;
 use crate::engine::components::turbine::{Turbine, TurbineFlow, TurbineMap};
 use serde::{Deserialize, Serialize};
-use spool_numerics::steady::bisect;
 use std::fmt;
 
 pub use spool_units::{NM_PER_LBFFT as LBFT, RAD_S_PER_RPM as RPM};
@@ -509,132 +508,4 @@ impl TurboTrain {
             }
         }
     }
-}
-
-// ------------------------------------------------------- chapter 5 matching
-
-/// What a single-stage turbocharger is matched to (section 5.2).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MatchTarget {
-    /// Target brake power W, W.
-    pub brake_power: f64,
-    /// Engine speed at the target, rad/s.
-    pub speed: f64,
-    /// Displacement V_d, m^3.
-    pub displacement: f64,
-    /// Air-fuel ratio R_A-F at the target.
-    pub air_fuel_ratio: f64,
-    /// Approximate (brake) thermal efficiency eta_Th of eq. 56.
-    pub efficiency: f64,
-    /// Fuel lower heating value E_LHV, J/kg.
-    pub lhv: f64,
-    /// Volumetric efficiency eta_V at the target.
-    pub volumetric_efficiency: f64,
-    /// Intake manifold temperature T_m, K.
-    pub manifold_temperature: f64,
-    /// Pressure loss between compressor outlet and intake manifold (P_loss2
-    /// of eq. 58: aftercooler, and for the gas engine the throttle's reserve),
-    /// as a fraction of P_m.
-    pub boost_loss_fraction: f64,
-    /// Gas temperature upstream of the turbine T_u, K.
-    pub turbine_inlet_temperature: f64,
-    /// Surge-normalized pressure index at which the compressor should run
-    /// (high efficiency with a surge margin, Figure 5-8).
-    pub pressure_index: f64,
-    /// Turbochargers in parallel N_TC.
-    pub parallel: f64,
-    pub ambient: Ambient,
-}
-
-/// The matched stage and its design point (eqs. 56-65).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MatchResult {
-    /// Air flow, kg/s (eq. 56).
-    pub air_mass_flow: f64,
-    /// Intake manifold pressure P_m, Pa (eq. 57).
-    pub manifold_pressure: f64,
-    /// Compressor pressure ratio (eq. 58).
-    pub pressure_ratio: f64,
-    /// Compressor tip Mach number and flow coefficient read from the map.
-    pub compressor_c0: f64,
-    pub compressor_flow_coefficient: f64,
-    pub compressor_efficiency: f64,
-    /// Compressor diameter D_C, m (eq. 59).
-    pub compressor_diameter: f64,
-    /// Rotor speed, rad/s.
-    pub rotor_speed: f64,
-    /// Compressor torque per rotor, N.m (eq. 60).
-    pub compressor_torque: f64,
-    /// Turbine diameter D_T, m, and its design point (eqs. 61-65).
-    pub turbine_diameter: f64,
-    pub turbine_inlet_pressure: f64,
-    pub turbine_efficiency: f64,
-    pub turbine_c0: f64,
-}
-
-/// Match the generic compressor and turbine maps to an engine by wheel
-/// diameters (section 5.2): eq. 56 the air flow, eq. 57 the manifold
-/// pressure, eq. 58 the pressure ratio, the map read at `pressure_index` for
-/// the flow coefficient (Figure 5-8), eq. 59 the compressor diameter, eq. 60
-/// its torque; then eqs. 61-65 solved for the turbine diameter whose torque
-/// balances the compressor's with the outlet at ambient pressure.
-pub fn match_single_stage(
-    t: &MatchTarget,
-    compressor: &CompressorMap,
-    turbine: &TurbineMap,
-    air: GasProperties,
-    exhaust: GasProperties,
-) -> Result<MatchResult, String> {
-    let amb = t.ambient;
-    let m_air = t.brake_power * t.air_fuel_ratio / (t.efficiency * t.lhv); // eq. 56
-    // eq. 57 with N in rpm: P_m = 120 m R T_m / (eta_V N V_d)
-    let n_rpm = t.speed / RPM;
-    let p_m = 120.0 * m_air * air.r * t.manifold_temperature
-        / (t.volumetric_efficiency * n_rpm * t.displacement);
-    let pr = p_m * (1.0 + t.boost_loss_fraction) / amb.pressure; // eq. 58
-    let pr_surge = 1.0 + (pr - 1.0) / t.pressure_index;
-    let ax = compressor.surge.axis();
-    let c0 = bisect(ax.first(), ax.last(), |c| {
-        compressor.surge.eval(c) - pr_surge
-    })
-    .ok_or_else(|| format!("pressure ratio {pr:.2} is beyond the compressor map's surge line"))?;
-    let phi = compressor.flow.eval(t.pressure_index, c0);
-    let eta_c = compressor.efficiency.eval(t.pressure_index, c0);
-    let d_c = (m_air * (air.r * amb.temperature).sqrt() / (t.parallel * phi * amb.pressure)).sqrt(); // eq. 59
-    let w_tc = c0 * air.sound_speed(amb.temperature) / d_c;
-    let rise = pr.powf(air.kappa()) - 1.0;
-    let tau_c = m_air * air.cp * amb.temperature / (t.parallel * eta_c * w_tc) * rise; // eq. 60
-    // turbine: for a diameter, the expansion ratio that passes the flow (eqs. 62, 64, 65)
-    let m_t = m_air * (1.0 + 1.0 / t.air_fuel_ratio) / t.parallel;
-    let tu = t.turbine_inlet_temperature;
-    let er_ax = turbine.flow.x_axis();
-    let point = |d: f64| -> Option<(f64, f64, f64, f64)> {
-        let c0t = w_tc * d / exhaust.sound_speed(tu); // eq. 65
-        let er = bisect(1.0 + 1e-9, er_ax.last(), |er| {
-            turbine.flow.eval(er, c0t) * d * d * amb.pressure * er / (exhaust.r * tu).sqrt() - m_t
-        })?; // eqs. 62, 64
-        let eta = turbine.efficiency.eval(er, c0t); // eq. 63
-        let tau = eta * m_t * exhaust.cp * tu / w_tc * (1.0 - er.powf(-exhaust.kappa())); // eq. 61
-        Some((tau, er, eta, c0t))
-    };
-    let d_t = bisect(0.2 * d_c, 5.0 * d_c, |d| {
-        point(d).map_or(if d < d_c { 1.0 } else { -1.0 }, |p| p.0 - tau_c)
-    })
-    .ok_or("no turbine diameter balances the compressor torque")?;
-    let (_, er, eta_t, c0t) = point(d_t).ok_or("turbine design point lost")?;
-    Ok(MatchResult {
-        air_mass_flow: m_air,
-        manifold_pressure: p_m,
-        pressure_ratio: pr,
-        compressor_c0: c0,
-        compressor_flow_coefficient: phi,
-        compressor_efficiency: eta_c,
-        compressor_diameter: d_c,
-        rotor_speed: w_tc,
-        compressor_torque: tau_c,
-        turbine_diameter: d_t,
-        turbine_inlet_pressure: er * amb.pressure,
-        turbine_efficiency: eta_t,
-        turbine_c0: c0t,
-    })
 }

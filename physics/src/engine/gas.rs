@@ -57,8 +57,7 @@
 //! negative included); latching `stalled` below `stall_speed` is the caller's.
 
 use crate::engine::common::{
-    MatchResult, MatchTarget, P_CEIL, RPM, SteadyPoint, T_CEIL, TurboIndices, W_CEIL, X_CEIL,
-    match_single_stage, positive,
+    P_CEIL, RPM, SteadyPoint, T_CEIL, TurboIndices, W_CEIL, X_CEIL, positive,
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
 use crate::engine::components::ambient::Ambient;
@@ -76,6 +75,7 @@ use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 use crate::engine::components::wastegate::{BoostController, Wastegate};
 pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
+use crate::engine::turbo_sizing::{self, SizingError, SizingInputs, SizingResult};
 use serde::{Deserialize, Serialize};
 use spool_numerics::steady::{settle_steady, solve_steady};
 use spool_numerics::table::MapError;
@@ -355,8 +355,15 @@ impl GasParams {
     /// The same constant-power curve then gives 1864 kW at 1900 rpm. Gains,
     /// AFR, temperatures and the maps are the default's.
     pub fn frac_2500hp() -> Self {
+        GasParams::scaled(FRAC_POWER / 1456.0e3, 1900.0 * RPM)
+    }
+
+    /// The default engine scaled by the power ratio `k` with the rules of
+    /// [`GasParams::frac_2500hp`] (which is `k` = 1.281 at 1900 rpm), rated at
+    /// `rated_speed`: an engine of k times the default's torque at every
+    /// speed.
+    pub fn scaled(k: f64, rated_speed: f64) -> Self {
         let d = GasParams::default();
-        let k = FRAC_POWER / 1456.0e3;
         let s = k.sqrt();
         let stage = |t: TurboStageParams| TurboStageParams {
             compressor_diameter: t.compressor_diameter * s,
@@ -384,7 +391,7 @@ impl GasParams {
             },
             crank_inertia: d.crank_inertia * k.powf(5.0 / 3.0),
             max_torque_scale: k,
-            rated_speed: 1900.0 * RPM,
+            rated_speed,
             ..d
         }
     }
@@ -1115,39 +1122,32 @@ impl GasPlant {
         Some((full, o))
     }
 
-    /// The chapter-5 match (eqs. 56-65) of the generic maps to this plant's
-    /// engine at brake power `power` (W) and speed `omega` (rad/s), with the
-    /// maps' volumetric efficiency and exhaust temperature at full load, the
-    /// data sheet's brake efficiency `efficiency`, `MATCH_BOOST_LOSS` and
-    /// `MATCH_PRESSURE_INDEX`: the wheel diameters of `GasParams::single`.
+    /// The chapter-5 match (eqs. 56-65, `turbo_sizing`) of the generic maps
+    /// to this plant's engine at brake power `power` (W) and speed `omega`
+    /// (rad/s), with the maps' volumetric efficiency and exhaust temperature
+    /// at full load, the data sheet's brake efficiency `efficiency`,
+    /// `MATCH_BOOST_LOSS` and the compressor at `MATCH_PRESSURE_INDEX`: the
+    /// wheel diameters of `GasParams::single`.
     pub fn match_turbocharger(
         &self,
         power: f64,
         omega: f64,
         efficiency: f64,
-    ) -> Result<MatchResult, String> {
+    ) -> Result<SizingResult, SizingError> {
         let p = &self.params;
-        let target = MatchTarget {
-            brake_power: power,
-            speed: omega,
-            displacement: p.displacement,
-            air_fuel_ratio: p.air_fuel_ratio,
-            efficiency,
-            lhv: p.lhv,
-            volumetric_efficiency: self.maps.volumetric_efficiency.eval(omega, 1.0),
-            manifold_temperature: p.intercooler_temperature,
-            boost_loss_fraction: MATCH_BOOST_LOSS,
-            turbine_inlet_temperature: self.maps.exhaust_temperature.eval(omega, 1.0),
-            pressure_index: MATCH_PRESSURE_INDEX,
-            parallel: p.single.parallel,
-            ambient: p.ambient,
-        };
-        match_single_stage(
-            &target,
-            &self.maps.compressor,
-            &self.maps.turbine,
-            GasProperties::AIR,
-            GasProperties::EXHAUST,
-        )
+        let mut s = SizingInputs::new(power, p.displacement);
+        s.speed_rpm = omega / RPM;
+        s.air_fuel_ratio = p.air_fuel_ratio;
+        s.thermal_efficiency = efficiency;
+        s.lhv = p.lhv;
+        s.volumetric_efficiency = self.maps.volumetric_efficiency.eval(omega, 1.0);
+        s.manifold_temperature = p.intercooler_temperature;
+        s.boost_loss_fraction = MATCH_BOOST_LOSS;
+        s.exhaust_temperature = self.maps.exhaust_temperature.eval(omega, 1.0);
+        s.pressure_index = Some(MATCH_PRESSURE_INDEX);
+        s.parallel = p.single.parallel;
+        s.ambient_pressure = p.ambient.pressure;
+        s.ambient_temperature = p.ambient.temperature;
+        turbo_sizing::size(&s, &self.maps.compressor, &self.maps.turbine)
     }
 }

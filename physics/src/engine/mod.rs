@@ -2,7 +2,8 @@
 //! way (`common`) and how they read their maps (`maps`), the two-stage diesel
 //! (`diesel`, chapter 2), the lean-burn gas engine (`gas`, chapter 3), the
 //! transfer-function diesel of power-system studies (`simplified`, Figure
-//! 2-1) and the turbocharger sizing of chapter 5.
+//! 2-1) the turbocharger sizing of chapter 5 and the engines of any size it
+//! gives (`series`).
 
 pub mod common;
 pub mod components;
@@ -10,6 +11,7 @@ pub mod diesel;
 pub mod gas;
 pub mod maps;
 pub mod plant;
+pub mod series;
 pub mod simplified;
 pub mod turbo_sizing;
 

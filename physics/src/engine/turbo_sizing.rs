@@ -32,6 +32,7 @@
 use super::components::compressor::CompressorMap;
 use super::components::gas::GasProperties;
 use super::components::turbine::TurbineMap;
+use spool_numerics::steady::bisect;
 use std::f64::consts::PI;
 use std::fmt;
 
@@ -75,6 +76,14 @@ pub struct SizingInputs {
     /// Aftercooler pressure loss P_loss2, Pa (eq. 58). Default 0, as in the
     /// diesel plant (a charge-air cooler costs 7-14 kPa at rated flow).
     pub aftercooler_loss: f64,
+    /// A part of P_loss2 in proportion to the manifold pressure, a fraction
+    /// of P_m (eq. 58: P_loss2 = `aftercooler_loss` + this x P_m). Default 0;
+    /// the gas engine's match counts its throttle's pressure reserve here.
+    pub boost_loss_fraction: f64,
+    /// The compressor's design point: `None` (default) the most efficient
+    /// point along PR = PR_req that keeps the surge margin; `Some(x)` the
+    /// point at surge-normalized index x (Figure 5-8 read at a chosen index).
+    pub pressure_index: Option<f64>,
     /// Surge margin in the surge-normalized index: the design point keeps
     /// P_idx <= 1 - margin (Figure 5-8). Default 0.12 (the boost stays at
     /// most 88 % of the surge boost at that speed).
@@ -110,6 +119,8 @@ impl SizingInputs {
             ambient_temperature: 298.0,
             filter_loss: 0.0,
             aftercooler_loss: 0.0,
+            boost_loss_fraction: 0.0,
+            pressure_index: None,
             surge_margin: 0.12,
             parallel: 1.0,
             exhaust_temperature: 840.0,
@@ -120,7 +131,7 @@ impl SizingInputs {
 
     /// Check every input; the error names the input and its allowed range.
     pub fn validate(&self) -> Result<(), SizingError> {
-        let checks: [(&'static str, f64, f64, f64); 17] = [
+        let checks: [(&'static str, f64, f64, f64); 19] = [
             ("power", self.power, 1.0, 1e9),
             ("displacement", self.displacement, 1e-5, 10.0),
             ("speed_rpm", self.speed_rpm, 10.0, 1e5),
@@ -153,6 +164,13 @@ impl SizingInputs {
                 0.5 * self.ambient_pressure,
             ),
             ("aftercooler_loss", self.aftercooler_loss, 0.0, 1e6),
+            ("boost_loss_fraction", self.boost_loss_fraction, 0.0, 1.0),
+            (
+                "pressure_index",
+                self.pressure_index.unwrap_or(0.5),
+                0.01,
+                1.0 - self.surge_margin,
+            ),
             ("surge_margin", self.surge_margin, 0.0, 0.9),
             ("parallel", self.parallel, 1.0, 64.0),
             (
@@ -276,6 +294,52 @@ pub struct SizingResult {
 /// Points scanned along the line PR = PR_req to find the design point.
 const C0_SCAN: usize = 4000;
 
+/// The design point (eta, P_idx, c0, phi) along PR = `pr` with the highest
+/// efficiency among the points at P_idx <= `x_max` (Figure 5-8), or the
+/// highest pressure ratio the map reaches with that margin.
+fn most_efficient_design(
+    map: &CompressorMap,
+    pr: f64,
+    x_max: f64,
+    (c_lo, c_hi): (f64, f64),
+) -> Result<(f64, f64, f64, f64), f64> {
+    let mut best: Option<(f64, f64, f64, f64)> = None;
+    let mut available: f64 = 1.0;
+    for k in 0..=C0_SCAN {
+        let c0 = c_lo + (c_hi - c_lo) * k as f64 / C0_SCAN as f64;
+        let prs = map.surge.eval(c0);
+        available = available.max(1.0 + x_max * (prs - 1.0));
+        if prs <= 1.0 {
+            continue;
+        }
+        let x = (pr - 1.0) / (prs - 1.0); // eq. 53
+        if !(0.0..=x_max).contains(&x) {
+            continue;
+        }
+        let phi = map.flow.eval(x, c0);
+        let eta = map.efficiency.eval(x, c0);
+        if phi > 0.0 && best.is_none_or(|b| eta > b.0) {
+            best = Some((eta, x, c0, phi));
+        }
+    }
+    best.ok_or(available)
+}
+
+/// The design point at the chosen index `x` along PR = `pr`: the tip Mach
+/// number whose surge ratio puts `pr` at `x` (eq. 53), or the highest
+/// pressure ratio the map reaches at that index.
+fn design_at_index(
+    map: &CompressorMap,
+    pr: f64,
+    x: f64,
+    (c_lo, c_hi): (f64, f64),
+) -> Result<(f64, f64, f64, f64), f64> {
+    let prs = 1.0 + (pr - 1.0) / x;
+    let c0 = bisect(c_lo, c_hi, |c| map.surge.eval(c) - prs)
+        .ok_or(1.0 + x * (map.surge.eval(c_hi) - 1.0))?;
+    Ok((map.efficiency.eval(x, c0), x, c0, map.flow.eval(x, c0)))
+}
+
 /// Compressor diameter (eqs. 56-60).
 pub fn size_compressor(
     inp: &SizingInputs,
@@ -290,35 +354,17 @@ pub fn size_compressor(
         / (inp.volumetric_efficiency * inp.speed_rpm * inp.displacement);
     // eq. 58
     let p_u = inp.ambient_pressure - inp.filter_loss;
-    let pr_req = (p_m + inp.aftercooler_loss) / p_u;
-    let x_max = 1.0 - inp.surge_margin;
+    let pr_req = (p_m * (1.0 + inp.boost_loss_fraction) + inp.aftercooler_loss) / p_u;
     let ax = map.surge.axis();
     let (c_lo, c_hi) = (ax.first(), ax.last());
-    let mut best: Option<(f64, f64, f64, f64)> = None; // (eta, x, c0, phi)
-    let mut available: f64 = 1.0;
-    for k in 0..=C0_SCAN {
-        let c0 = c_lo + (c_hi - c_lo) * k as f64 / C0_SCAN as f64;
-        let prs = map.surge.eval(c0);
-        available = available.max(1.0 + x_max * (prs - 1.0));
-        if prs <= 1.0 {
-            continue;
-        }
-        let x = (pr_req - 1.0) / (prs - 1.0); // eq. 53
-        if !(0.0..=x_max).contains(&x) {
-            continue;
-        }
-        let phi = map.flow.eval(x, c0);
-        let eta = map.efficiency.eval(x, c0);
-        if phi > 0.0 && best.is_none_or(|b| eta > b.0) {
-            best = Some((eta, x, c0, phi));
-        }
-    }
-    let Some((eta, x, c0, phi)) = best else {
-        return Err(SizingError::PressureRatio {
-            required: pr_req,
-            available,
-        });
+    let design = match inp.pressure_index {
+        Some(x) => design_at_index(map, pr_req, x, (c_lo, c_hi)),
+        None => most_efficient_design(map, pr_req, 1.0 - inp.surge_margin, (c_lo, c_hi)),
     };
+    let (eta, x, c0, phi) = design.map_err(|available| SizingError::PressureRatio {
+        required: pr_req,
+        available,
+    })?;
     // eq. 59
     let d = (m_air * (air.r * inp.ambient_temperature).sqrt() / (inp.parallel * phi * p_u)).sqrt();
     // eq. 52 (c0 = omega D / sqrt(gamma R T_u))

@@ -12,13 +12,14 @@ from __future__ import annotations
 from typing import Mapping
 
 from .base import (Case, ConstantPowerLoad, LoadRamp, Option, Result, Scenario, max_torque_at, parse_params,
-                   parse_value, reference_text, step_profile)
+                   parse_value, read_start_values, reference_text, step_profile)
 from .engine import EngineRamp, GasRamp, GensetLoadStep
 from .frac import FracShift
 from .microgrid import Microgrid
+from .series import EngineSeries
 
 __all__ = ["SCENARIOS", "Case", "ConstantPowerLoad", "LoadRamp", "Option", "Result", "Scenario", "max_torque_at",
-           "parse_params", "parse_value", "reference_text", "run_scenario", "step_profile"]
+           "parse_params", "parse_value", "read_start_values", "reference_text", "run_scenario", "step_profile"]
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s for s in (
@@ -32,6 +33,7 @@ SCENARIOS: dict[str, Scenario] = {
         GensetLoadStep(),
         Microgrid(),
         FracShift(),
+        EngineSeries(),
     )
 }
 

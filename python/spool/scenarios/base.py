@@ -10,7 +10,9 @@ module of this package, listed in the registry (`spool.scenarios`).
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
@@ -82,6 +84,20 @@ def parse_params(items) -> dict[str, object]:
     return out
 
 
+def read_start_values(path) -> dict[str, object]:
+    """A JSON file of FMU parameter start values, ``{"name": value, ...}`` (the form fmpy's
+    ``start_values`` takes)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ValueError(f"--params {path}: no such file") from None
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"--params {path}: not a JSON file of start values ({e})") from None
+    if not isinstance(data, dict) or not all(isinstance(v, (int, float, bool, str)) for v in data.values()):
+        raise ValueError(f"--params {path}: expected a JSON object of parameter names and values")
+    return data
+
+
 def parse_value(text: str):
     """A CLI value: int, float, true/false, else the string."""
     if isinstance(text, (int, float, bool)):
@@ -125,6 +141,8 @@ class Result:
     scenario: str
     summary: dict
     cases: list[Case]
+    #: a study's own figures beyond its cases' (``figures(out_dir)`` -> the PNGs written), or None
+    figures: Callable[[Path], list] | None = None
 
     def line(self) -> str:
         """The one-line summary `spool run` prints."""
@@ -286,11 +304,9 @@ def max_torque_at(fmu: Fmu, speed: float, parameters: Mapping[str, object] | Non
                      "parameter: give the maximum torque with --max-torque-lbft")
 
 
-def rated_power(fmu: Fmu, speed: float, parameters: Mapping[str, object] | None = None) -> float:
-    """The engine's ``rated_power`` [W] (a calculated parameter), read after a steady start at `speed`."""
-    with Instance(fmu, "spool-rating") as inst:
-        inst.initialize(parameters=dict(parameters or {}), inputs={"speed_setpoint": speed, "load_torque": 0.0})
-        return float(inst.get(["rated_power"])["rated_power"])
+def rated_power(fmu: Fmu, parameters: Mapping[str, object] | None = None) -> float:
+    """The engine's ``rated_power`` [W]: the parameter as set, else its start value."""
+    return float((parameters or {}).get("rated_power", fmu.start("rated_power")))
 
 
 def afr_limit(fmu: Fmu, parameters: Mapping[str, object]) -> float | None:

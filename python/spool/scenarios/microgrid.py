@@ -174,7 +174,7 @@ class Microgrid(Scenario):
             if not any(f.has(name) for f in fmus):
                 raise ValueError(f"--param {name}: none of the gensets' engines has a parameter {name!r}")
         params = [{**{k: v for k, v in opts["param"].items() if f.has(k)}, "droop": d} for f, d in zip(fmus, droops)]
-        rated = [rated_power(f, speed, p) for f, p in zip(fmus, params)]
+        rated = [rated_power(f, p) for f, p in zip(fmus, params)]
         mvas = [opts["machine_mva"] or r / RATED_POWER_FACTOR / 1e6 for r in rated]
         alternators = tuple(Alternator(m, opts["inertia_h"] or inertia_h_from_j(GENSET_INERTIA_KGM2, m, speed))
                             for m in mvas)

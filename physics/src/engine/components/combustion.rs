@@ -115,6 +115,14 @@ impl SpeedCurve {
     pub fn table(&self) -> &Table1D {
         &self.table
     }
+
+    /// The same speed axis with each value replaced by `f(omega, value)`
+    /// (an engine of another size, `engine::series`).
+    pub fn mapped(&self, f: impl Fn(f64, f64) -> f64) -> SpeedCurve {
+        SpeedCurve {
+            table: self.table.mapped(f),
+        }
+    }
 }
 
 /// Combustor intake: the engine as a volumetric pump (Appendix I 8.4).

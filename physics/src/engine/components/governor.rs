@@ -226,6 +226,16 @@ impl GainSchedule {
         })
     }
 
+    /// Every gain times `k` (the same schedule for an engine with `k` times
+    /// the torque, `engine::series`).
+    pub fn scaled(&self, k: f64) -> GainSchedule {
+        GainSchedule {
+            kp: self.kp.mapped(|_, g| k * g),
+            ki: self.ki.mapped(|_, g| k * g),
+            kd: self.kd.mapped(|_, g| k * g),
+        }
+    }
+
     /// Gains at load `load` (clamped to the schedule's range).
     pub fn gains(&self, load: f64) -> GovernorGains {
         GovernorGains {

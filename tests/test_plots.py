@@ -118,6 +118,7 @@ SCENARIO_RUNS = {  # scenario: (options, FMUs it needs)
     "genset-load-step": ({"engine": "diesel", "after-s": 2.0}, ("DieselEngine",)),
     "microgrid": ({"engine": "simplified", "step-at-s": 0.5, "after-s": 2.0}, ("SimplifiedDiesel",)),
     "frac-shift": ({"engine": "diesel"}, ("DieselEngine", "FracDriveline")),
+    "engine-series": ({"engines": "800:25", "steps-pct": "20", "after-s": 2.0}, ("DieselEngine",)),
 }
 #: Axis labels that are counts or names, not quantities with a unit.
 DIMENSIONLESS = {"gear", "class reached", "parameter (nominal)"}

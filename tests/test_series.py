@@ -118,5 +118,31 @@ def test_the_series_study_reports_each_engine_and_its_classes(tmp_path):
         d = json.loads((direct / "summary.json").read_text())
         assert d["iso8528_class"] == step["iso8528_class"]
         assert d["frequency_nadir_hz"] == pytest.approx(step["frequency_nadir_hz"], abs=1e-9)
-    for png in ("acceptance.png", "classes.png", "maps/operating_points_turbine.png"):
+    for png in ("acceptance.png", "classes.png", "operating_points_compressor.png", "operating_points_turbine.png"):
         assert (out / png).stat().st_size > 10_000, png
+
+
+@pytest.mark.parametrize("kw,litres", [(1000.0, 40.0), (2500.0, 100.0)])
+def test_a_sized_gas_engine_makes_its_rating(kw, litres):
+    """GasEngine with turbo_sizing 1: run steady at rated speed and rated torque it delivers the rated
+    power within 3 % at its fuel valve's air-fuel ratio, the throttle not yet wide open."""
+    fmu = Fmu.open(DIST / "GasEngine.fmu")
+    w = 1800.0 * 3.141592653589793 / 30.0
+    params = {"turbo_sizing": 1, "rated_power": kw * 1e3, "rated_speed": w, "displacement": litres * 1e-3}
+    with Instance(fmu, "gas-sized") as inst:
+        inst.initialize(parameters=params, inputs={"speed_setpoint": w, "load_torque": kw * 1e3 / w})
+        for k in range(200):
+            inst.do_step(k * 0.01, 0.01)
+        y = inst.outputs()
+    assert y["mechanical_power"] == pytest.approx(kw * 1e3, rel=0.03)
+    assert y["air_fuel_ratio"] == pytest.approx(27.5, rel=0.05)
+    assert not y["stalled"] and y["throttle_position"] < 1.0
+
+
+def test_gas_sizing_refuses_a_displacement_without_it_and_two_ways_at_once():
+    fmu = Fmu.open(DIST / "GasEngine.fmu")
+    for params, message in (({"displacement": 0.04}, "displacement builds an engine only with turbo_sizing 1"),
+                            ({"turbo_sizing": 1, "engine_size": 1}, "choose one")):
+        with Instance(fmu, "gas-bad") as inst:
+            with pytest.raises(FmuError, match=message):
+                inst.initialize(parameters=params, inputs={"load_torque": 1000.0})

@@ -5,13 +5,14 @@
 
 use crate::load_estimated::{EstimatedModel, LoadEstimated};
 use spool_physics::engine::gas::*;
+use spool_physics::engine::series::{Rating, size_gas};
 
 use std::path::Path;
 
 use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{
-    DIMENSIONLESS, PER_RAD, PER_SECOND, RPM_PER_RAD_S, SECOND_PER_RAD, SECOND2_PER_RAD,
+    DIMENSIONLESS, METRE3, PER_RAD, PER_SECOND, RPM_PER_RAD_S, SECOND_PER_RAD, SECOND2_PER_RAD,
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 
@@ -21,6 +22,10 @@ use crate::engine_port as port;
 /// The switch between the engine's two parameter sets, read by the adapter
 /// before the table's parameters fill the chosen one.
 const ENGINE_SIZE: IntVar = IntVar(2);
+const TURBO_SIZING: IntVar = IntVar(4);
+const TURBOCHARGERS: IntVar = IntVar(3);
+const DISPLACEMENT: RealVar = RealVar(42);
+const AIR_FUEL_RATIO: RealVar = RealVar(21);
 
 type Row = Declared<GasParams, GasOutputs>;
 
@@ -125,6 +130,23 @@ const TABLE: &[Row] = &[
         .fixed()
         .start(0.0)
         .range(0.0, 1.0)),
+    Row::param(Var::integer(TURBOCHARGERS, "turbochargers", "turbochargers in parallel in each stage (N_TC, eq. 59; QSK60G: 2)")
+        .fixed()
+        .start(2.0)
+        .range(1.0, 16.0), |p, x| {
+            p.single.parallel = x;
+            p.hp.parallel = x;
+            p.lp.parallel = x;
+        }),
+    Row::adapter(Var::integer(TURBO_SIZING, "turbo_sizing", "0: the engine of engine_size; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage): the default engine scaled by its torque and displacement ratios, its wheels from the chapter 5 match (eqs. 56-65) with the default's calibration carried over, checked at its rating")
+        .fixed()
+        .start(0.0)
+        .range(0.0, 1.0)),
+    Row::adapter(Var::real(DISPLACEMENT, "displacement", "total displacement of the engine turbo_sizing 1 builds (engine_size 0 is the QSK60G's 60.3 L, engine_size 1 scales it with the rating)")
+        .fixed()
+        .unit(METRE3)
+        .start(DEFAULT.displacement)
+        .range(0.001, 1.0)),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "throttle_wide_open", "the throttle is saturated wide open now").output(), |o| f64::from(u8::from(o.throttle_wide_open))),
 ];
@@ -148,7 +170,10 @@ measured air flow, saturated between zero and its maximum. Compressor, turbine, 
 manifold pressure, which follows the throttle and, once the throttle is wide open, the turbocharger's spool-up.</p>\n\
 <p>engine_size 1 is the same engine scaled to rated_power at rated_speed by the torque ratio k to the default engine there (displacement, volumes, \
 friction and the fuel limit x k at the same mean effective pressure, wheel diameters and the throttle bore x sqrt(k), rotor inertia x k^2.5, crankshaft \
-inertia x k^(5/3)); the frac driveline study's engine is rated_power 2500 hp (1864 kW) at rated_speed 1900 rpm (77 L).</p>\n\
+inertia x k^(5/3)); the frac driveline study's engine is rated_power 2500 hp (1864 kW) at rated_speed 1900 rpm (77 L). turbo_sizing 1 builds an engine of any rated_power at rated_speed \
+and displacement: the same rules with the displacement's ratio r for what goes with the displacement (volumes, friction, crankshaft inertia) and \
+the wheels from the chapter 5 match at the rating (eqs. 56-65, compressor at P_idx 0.75) times the default's calibrated wheels over its own match; \
+it is checked at its rating (power within 3 %, both wheels inside their maps). At the default's speed and mean effective pressure it is engine_size 1.</p>\n\
 <p>A stall (speed below stall_speed) latches <code>stalled</code>, shuts the gas off and closes the throttle; the turbocharger rotor then runs down against its bearings (turbo_rundown_time) and the manifolds empty back through the compressor to ambient; shaft_mode 1 drives the engine by shaft_speed (see DieselEngine).</p>",
     variables: &VARIABLES,
     resources: &GasMaps::FILES,
@@ -189,19 +214,50 @@ impl EstimatedModel for GasPlant {
     }
 
     fn build(maps: &GasMaps, v: &Values) -> Result<GasPlant, String> {
-        let mut p = if v.integer(ENGINE_SIZE) == 1 {
-            // the torque ratio to the default engine at the rated speed
-            let w = v.real(SHARING.rated_speed);
-            let k = v.real(SHARING.rated_power) / (maps.max_torque.eval(w) * w);
-            GasParams::scaled(k, w)
-        } else {
-            GasParams {
-                rated_speed: v.real(SHARING.rated_speed),
-                ..GasParams::default()
+        let sizing = v.integer(TURBO_SIZING) == 1;
+        let w = v.real(SHARING.rated_speed);
+        let rated_power = v.real(SHARING.rated_power);
+        if !sizing && (v.real(DISPLACEMENT) / DEFAULT.displacement - 1.0).abs() > 1e-9 {
+            return Err("displacement builds an engine only with turbo_sizing 1 (engine_size 0 is 60.3 L, engine_size 1 scales it with the rating)".into());
+        }
+        let (mut p, sized) = match (sizing, v.integer(ENGINE_SIZE)) {
+            (true, 1) => {
+                return Err("engine_size 1 and turbo_sizing 1 both build the engine from its rating: choose one".into());
             }
+            (true, _) => {
+                let rating = Rating {
+                    power: rated_power,
+                    speed: w,
+                    displacement: v.real(DISPLACEMENT),
+                    turbochargers: f64::from(v.integer(TURBOCHARGERS)),
+                    air_fuel_ratio: v.real(AIR_FUEL_RATIO),
+                };
+                let s = size_gas(&rating, maps).map_err(|e| format!("turbo_sizing 1: {e}"))?;
+                (s.params.clone(), Some(s))
+            }
+            (false, 1) => {
+                // the torque ratio to the default engine at the rated speed
+                let k = rated_power / (maps.max_torque.eval(w) * w);
+                (GasParams::scaled(k, k, w), None)
+            }
+            (false, _) => (
+                GasParams {
+                    rated_speed: w,
+                    ..GasParams::default()
+                },
+                None,
+            ),
         };
         declared::read_params(TABLE, v, &mut p);
-        GasPlant::new(p, maps.clone()).map_err(|e| e.to_string())
+        if sized.is_some() && p.turbo_stages != 1 {
+            return Err("turbo_sizing 1: the chapter 5 method sizes one turbocharger stage: set turbo_stages 1".into());
+        }
+        let plant = GasPlant::new(p, maps.clone()).map_err(|e| e.to_string())?;
+        if let Some(s) = sized {
+            s.check(&plant, maps)
+                .map_err(|e| format!("turbo_sizing 1: {e}"))?;
+        }
+        Ok(plant)
     }
 
     /// A stalled engine is shut down (gas off, throttle shut).

@@ -85,3 +85,79 @@ fn more_turbochargers_in_parallel_give_smaller_wheels_at_the_same_operating_poin
     let c = two.check(&two.plant().unwrap()).unwrap();
     assert!((c.power / r.power - 1.0).abs() < 0.03);
 }
+
+mod gas {
+    use super::*;
+    use spool_physics::engine::gas::{GasMaps, GasParams, REFERENCE_POWER};
+    use spool_physics::engine::series::size_gas;
+
+    fn gas_rating(kw: f64, litres: f64) -> Rating {
+        Rating {
+            turbochargers: 2.0,
+            air_fuel_ratio: 27.5,
+            ..rating(kw, litres)
+        }
+    }
+
+    #[test]
+    fn the_default_rating_gives_back_the_default_engine_and_engine_size_1_is_a_case_of_it() {
+        let maps = GasMaps::shipped().unwrap();
+        let d = GasParams::default();
+        let own = size_gas(&gas_rating(1456.0, 60.3), &maps).unwrap();
+        for (a, b) in [
+            (
+                own.params.single.compressor_diameter,
+                d.single.compressor_diameter,
+            ),
+            (
+                own.params.single.turbine_diameter,
+                d.single.turbine_diameter,
+            ),
+            (own.params.single.inertia, d.single.inertia),
+        ] {
+            assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
+        }
+        // at the default's speed and mean effective pressure: the similarity scaling
+        let k = 1.281;
+        let big = size_gas(&gas_rating(k * REFERENCE_POWER / 1e3, k * 60.3), &maps).unwrap();
+        let s = GasParams::scaled(k, k, 1800.0 * RPM);
+        for (a, b) in [
+            (
+                big.params.single.compressor_diameter,
+                s.single.compressor_diameter,
+            ),
+            (
+                big.params.single.turbine_diameter,
+                s.single.turbine_diameter,
+            ),
+            (big.params.single.inertia, s.single.inertia),
+            (big.params.crank_inertia, s.crank_inertia),
+            (big.params.throttle_diameter, s.throttle_diameter),
+        ] {
+            assert!((a / b - 1.0).abs() < 1e-6, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn gas_engines_of_the_series_hold_together_at_their_rating() {
+        let maps = GasMaps::shipped().unwrap();
+        for (kw, l) in [
+            (1456.0, 60.3),
+            (800.0, 33.0),
+            (1000.0, 40.0),
+            (2500.0, 100.0),
+        ] {
+            let r = gas_rating(kw, l);
+            let sized = size_gas(&r, &maps).unwrap_or_else(|e| panic!("{kw} kW / {l} L: {e}"));
+            let plant = sized.plant(&maps).unwrap();
+            let c = sized
+                .check(&plant, &maps)
+                .unwrap_or_else(|e| panic!("{kw} kW / {l} L: {e}"));
+            println!(
+                "gas {kw} kW / {l} L: {c:?}, D_C {:.4} D_T {:.4}",
+                sized.params.single.compressor_diameter, sized.params.single.turbine_diameter
+            );
+            assert!((c.power / r.power - 1.0).abs() < 0.03);
+        }
+    }
+}

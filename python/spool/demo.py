@@ -47,6 +47,8 @@ DEMO_RUNS = (
     ("frac-shift-diesel-12000psi", "frac-shift", {"engine": "diesel", "pressure-psi": 12000.0}, "FracDriveline"),
     ("frac-shift-gas-3000psi", "frac-shift", {"engine": "gas", "pressure-psi": 3000.0}, "FracDriveline"),
     ("frac-shift-gas-12000psi", "frac-shift", {"engine": "gas", "pressure-psi": 12000.0}, "FracDriveline"),
+    # chapter 5: Table 5-1's four gensets sized from power and displacement, and their load acceptance
+    ("engine-series", "engine-series", {}, "DieselEngine"),
 )
 
 #: The ISO 8528-5 class chart: load steps from no load, in % of each engine's

@@ -48,6 +48,9 @@ EXAMPLES = ROOT / "turbo-tool" / "examples"
 T_REF = 298.0
 P_REF = 100e3
 
+#: Table 8-4's last tip Mach number: the shipped turbine map continues its fit beyond it.
+TABLE_8_4_C0_MAX = 1.7794
+
 SIZE_OPTIONS = [
     ("speed-rpm", "engine speed at the design point, rpm (default 1800)"),
     ("afr", "air-fuel ratio at the design point (default 23)"),
@@ -147,10 +150,15 @@ def _diameter(m: dict, given: float | None) -> float:
     return 0.189 if m["kind"] == "compressor_map" else 0.177  # the wheels of Figures 5-1 and 5-2
 
 
+def _pressure_ratio(m: dict, x, c0):
+    """The pressure ratio at each (P_idx, c0) node of a compressor map (eq. 67)."""
+    prs = np.array(m["surge_line"]["pr_surge"]["values"])
+    return 1.0 + x[:, None] * (np.interp(c0, np.array(m["surge_line"]["c0"]["values"]), prs)[None, :] - 1.0)
+
+
 def plot_compressor(m: dict, out: Path, diameter: float | None, points: list[dict]) -> list[Path]:
     x, c0, phi, eta = _arrays(m)
-    prs = np.array(m["surge_line"]["pr_surge"]["values"])
-    PR = 1.0 + x[:, None] * (np.interp(c0, np.array(m["surge_line"]["c0"]["values"]), prs)[None, :] - 1.0)
+    PR = _pressure_ratio(m, x, c0)
     files = []
     cmap_c0 = plt.get_cmap("viridis")
     norm_c0 = matplotlib.colors.Normalize(c0.min(), c0.max())
@@ -278,31 +286,29 @@ def _overlay_compressor(m, x, c0, phi, eta, PR, points, out: Path) -> Path:
     for j in _line_indices(len(c0), 10):
         a.plot(phi[:-1, j], PR[:-1, j], color="0.5", lw=0.6)
     b.contourf(c0, x, eta, levels=np.linspace(0.2, eta.max(), 15), cmap="Greys", alpha=0.6)
-    fig.colorbar(cs, ax=b, label="compressor efficiency")
+    fig.colorbar(cs, ax=b, label="compressor efficiency [1]")
     for k, e in enumerate(_engines(points)):
         pts = e["points"]
         mk = MARKERS[k % len(MARKERS)]
         a.plot([p["compressor"]["flow_coefficient"] for p in pts], [p["compressor"]["pressure_ratio"] for p in pts],
                mk, ms=7, mfc="none", label=e.get("label", f"engine {k + 1}"))
         b.plot([p["compressor"]["c0"] for p in pts], [p["compressor"]["p_idx"] for p in pts], mk, ms=7, mfc="none")
-    a.set(xlabel="flow coefficient $\\phi_C$", ylabel="pressure ratio",
+    a.set(xlabel="flow coefficient $\\phi_C$ [1]", ylabel="pressure ratio [1]",
           title="Figure 5-9: operation on the non-dimensional compressor map")
-    b.set(xlabel="$c_0$", ylabel="$P_{idx}$", title="Figure 5-10: on the surge-normalized map")
+    b.set(xlabel="tip Mach number $c_0$ [1]", ylabel="$P_{idx}$ [1]", title="Figure 5-10: on the surge-normalized map")
     a.legend(fontsize=8)
     for ax in (a, b):
         ax.grid(alpha=0.3)
     fig.text(0.5, 0.005, "clusters from left to right: increasing load", ha="center", fontsize=8)
-    fig.tight_layout()
-    f = out / "operating_points_compressor.png"
-    fig.savefig(f, dpi=110)
-    plt.close(fig)
-    return f
+    from .plots import _finish  # plots imports the scenarios, which import this module
+
+    return _finish(fig, out / "operating_points_compressor.png")
 
 
 def _overlay_turbine(er, c0, phi, eta, points, out: Path) -> Path:
     fig, (a, b) = plt.subplots(1, 2, figsize=(13, 5.5))
     cs = a.contourf(er, c0, eta.T, levels=np.linspace(0.1, eta.max(), 15), cmap="Greys", alpha=0.6)
-    fig.colorbar(cs, ax=a, label="turbine efficiency")
+    fig.colorbar(cs, ax=a, label="turbine efficiency [1]")
     for j in _line_indices(len(c0), 10):
         b.plot(er, phi[:, j], color="0.5", lw=0.6)
     for k, e in enumerate(_engines(points)):
@@ -313,16 +319,27 @@ def _overlay_turbine(er, c0, phi, eta, points, out: Path) -> Path:
         b.plot([p["turbine"]["expansion_ratio"] for p in pts], [p["turbine"]["flow_coefficient"] for p in pts], mk,
                ms=7, mfc="none")
     a.axhline(c0.max(), color="r", lw=0.8, ls="--", label="map edge (read at the edge beyond)")
-    a.set(xlabel="expansion ratio", ylabel="$c_0$", title="Figure 5-11: operation on the normalized turbine map")
-    b.set(xlabel="expansion ratio", ylabel="flow coefficient $\\phi_T$", title="flow coefficient")
+    a.axhline(TABLE_8_4_C0_MAX, color="0.4", lw=0.8, ls=":", label="Table 8-4's last column (the fit beyond)")
+    a.set(xlabel="expansion ratio [1]", ylabel="tip Mach number $c_0$ [1]",
+          title="Figure 5-11: operation on the normalized turbine map")
+    b.set(xlabel="expansion ratio [1]", ylabel="flow coefficient $\\phi_T$ [1]", title="flow coefficient")
     a.legend(fontsize=8)
     for ax in (a, b):
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    f = out / "operating_points_turbine.png"
-    fig.savefig(f, dpi=110)
-    plt.close(fig)
-    return f
+    from .plots import _finish  # plots imports the scenarios, which import this module
+
+    return _finish(fig, out / "operating_points_turbine.png")
+
+
+def plot_operating_points(points: list[dict], out: Path) -> list[Path]:
+    """Figures 5-9 to 5-11 alone: operating points (`spool turbo points --json` results) on the shipped maps."""
+    out.mkdir(parents=True, exist_ok=True)
+    cm = load_map(ROOT / "fmu-engine" / "resources" / "compressor_map.json")
+    tm = load_map(ROOT / "fmu-engine" / "resources" / "turbine_map.json")
+    x, c0, phi, eta = _arrays(cm)
+    er, c0t, phit, etat = _arrays(tm)
+    return [_overlay_compressor(cm, x, c0, phi, eta, _pressure_ratio(cm, x, c0), points, out),
+            _overlay_turbine(er, c0t, phit, etat, points, out)]
 
 
 def plot(maps: list[Path], out: Path, diameter: float | None = None, points: list[Path] | None = None,

@@ -266,6 +266,11 @@ pub const MATCH_BOOST_LOSS: f64 = 0.10;
 /// Surge-normalized pressure index the compressor is matched at (Figure 5-8:
 /// high efficiency with a surge margin) [E].
 pub const MATCH_PRESSURE_INDEX: f64 = 0.75;
+/// Brake efficiency of eq. 56 in the match: the QSK60 gas rating's data, 1456
+/// kWm from 4021 kW of fuel (modeling notes) [D].
+pub const MATCH_BRAKE_EFFICIENCY: f64 = REFERENCE_POWER / 4021.0e3;
+/// The default engine's rating, W: 1456 kWm at 1800 rpm (modeling notes) [D].
+pub const REFERENCE_POWER: f64 = 1456.0e3;
 
 impl Default for GasParams {
     fn default() -> Self {
@@ -355,14 +360,19 @@ impl GasParams {
     /// The same constant-power curve then gives 1864 kW at 1900 rpm. Gains,
     /// AFR, temperatures and the maps are the default's.
     pub fn frac_2500hp() -> Self {
-        GasParams::scaled(FRAC_POWER / 1456.0e3, 1900.0 * RPM)
+        let k = FRAC_POWER / 1456.0e3;
+        GasParams::scaled(k, k, 1900.0 * RPM)
     }
 
-    /// The default engine scaled by the power ratio `k` with the rules of
-    /// [`GasParams::frac_2500hp`] (which is `k` = 1.281 at 1900 rpm), rated at
-    /// `rated_speed`: an engine of k times the default's torque at every
-    /// speed.
-    pub fn scaled(k: f64, rated_speed: f64) -> Self {
+    /// The default engine carried to `k` times its torque at every speed and
+    /// `r` times its displacement, rated at `rated_speed`, by the rules of
+    /// [`GasParams::frac_2500hp`] (which is k = r = 1.281 at 1900 rpm): what
+    /// goes with the displacement (volumes, friction, crankshaft inertia x
+    /// r^(5/3)) by r; what goes with the flows (the fuel limit, the torque
+    /// curve; the wheel diameters, throttle bore and wastegate x sqrt(k),
+    /// rotor inertia x k^2.5) by k. `engine::series` replaces the wheels by
+    /// the chapter-5 match when r differs from k.
+    pub fn scaled(k: f64, r: f64, rated_speed: f64) -> Self {
         let d = GasParams::default();
         let s = k.sqrt();
         let stage = |t: TurboStageParams| TurboStageParams {
@@ -372,24 +382,24 @@ impl GasParams {
             inertia: t.inertia * s.powi(5),
         };
         GasParams {
-            displacement: d.displacement * k,
+            displacement: d.displacement * r,
             fuel_max: d.fuel_max * k,
-            volume_intercooler: d.volume_intercooler * k,
-            volume_intake_manifold: d.volume_intake_manifold * k,
-            volume_exhaust: d.volume_exhaust * k,
-            volume_compressor_interstage: d.volume_compressor_interstage * k,
-            volume_turbine_interstage: d.volume_turbine_interstage * k,
+            volume_intercooler: d.volume_intercooler * r,
+            volume_intake_manifold: d.volume_intake_manifold * r,
+            volume_exhaust: d.volume_exhaust * r,
+            volume_compressor_interstage: d.volume_compressor_interstage * r,
+            volume_turbine_interstage: d.volume_turbine_interstage * r,
             single: stage(d.single),
             hp: stage(d.hp),
             lp: stage(d.lp),
             throttle_diameter: d.throttle_diameter * s,
             wastegate_diameter: d.wastegate_diameter * s,
             friction: LinearFriction {
-                power_idle: d.friction.power_idle * k,
-                power_rated: d.friction.power_rated * k,
+                power_idle: d.friction.power_idle * r,
+                power_rated: d.friction.power_rated * r,
                 ..d.friction
             },
-            crank_inertia: d.crank_inertia * k.powf(5.0 / 3.0),
+            crank_inertia: d.crank_inertia * r.powf(5.0 / 3.0),
             max_torque_scale: k,
             rated_speed,
             ..d

@@ -1,8 +1,9 @@
 //! An engine of the series (dissertation chapter 5: one set of non-dimensional
-//! maps for "a series of engine models"): the reference diesel plant carried
-//! to a rating, its rated power and speed, displacement and turbochargers in
+//! maps for "a series of engine models"): a reference plant carried to a
+//! rating, its rated power and speed, displacement and turbochargers in
 //! parallel, with the turbocharger sized by equations 56-65
-//! (`turbo_sizing`), and checked against itself at the rating.
+//! (`turbo_sizing`), and checked against itself at the rating. The diesel's
+//! rules are below; the gas engine's are [`size_gas`]'s.
 //!
 //! What follows from the rating, each rule with its source:
 //! - the wheels: eqs. 56-65 with the plant's own assumptions at the rating
@@ -29,7 +30,12 @@
 //! - the smoke limit: `DieselParams::ONE_STAGE_AFR_MIN`.
 
 use crate::engine::common::RPM;
+use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
+use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
 use crate::engine::diesel::{DieselMaps, DieselParams, DieselPlant};
+use crate::engine::gas::{
+    GasMaps, GasParams, GasPlant, MATCH_BRAKE_EFFICIENCY, MATCH_PRESSURE_INDEX, REFERENCE_POWER,
+};
 use crate::engine::turbo_sizing::{self, SizingError, SizingInputs, SizingResult};
 use std::fmt;
 
@@ -257,16 +263,43 @@ impl SizedDiesel {
             .steady_state(&inputs)
             .map_err(|e| SeriesError::Plant(format!("at the rating: {e}")))?;
         let o = plant.outputs(&y, &inputs);
-        let c = RatedCheck {
-            power: o.mechanical_power,
-            air_fuel_ratio: o.air_fuel_ratio,
-            compressor_c0: o.hp_compressor.c0,
-            compressor_p_idx: o.hp_compressor.p_idx,
-            turbine_c0: o.hp_turbine.c0,
-            turbine_expansion_ratio: o.hp_turbine.expansion_ratio,
-        };
-        let cm = &self.maps.compressor;
-        let tm = &self.maps.turbine;
+        let point = RatedCheck::at(
+            o.mechanical_power,
+            o.air_fuel_ratio,
+            &o.hp_compressor,
+            &o.hp_turbine,
+        );
+        point.judge(
+            r,
+            self.inputs.surge_margin,
+            &self.maps.compressor,
+            &self.maps.turbine,
+        )
+    }
+}
+
+impl RatedCheck {
+    fn at(power: f64, air_fuel_ratio: f64, c: &CompressorFlow, t: &TurbineFlow) -> Self {
+        RatedCheck {
+            power,
+            air_fuel_ratio,
+            compressor_c0: c.c0,
+            compressor_p_idx: c.p_idx,
+            turbine_c0: t.c0,
+            turbine_expansion_ratio: t.expansion_ratio,
+        }
+    }
+
+    /// The checks of [`SizedDiesel::check`] on this point; an error lists
+    /// every one missed.
+    fn judge(
+        self,
+        r: &Rating,
+        surge_margin: f64,
+        cm: &CompressorMap,
+        tm: &TurbineMap,
+    ) -> Result<RatedCheck, SeriesError> {
+        let c = self;
         let misses = [
             (
                 (c.power / r.power - 1.0).abs() > POWER_TOLERANCE,
@@ -292,10 +325,10 @@ impl SizedDiesel {
                 ),
             ),
             (
-                c.compressor_p_idx > 1.0 - self.inputs.surge_margin + 1e-3,
+                c.compressor_p_idx > 1.0 - surge_margin + 1e-3,
                 format!(
                     "the compressor runs at P_idx {:.3}, closer to surge than the design margin {:.2}",
-                    c.compressor_p_idx, self.inputs.surge_margin
+                    c.compressor_p_idx, surge_margin
                 ),
             ),
             (
@@ -325,5 +358,88 @@ impl SizedDiesel {
         } else {
             Err(SeriesError::Check(failed.join("; ")))
         }
+    }
+}
+
+// ------------------------------------------------------------ the gas engine
+
+/// The sized gas engine: its plant's parameters and the match it rests on.
+#[derive(Debug, Clone)]
+pub struct SizedGas {
+    pub rating: Rating,
+    pub params: GasParams,
+    pub inputs: SizingInputs,
+    pub sizing: SizingResult,
+}
+
+/// A one-stage lean-burn gas engine of the series for `rating` (its
+/// `air_fuel_ratio` is the fuel valve's), carried from the QSK60G-class
+/// default: [`GasParams::scaled`] by the torque ratio k to the default's
+/// maximum-torque curve at the rated speed and the displacement ratio r, then
+/// the wheels from the chapter-5 match at the rating
+/// (`GasPlant::match_turbocharger`: its compressor index, boost loss and the
+/// data sheet's brake efficiency) times the ratio of the default's wheels to
+/// its own match (the turbine's calibration carried over), the rotor inertia
+/// x (D_C / D_C,ref)^5. At the default's speed and mean effective pressure
+/// (r = k) this is `GasParams::scaled(k, k, ...)`: `engine_size` 1.
+pub fn size_gas(rating: &Rating, maps: &GasMaps) -> Result<SizedGas, SeriesError> {
+    let reference = GasParams::default();
+    let plant = |p: GasParams| {
+        GasPlant::new(p, maps.clone()).map_err(|e| SeriesError::Plant(e.to_string()))
+    };
+    let w = rating.speed;
+    let k = rating.torque() / maps.max_torque.eval(w);
+    let r = rating.displacement / reference.displacement;
+    let mut params = GasParams {
+        air_fuel_ratio: rating.air_fuel_ratio,
+        ..GasParams::scaled(k, r, w)
+    };
+    params.single.parallel = rating.turbochargers;
+    let sizing =
+        plant(params.clone())?.match_turbocharger(rating.power, w, MATCH_BRAKE_EFFICIENCY)?;
+    let own = plant(reference.clone())?.match_turbocharger(
+        REFERENCE_POWER,
+        reference.rated_speed,
+        MATCH_BRAKE_EFFICIENCY,
+    )?;
+    let d_c =
+        sizing.compressor.diameter * reference.single.compressor_diameter / own.compressor.diameter;
+    params.single.compressor_diameter = d_c;
+    params.single.turbine_diameter =
+        sizing.turbine.diameter * reference.single.turbine_diameter / own.turbine.diameter;
+    params.single.inertia =
+        reference.single.inertia * (d_c / reference.single.compressor_diameter).powi(5);
+    let mut inputs = SizingInputs::new(rating.power, rating.displacement);
+    inputs.surge_margin = 1.0 - MATCH_PRESSURE_INDEX;
+    Ok(SizedGas {
+        rating: *rating,
+        params,
+        inputs,
+        sizing,
+    })
+}
+
+impl SizedGas {
+    pub fn plant(&self, maps: &GasMaps) -> Result<GasPlant, SeriesError> {
+        GasPlant::new(self.params.clone(), maps.clone())
+            .map_err(|e| SeriesError::Plant(e.to_string()))
+    }
+
+    /// [`SizedDiesel::check`]'s checks on the gas plant, the compressor held
+    /// to its match index (`MATCH_PRESSURE_INDEX`) as its surge margin.
+    pub fn check(&self, plant: &GasPlant, maps: &GasMaps) -> Result<RatedCheck, SeriesError> {
+        let r = &self.rating;
+        let inputs = plant.inputs(r.speed, r.torque());
+        let y = plant
+            .steady_state(&inputs)
+            .map_err(|e| SeriesError::Plant(format!("at the rating: {e}")))?;
+        let o = plant.outputs(&y, &inputs);
+        let point = RatedCheck::at(
+            o.mechanical_power,
+            o.air_fuel_ratio,
+            &o.hp_compressor,
+            &o.hp_turbine,
+        );
+        point.judge(r, self.inputs.surge_margin, &maps.compressor, &maps.turbine)
     }
 }

@@ -65,7 +65,7 @@ class EngineSeries(Scenario):
     options = (
         Option("engines", str, TABLE_5_1, "engines as POWER_KW:DISPLACEMENT_L,... (default: Table 5-1's four)"),
         Option("rpm", float, 1800.0, "rated speed of every engine [rpm]", above=0.0),
-        Option("steps-pct", str, "10,20,30,40,50,60,70,80,90,100",
+        Option("steps-pct", str, "5,10,15,20,25,30,35,40,50,60",
                "load steps from no load, percent of each engine's rating"),
         Option("inertia-h", float, INERTIA_H_S, "genset inertia constant H [s]", above=0.0),
         Option("after-s", float, 15.0, "time simulated after each step [s]", above=0.0),
@@ -160,8 +160,7 @@ class EngineSeries(Scenario):
         if steps:
             files.append(class_figure(steps, out / "classes.png", title="engines of the chapter 5 series"))
         if points:
-            path = out / "operating_points.json"
-            path.write_text(json.dumps({"kind": "operating_points_set", "engines": points}, indent=1))
-            maps_dir = out / "maps"
-            files += turbo.plot([], maps_dir, points=[path])
+            (out / "operating_points.json").write_text(
+                json.dumps({"kind": "operating_points_set", "engines": points}, indent=1))
+            files += turbo.plot_operating_points(points, out)
         return files

@@ -13,6 +13,7 @@ import pytest
 from exercise import DIST
 from spool import turbo
 from spool.cosim import Fmu, FmuError, Instance
+from spool.units import rpm_to_rads
 
 #: Table 5-1's four gensets and two off the table (kW, L), all at 1800 rpm.
 ENGINES = [(507.0, 15.0), (1470.0, 50.3), (1975.0, 60.2), (2515.0, 77.6), (800.0, 25.0), (3000.0, 95.0)]
@@ -21,6 +22,16 @@ DESIGN_AFR = 23.0
 
 def spool(*args):
     return subprocess.run([sys.executable, "-m", "spool", *map(str, args)], capture_output=True, text=True)
+
+
+def run_at_rating(fmu, params, seconds=2.0, dt=0.01):
+    """The outputs after `seconds` at rated speed and rated torque from the steady start."""
+    w = params["rated_speed"]
+    with Instance(fmu, "at-rating") as inst:
+        inst.initialize(parameters=params, inputs={"speed_setpoint": w, "load_torque": params["rated_power"] / w})
+        for k in range(int(round(seconds / dt))):
+            inst.do_step(k * dt, dt)
+        return inst.outputs()
 
 
 @pytest.fixture(scope="module")
@@ -42,12 +53,7 @@ def test_a_sized_engine_makes_its_rating_in_the_fmu(diesel, tmp_path, kw, litres
     assert design["checks"]["passed"], design["checks"]
     params = json.loads(path.read_text())
     assert params["turbo_sizing"] == 1 and params["rated_power"] == pytest.approx(kw * 1e3)
-    w = params["rated_speed"]
-    with Instance(diesel, "sized") as inst:
-        inst.initialize(parameters=params, inputs={"speed_setpoint": w, "load_torque": kw * 1e3 / w})
-        for k in range(200):
-            inst.do_step(k * 0.01, 0.01)
-        y = inst.outputs()
+    y = run_at_rating(diesel, params)
     assert y["mechanical_power"] == pytest.approx(kw * 1e3, rel=0.03)
     assert y["air_fuel_ratio"] == pytest.approx(DESIGN_AFR, rel=0.05)
     assert not y["stalled"]
@@ -126,14 +132,9 @@ def test_the_series_study_reports_each_engine_and_its_classes(tmp_path):
 def test_a_sized_gas_engine_makes_its_rating(kw, litres):
     """GasEngine with turbo_sizing 1: run steady at rated speed and rated torque it delivers the rated
     power within 3 % at its fuel valve's air-fuel ratio, the throttle not yet wide open."""
-    fmu = Fmu.open(DIST / "GasEngine.fmu")
-    w = 1800.0 * 3.141592653589793 / 30.0
-    params = {"turbo_sizing": 1, "rated_power": kw * 1e3, "rated_speed": w, "displacement": litres * 1e-3}
-    with Instance(fmu, "gas-sized") as inst:
-        inst.initialize(parameters=params, inputs={"speed_setpoint": w, "load_torque": kw * 1e3 / w})
-        for k in range(200):
-            inst.do_step(k * 0.01, 0.01)
-        y = inst.outputs()
+    params = {"turbo_sizing": 1, "rated_power": kw * 1e3, "rated_speed": rpm_to_rads(1800.0),
+              "displacement": litres * 1e-3}
+    y = run_at_rating(Fmu.open(DIST / "GasEngine.fmu"), params)
     assert y["mechanical_power"] == pytest.approx(kw * 1e3, rel=0.03)
     assert y["air_fuel_ratio"] == pytest.approx(27.5, rel=0.05)
     assert not y["stalled"] and y["throttle_position"] < 1.0

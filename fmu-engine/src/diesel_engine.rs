@@ -136,10 +136,7 @@ const TABLE: &[Row] = &[
         .fixed()
         .start(2.0)
         .range(1.0, 2.0), |p, x| p.turbo_stages = x as u32),
-    Row::param(Var::integer(IntVar(2), "turbochargers", "turbochargers in parallel in each stage (N_TC, eq. 59; QSK50: 2)")
-        .fixed()
-        .start(2.0)
-        .range(1.0, 16.0), |p, x| {
+    Row::param(port::turbochargers(IntVar(2), 2.0, "turbochargers in parallel in each stage (N_TC, eq. 59; QSK50: 2)"), |p, x| {
             p.hp.parallel = x;
             p.lp.parallel = x;
             p.single.parallel = x;
@@ -149,10 +146,7 @@ const TABLE: &[Row] = &[
         .unit(DIMENSIONLESS)
         .start(DESIGN_AIR_FUEL_RATIO)
         .range(15.0, 40.0)),
-    Row::adapter(Var::integer(TURBO_SIZING, "turbo_sizing", "0: the wheels as given; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage: set turbo_stages 1); the sizing sets the wheels, rotor inertia, manifold volumes, friction, maximum torque and fueling, governor gains and the one-stage smoke limit (afr_min 20) and checks the engine at its rating")
-        .fixed()
-        .start(0.0)
-        .range(0.0, 1.0)),
+    Row::adapter(port::turbo_sizing(TURBO_SIZING, "0: the wheels as given; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage: set turbo_stages 1); the sizing sets the wheels, rotor inertia, manifold volumes, friction, maximum torque and fueling, governor gains and the one-stage smoke limit (afr_min 20) and checks the engine at its rating")),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "smoke_limited", "fuel is held at the smoke limit now").output(), |o| f64::from(u8::from(o.smoke_limited))),
 ];

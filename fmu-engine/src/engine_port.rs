@@ -201,6 +201,24 @@ pub const fn rated_speed(v: RealVar, start: f64, description: &'static str) -> V
         .range(50.0, 500.0)
 }
 
+/// Turbochargers in parallel in each stage (N_TC of eq. 59); `start`, the
+/// engine's own.
+pub const fn turbochargers(v: IntVar, start: f64, description: &'static str) -> Var {
+    Var::integer(v, "turbochargers", description)
+        .fixed()
+        .start(start)
+        .range(1.0, 16.0)
+}
+
+/// 0: the engine as given; 1: an engine of the chapter 5 series sized at the
+/// start for its rating (`description`: what the engine's sizing sets).
+pub const fn turbo_sizing(v: IntVar, description: &'static str) -> Var {
+    Var::integer(v, "turbo_sizing", description)
+        .fixed()
+        .start(0.0)
+        .range(0.0, 1.0)
+}
+
 pub const fn speed_bias(v: RealVar) -> Var {
     Var::real(
         v,

@@ -130,18 +130,12 @@ const TABLE: &[Row] = &[
         .fixed()
         .start(0.0)
         .range(0.0, 1.0)),
-    Row::param(Var::integer(TURBOCHARGERS, "turbochargers", "turbochargers in parallel in each stage (N_TC, eq. 59; QSK60G: 2)")
-        .fixed()
-        .start(2.0)
-        .range(1.0, 16.0), |p, x| {
+    Row::param(port::turbochargers(TURBOCHARGERS, 2.0, "turbochargers in parallel in each stage (N_TC, eq. 59; QSK60G: 2)"), |p, x| {
             p.single.parallel = x;
             p.hp.parallel = x;
             p.lp.parallel = x;
         }),
-    Row::adapter(Var::integer(TURBO_SIZING, "turbo_sizing", "0: the engine of engine_size; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage): the default engine scaled by its torque and displacement ratios, its wheels from the chapter 5 match (eqs. 56-65) with the default's calibration carried over, checked at its rating")
-        .fixed()
-        .start(0.0)
-        .range(0.0, 1.0)),
+    Row::adapter(port::turbo_sizing(TURBO_SIZING, "0: the engine of engine_size; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage): the default engine scaled by its torque and displacement ratios, its wheels from the chapter 5 match (eqs. 56-65) with the default's calibration carried over, checked at its rating")),
     Row::adapter(Var::real(DISPLACEMENT, "displacement", "total displacement of the engine turbo_sizing 1 builds (engine_size 0 is the QSK60G's 60.3 L, engine_size 1 scales it with the rating)")
         .fixed()
         .unit(METRE3)

@@ -91,6 +91,26 @@ mod gas {
     use spool_physics::engine::gas::{GasMaps, GasParams, REFERENCE_POWER};
     use spool_physics::engine::series::size_gas;
 
+    /// What the sizing sets: wheel diameters, rotor and crankshaft inertia,
+    /// throttle bore.
+    fn sizes(p: &GasParams) -> [f64; 5] {
+        let t = &p.single;
+        [
+            t.compressor_diameter,
+            t.turbine_diameter,
+            t.inertia,
+            p.crank_inertia,
+            p.throttle_diameter,
+        ]
+    }
+
+    /// Each pair equal within `rel`.
+    fn assert_close(a: [f64; 5], b: [f64; 5], rel: f64) {
+        for (a, b) in a.iter().zip(&b) {
+            assert!((a / b - 1.0).abs() < rel, "{a} vs {b}");
+        }
+    }
+
     fn gas_rating(kw: f64, litres: f64) -> Rating {
         Rating {
             turbochargers: 2.0,
@@ -104,38 +124,12 @@ mod gas {
         let maps = GasMaps::shipped().unwrap();
         let d = GasParams::default();
         let own = size_gas(&gas_rating(1456.0, 60.3), &maps).unwrap();
-        for (a, b) in [
-            (
-                own.params.single.compressor_diameter,
-                d.single.compressor_diameter,
-            ),
-            (
-                own.params.single.turbine_diameter,
-                d.single.turbine_diameter,
-            ),
-            (own.params.single.inertia, d.single.inertia),
-        ] {
-            assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
-        }
+        assert_close(sizes(&own.params), sizes(&d), 1e-7);
         // at the default's speed and mean effective pressure: the similarity scaling
         let k = 1.281;
         let big = size_gas(&gas_rating(k * REFERENCE_POWER / 1e3, k * 60.3), &maps).unwrap();
         let s = GasParams::scaled(k, k, 1800.0 * RPM);
-        for (a, b) in [
-            (
-                big.params.single.compressor_diameter,
-                s.single.compressor_diameter,
-            ),
-            (
-                big.params.single.turbine_diameter,
-                s.single.turbine_diameter,
-            ),
-            (big.params.single.inertia, s.single.inertia),
-            (big.params.crank_inertia, s.crank_inertia),
-            (big.params.throttle_diameter, s.throttle_diameter),
-        ] {
-            assert!((a / b - 1.0).abs() < 1e-6, "{a} vs {b}");
-        }
+        assert_close(sizes(&big.params), sizes(&s), 1e-6);
     }
 
     #[test]

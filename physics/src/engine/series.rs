@@ -257,26 +257,41 @@ impl SizedDiesel {
     /// tabulated), the compressor at least the design surge margin from
     /// surge.
     pub fn check(&self, plant: &DieselPlant) -> Result<RatedCheck, SeriesError> {
-        let r = &self.rating;
-        let inputs = plant.inputs(r.speed, r.torque());
-        let y = plant
-            .steady_state(&inputs)
-            .map_err(|e| SeriesError::Plant(format!("at the rating: {e}")))?;
-        let o = plant.outputs(&y, &inputs);
-        let point = RatedCheck::at(
-            o.mechanical_power,
-            o.air_fuel_ratio,
-            &o.hp_compressor,
-            &o.hp_turbine,
-        );
-        point.judge(
-            r,
+        let m = &self.maps;
+        plant.rated_point(&self.rating)?.judge(
+            &self.rating,
             self.inputs.surge_margin,
-            &self.maps.compressor,
-            &self.maps.turbine,
+            &m.compressor,
+            &m.turbine,
         )
     }
 }
+
+/// A plant's steady point at rated speed and rated torque, as the checks read it.
+trait RatedPoint {
+    fn rated_point(&self, r: &Rating) -> Result<RatedCheck, SeriesError>;
+}
+
+/// `RatedPoint` for a plant whose methods and outputs have these names (the
+/// diesel's and the gas engine's).
+macro_rules! rated_point {
+    ($plant:ty) => {
+        impl RatedPoint for $plant {
+            fn rated_point(&self, r: &Rating) -> Result<RatedCheck, SeriesError> {
+                let inputs = self.inputs(r.speed, r.torque());
+                let y = self
+                    .steady_state(&inputs)
+                    .map_err(|e| SeriesError::Plant(format!("at the rating: {e}")))?;
+                let o = self.outputs(&y, &inputs);
+                let (c, t) = (&o.hp_compressor, &o.hp_turbine);
+                Ok(RatedCheck::at(o.mechanical_power, o.air_fuel_ratio, c, t))
+            }
+        }
+    };
+}
+
+rated_point!(DieselPlant);
+rated_point!(GasPlant);
 
 impl RatedCheck {
     fn at(power: f64, air_fuel_ratio: f64, c: &CompressorFlow, t: &TurbineFlow) -> Self {
@@ -428,18 +443,9 @@ impl SizedGas {
     /// [`SizedDiesel::check`]'s checks on the gas plant, the compressor held
     /// to its match index (`MATCH_PRESSURE_INDEX`) as its surge margin.
     pub fn check(&self, plant: &GasPlant, maps: &GasMaps) -> Result<RatedCheck, SeriesError> {
-        let r = &self.rating;
-        let inputs = plant.inputs(r.speed, r.torque());
-        let y = plant
-            .steady_state(&inputs)
-            .map_err(|e| SeriesError::Plant(format!("at the rating: {e}")))?;
-        let o = plant.outputs(&y, &inputs);
-        let point = RatedCheck::at(
-            o.mechanical_power,
-            o.air_fuel_ratio,
-            &o.hp_compressor,
-            &o.hp_turbine,
-        );
-        point.judge(r, self.inputs.surge_margin, &maps.compressor, &maps.turbine)
+        let (cm, tm) = (&maps.compressor, &maps.turbine);
+        plant
+            .rated_point(&self.rating)?
+            .judge(&self.rating, self.inputs.surge_margin, cm, tm)
     }
 }

@@ -122,6 +122,7 @@ def test_the_series_study_reports_each_engine_and_its_classes(tmp_path):
                   "--inertia-kgm2", e["shaft_inertia_kgm2"], "--fmu", DIST, "--no-plots", "--out", direct)
         assert r.returncode == 0, r.stderr
         d = json.loads((direct / "summary.json").read_text())
+        assert d["shaft_inertia_kgm2"] == pytest.approx(e["shaft_inertia_kgm2"], rel=1e-12)
         assert d["iso8528_class"] == step["iso8528_class"]
         assert d["frequency_nadir_hz"] == pytest.approx(step["frequency_nadir_hz"], abs=1e-9)
     for png in ("acceptance.png", "classes.png", "operating_points_compressor.png", "operating_points_turbine.png"):

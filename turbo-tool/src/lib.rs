@@ -375,7 +375,7 @@ fn series_engine(r: &Rating) -> (Value, String) {
             return (json!({"error": m}), text);
         }
     };
-    let params = fmu_start_values(r, &e);
+    let params = fmu_start_values(r);
     let (checks, text) = match check {
         Ok(c) => (
             json!({"passed": true, "brake_power_kw": c.power / 1e3, "air_fuel_ratio": c.air_fuel_ratio,
@@ -415,6 +415,7 @@ fn series_engine(r: &Rating) -> (Value, String) {
         "compressor_diameter_m": d.compressor.diameter,
         "turbine_diameter_m": d.turbine.diameter,
         "rotor_inertia_kgm2": e.params.single.inertia,
+        "crank_inertia_kgm2": e.params.crank_inertia,
         "bmep_bar": r.bmep() / 1e5,
         "checks": checks,
         "fmu_params": params,
@@ -422,11 +423,11 @@ fn series_engine(r: &Rating) -> (Value, String) {
     (v, text)
 }
 
-/// The DieselEngine start values that build the engine `e` of rating `r`
+/// The DieselEngine start values that build the engine of rating `r`
 /// (`spool run ... --params FILE`, fmpy's `start_values`): the sizing
-/// switches, the rating, and the crankshaft inertia the series scales (the
-/// FMU keeps `shaft_inertia` as given).
-fn fmu_start_values(r: &Rating, e: &series::SizedDiesel) -> Value {
+/// switches and the rating. Not `shaft_inertia`: that is the driven train's
+/// (a genset's alternator, a test cell's dynamometer), the scenario's to set.
+fn fmu_start_values(r: &Rating) -> Value {
     json!({
         "turbo_sizing": 1,
         "turbo_stages": 1,
@@ -435,7 +436,6 @@ fn fmu_start_values(r: &Rating, e: &series::SizedDiesel) -> Value {
         "displacement": r.displacement,
         "turbochargers": r.turbochargers.round() as i64,
         "design_air_fuel_ratio": r.air_fuel_ratio,
-        "shaft_inertia": e.params.crank_inertia,
     })
 }
 

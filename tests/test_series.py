@@ -141,10 +141,11 @@ def test_a_sized_gas_engine_makes_its_rating(kw, litres):
     assert not y["stalled"] and y["throttle_position"] < 1.0
 
 
-def test_gas_sizing_refuses_a_displacement_without_it_and_two_ways_at_once():
+def test_gas_sizing_refuses_a_displacement_without_it_two_ways_at_once_and_a_scale_without_a_rating():
     fmu = Fmu.open(DIST / "GasEngine.fmu")
     for params, message in (({"displacement": 0.04}, "displacement builds an engine only with turbo_sizing 1"),
-                            ({"turbo_sizing": 1, "engine_size": 1}, "choose one")):
+                            ({"turbo_sizing": 1, "engine_size": 1}, "choose one"),
+                            ({"engine_size": 1}, "still the default engine's .* set them")):
         with Instance(fmu, "gas-bad") as inst:
             with pytest.raises(FmuError, match=message):
                 inst.initialize(parameters=params, inputs={"load_torque": 1000.0})

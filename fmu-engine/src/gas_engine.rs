@@ -229,6 +229,13 @@ impl EstimatedModel for GasPlant {
                 let s = size_gas(&rating, maps).map_err(|e| format!("turbo_sizing 1: {e}"))?;
                 (s.params.clone(), Some(s))
             }
+            (false, 1)
+                if (rated_power / REFERENCE_POWER - 1.0).abs() < 1e-12
+                    && (w / DEFAULT.rated_speed - 1.0).abs() < 1e-12 =>
+            {
+                // before the rating was a parameter, engine_size 1 alone meant 2500 hp
+                return Err("engine_size 1 scales the engine to rated_power at rated_speed, which are still the default engine's (1456 kW at 1800 rpm): set them (the frac study's engine: rated_power 1864e3 W, rated_speed 198.97 rad/s, 2500 hp at 1900 rpm)".into());
+            }
             (false, 1) => {
                 // the torque ratio to the default engine at the rated speed
                 let k = rated_power / (maps.max_torque.eval(w) * w);

@@ -92,7 +92,7 @@ class FracShift(Scenario):
     name = "frac-shift"
     help = "engine FMU + FracDriveline: an upshift while pumping (section 4.3)"
     description = (
-        "The engine FMU (DieselEngine, or GasEngine with engine_size 1: the 2500 hp gas engine) drives "
+        "The engine FMU (DieselEngine, or GasEngine with engine_size 1 rated 2500 hp at 1900 rpm) drives "
         "FracDriveline: engine_speed -> driveline engine_speed, impeller_torque -> engine load_torque. Both start "
         "at a consistent steady point; the commanded speed ramps to 1950 rpm; the next gear is commanded at 31.0 s "
         "(converter unlocked), engages at 31.5 s with the commanded speed cut by the gear step so the pump speed "

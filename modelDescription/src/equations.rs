@@ -792,6 +792,48 @@ const TRIVIAL: Component = Component {
 };
 
 /// The turbocharged engines' shared air path and cylinders.
+const TURBO_SIZING: Component = Component {
+    title: "Turbocharger sizing at the start (turbo_sizing 1)",
+    equations: &[
+        Equation(
+            "ṁ<sub>air</sub> = Ẇ R<sub>A-F</sub> / (η<sub>Th</sub> E<sub>LHV</sub>) at rated_power, rated_speed and the design air-fuel ratio",
+            Eq(&[56]),
+        ),
+        Equation(
+            "P<sub>m</sub> = 120 ṁ<sub>air</sub> R T<sub>m</sub> / (η<sub>V</sub> N V<sub>d</sub>); PR = (P<sub>m</sub> + P<sub>loss2</sub>) / (P<sub>atm</sub> − P<sub>loss1</sub>)",
+            Eq(&[57, 58]),
+        ),
+        Equation(
+            "design point on the map along PR: the most efficient c<sub>0</sub> with P<sub>idx</sub> ≤ 1 − margin (DieselEngine) or P<sub>idx</sub> = 0.75 (GasEngine); D<sub>C</sub> = √(ṁ<sub>air</sub> √(R T<sub>amb</sub>) / (N<sub>TC</sub> φ<sub>C,req</sub> (P<sub>atm</sub> − P<sub>loss1</sub>)))",
+            Eq(&[53, 59]),
+        ),
+        Equation(
+            "τ<sub>C</sub> from eq. 60; D<sub>T</sub> where τ<sub>T</sub>(D<sub>T</sub>) = τ<sub>C</sub>, with φ<sub>T</sub>, η<sub>T</sub> from the map at p<sub>u</sub> / p<sub>d</sub> and c<sub>0,T</sub> = ω<sub>TC</sub> D<sub>T</sub> / √(γ R T<sub>u</sub>)",
+            Eq(&[60, 61, 62, 63, 64, 65]),
+        ),
+        Equation(
+            "the rest scales with the rating (rotor inertia with D<sub>C</sub><sup>5</sup>, volumes and friction with V<sub>d</sub>, the torque and fueling curves through the rating; the rules in <code>spool_physics::engine::series</code>); then the engine is run steady at its rating and must deliver it within 3 %, at the design air-fuel ratio within 5 %, with both wheels inside their maps",
+            Addition(
+                "an engine of any size from two numbers (section 5.2 sizes the wheels only); the check makes a sizing that does not hold together an error at the start",
+            ),
+        ),
+    ],
+    symbols: &[
+        (
+            "Ẇ, N, V<sub>d</sub>",
+            "rated power (W), rated speed (rpm), displacement (m<sup>3</sup>)",
+        ),
+        (
+            "R<sub>A-F</sub>, η<sub>Th</sub>, η<sub>V</sub>",
+            "air-fuel ratio, thermal and volumetric efficiency at the rating (the engine's own maps)",
+        ),
+        (
+            "φ<sub>C,req</sub>",
+            "the compressor map's flow coefficient at the design point",
+        ),
+    ],
+};
+
 const TURBO_ENGINE: [&Component; 7] = [
     &COMPRESSOR,
     &TURBINE,
@@ -812,6 +854,7 @@ pub fn components(identifier: &str) -> Option<Vec<&'static Component>> {
         v.extend_from_slice(controls);
         v.extend_from_slice(&TURBO_ENGINE);
         v.push(volumes);
+        v.push(&TURBO_SIZING);
         v
     };
     Some(match identifier {

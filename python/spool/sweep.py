@@ -15,13 +15,16 @@ Grid keys are the scenario's option names (``to-lbft``, ``rpm``,
 from __future__ import annotations
 
 import csv
+import hashlib
 import itertools
 import logging
 import os
 import re
+import tempfile
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from .cosim import dist_dir
 from .plots import regimes_figure, sweep_figure
 from .results import write_json, write_result
 from .scenarios import SCENARIOS, parse_value, run_scenario
@@ -62,14 +65,55 @@ def _scalar_fields(summary: Mapping) -> dict:
             if k not in ("line", "options", "scenario") and (v is None or isinstance(v, (int, float, str, bool)))}
 
 
-def run_case(scenario: str, options: Mapping, point: Mapping, out_dir: str | None = None) -> dict:
-    """One sweep case (runs in a Dask worker): the grid point plus its summary fields, or an error."""
+def fmu_bundle(fmu_option: str | os.PathLike | None) -> dict[str, bytes]:
+    """The FMUs a sweep ships to its workers, ``{file name: bytes}``: the ``--fmu`` file, every
+    ``*.fmu`` of the ``--fmu`` folder, else of ``dist/`` (or ``$SPOOL_DIST``)."""
+    path = Path(fmu_option).expanduser() if fmu_option else dist_dir()
+    files = [path] if path.is_file() else sorted(path.glob("*.fmu"))
+    if not files:
+        raise FileNotFoundError(f"no FMU in {path}: build them with `make fmus`, or point --fmu at them")
+    return {f.name: f.read_bytes() for f in files}
+
+
+def _bundle_folder(bundle: Mapping[str, bytes]) -> Path:
+    """The worker's copy of `bundle`: a folder under its temporary directory named by the bundle's
+    content hash, written once per worker (atomically: a file appears whole or not at all)."""
+    digest = hashlib.sha256()
+    for name in sorted(bundle):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(bundle[name]).digest())
+    folder = Path(tempfile.gettempdir()) / "spool-fmus" / digest.hexdigest()[:16]
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, data in bundle.items():
+        target = folder / name
+        if not target.is_file() or target.stat().st_size != len(data):
+            part = folder / f".{name}.{os.getpid()}.part"
+            part.write_bytes(data)
+            part.replace(target)
+    return folder
+
+
+def _read_tree(folder: Path) -> dict[str, bytes]:
+    return {str(f.relative_to(folder)): f.read_bytes() for f in sorted(folder.rglob("*")) if f.is_file()}
+
+
+def run_case(scenario: str, options: Mapping, point: Mapping, keep: bool = False,
+             bundle: Mapping[str, bytes] | None = None) -> dict:
+    """One sweep case (runs in a Dask worker, which need not see the client's files): the grid
+    point plus its summary fields, or an error. With `bundle` (`fmu_bundle`) the worker runs the
+    FMUs shipped with the case, not its own; with `keep` the row carries the case's output files
+    (summary.json, trace.csv, PNGs) under ``"files"`` for the client to write."""
     row = dict(point)
     try:
-        result = run_scenario(scenario, {**options, **point})
-        if out_dir:
-            write_result(result, out_dir)
+        opts = {**options, **point}
+        if bundle:
+            folder, given = _bundle_folder(bundle), options.get("fmu")
+            opts["fmu"] = str(folder / Path(given).name) if given and str(given).endswith(".fmu") else str(folder)
+        result = run_scenario(scenario, opts)
         row = {**_scalar_fields(result.summary), **point, "error": ""}  # grid values as the user gave them
+        if keep:
+            with tempfile.TemporaryDirectory(prefix="spool-case-") as tmp:
+                write_result(result, tmp)
+                row["files"] = _read_tree(Path(tmp))
     except Exception as e:  # a failed case is a result of the sweep, not its end
         row["error"] = f"{type(e).__name__}: {e}"
     return row
@@ -89,10 +133,9 @@ def run_points(scenario: str, points: Sequence[Mapping], options: Mapping | None
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; known: {', '.join(SCENARIOS)}")
     options = dict(options or {})
-    if options.get("fmu"):  # workers resolve it from their own cwd otherwise
-        options["fmu"] = str(Path(options["fmu"]).resolve())
     for point in points:  # reject unknown options and out-of-range values before starting
         SCENARIOS[scenario].normalize({**options, **point})
+    bundle = fmu_bundle(options.get("fmu"))
     case_dirs = list(case_dirs or [None] * len(points))
     cluster = None
     if scheduler:
@@ -103,13 +146,16 @@ def run_points(scenario: str, points: Sequence[Mapping], options: Mapping | None
                                dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
-        futures = client.map(run_case, [scenario] * len(points), [options] * len(points), list(points), case_dirs,
-                             pure=False)
+        # the FMUs travel once to each worker (the scheduler keeps one copy per worker), not with each case
+        shipped, = client.scatter([bundle], broadcast=True)
+        futures = client.map(run_case, [scenario] * len(points), [options] * len(points), list(points),
+                             [d is not None for d in case_dirs], bundle=shipped, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         rows: list[dict] = [{} for _ in points]
         for done, future in enumerate(as_completed(futures), start=1):
             i = index[future.key]
             rows[i] = future.result()
+            _write_tree(rows[i].pop("files", None), case_dirs[i])
             if progress:
                 progress(done, len(points), rows[i])
     finally:
@@ -117,6 +163,16 @@ def run_points(scenario: str, points: Sequence[Mapping], options: Mapping | None
         if cluster is not None:
             cluster.close()
     return rows
+
+
+def _write_tree(files: Mapping[str, bytes] | None, folder: str | None):
+    """A case's output files, brought back from its worker, into `folder` on the client."""
+    if not files or not folder:
+        return
+    for rel, data in files.items():
+        target = Path(folder) / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
 
 
 def run_sweep(scenario: str, grid: Mapping[str, Sequence], options: Mapping | None = None, *,

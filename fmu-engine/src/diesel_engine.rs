@@ -13,7 +13,7 @@
 
 use crate::load_estimated::{EstimatedModel, LoadEstimated};
 use spool_physics::engine::diesel::*;
-use spool_physics::engine::series::{DESIGN_AIR_FUEL_RATIO, Rating, size_diesel};
+use spool_physics::engine::series::{DESIGN_AIR_FUEL_RATIO, Rating, one_stage, size_diesel};
 
 use std::path::Path;
 
@@ -193,9 +193,7 @@ fn sized(
     rated_power: f64,
     air_fuel_ratio: f64,
 ) -> Result<DieselPlant, String> {
-    if p.turbo_stages != 1 {
-        return Err("the chapter 5 method sizes one turbocharger stage: set turbo_stages 1".into());
-    }
+    one_stage(p.turbo_stages)?;
     let rating = Rating {
         power: rated_power,
         speed: p.rated_speed,

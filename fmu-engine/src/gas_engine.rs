@@ -5,7 +5,7 @@
 
 use crate::load_estimated::{EstimatedModel, LoadEstimated};
 use spool_physics::engine::gas::*;
-use spool_physics::engine::series::{Rating, size_gas};
+use spool_physics::engine::series::{Rating, one_stage, size_gas};
 
 use std::path::Path;
 
@@ -238,7 +238,7 @@ impl EstimatedModel for GasPlant {
             }
             (false, 1) => {
                 // the torque ratio to the default engine at the rated speed
-                let k = rated_power / (maps.max_torque.eval(w) * w);
+                let k = maps.torque_ratio(rated_power, w);
                 (GasParams::scaled(k, k, w), None)
             }
             (false, _) => (
@@ -250,8 +250,8 @@ impl EstimatedModel for GasPlant {
             ),
         };
         declared::read_params(TABLE, v, &mut p);
-        if sized.is_some() && p.turbo_stages != 1 {
-            return Err("turbo_sizing 1: the chapter 5 method sizes one turbocharger stage: set turbo_stages 1".into());
+        if sized.is_some() {
+            one_stage(p.turbo_stages).map_err(|e| format!("turbo_sizing 1: {e}"))?;
         }
         let plant = GasPlant::new(p, maps.clone()).map_err(|e| e.to_string())?;
         if let Some(s) = sized {

@@ -293,6 +293,10 @@ class Fmu:
     def start(self, name: str):
         return self.variables[name].start
 
+    def value(self, name: str, parameters: Mapping[str, object] | None = None) -> float:
+        """A parameter's value for a run: as set in `parameters`, else its start value."""
+        return float((parameters or {}).get(name, self.start(name)))
+
     def instance(self, name: str | None = None, **kwargs) -> "Instance":
         return Instance(self, name or self.model_identifier, **kwargs)
 

@@ -59,24 +59,20 @@ GAS_2500HP = {"engine_size": 1, "rated_power": RATED_POWER_W, "rated_speed": rpm
 PUMP_HOLD_PCT = 3.0
 
 
-def _param(fmu, name, parameters):
-    return float(parameters.get(name, fmu.variables[name].start))
-
-
 def pump_load_nm(drv, gear: int, dp_pa: float, parameters=None) -> float:
     """Mean pump load at the engine with the clutch locked, N.m (no compressibility loss)."""
     parameters = parameters or {}
-    d, stroke = _param(drv, "plunger_diameter", parameters), _param(drv, "stroke", parameters)
+    d, stroke = drv.value("plunger_diameter", parameters), drv.value("stroke", parameters)
     v_rev = 5 * math.pi / 4 * d * d * stroke
-    ratio = _param(drv, f"gear_ratio[{gear}]", parameters)
-    return dp_pa * v_rev / (2 * math.pi * _param(drv, "reduction_ratio", parameters) * ratio)
+    ratio = drv.value(f"gear_ratio[{gear}]", parameters)
+    return dp_pa * v_rev / (2 * math.pi * drv.value("reduction_ratio", parameters) * ratio)
 
 
 def choose_gears(drv, dp_pa: float, parameters=None) -> int:
     """The gear to shift up from: the highest whose next gear carries the pump within the limits."""
     parameters = parameters or {}
     for g in range(7, 0, -1):
-        ratio = _param(drv, f"gear_ratio[{g}]", parameters) / _param(drv, f"gear_ratio[{g + 1}]", parameters)
+        ratio = drv.value(f"gear_ratio[{g}]", parameters) / drv.value(f"gear_ratio[{g + 1}]", parameters)
         after = pump_load_nm(drv, g + 1, dp_pa, parameters)
         cut_speed = rpm_to_rads(MAX_RPM / ratio)
         if after <= LOAD_LIMIT * RATED_TORQUE_NM and after * cut_speed <= RATED_POWER_W:
@@ -146,8 +142,8 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
     g0 = from_gear or choose_gears(drv_fmu, p_d - p_s, drv_params)
     if not 1 <= g0 <= 7:
         raise ValueError(f"--from-gear must be 1..7 (the next gear must exist), got {g0}")
-    ratio_old = _param(drv_fmu, f"gear_ratio[{g0}]", drv_params)
-    ratio_new = _param(drv_fmu, f"gear_ratio[{g0 + 1}]", drv_params)
+    ratio_old = drv_fmu.value(f"gear_ratio[{g0}]", drv_params)
+    ratio_new = drv_fmu.value(f"gear_ratio[{g0 + 1}]", drv_params)
     sched = ShiftSchedule(start_rpm, ramp_start_s, ramp_rate_rpm_s, g0, ratio_new / ratio_old)
     grid = TimeGrid.from_seconds(0.0, stop_s, dt)
     t0 = grid.time(0)

@@ -288,17 +288,20 @@ pub fn rating(o: &Options) -> Result<Rating, String> {
 
 /// The shipped DieselEngine plant (parameters and maps), the reference the
 /// series is scaled from.
-fn reference_engine() -> Result<(DieselParams, DieselMaps), String> {
+pub fn reference_engine() -> Result<(DieselParams, DieselMaps), String> {
     let maps = DieselMaps::from_dir(&resources_dir()).map_err(|e| e.to_string())?;
     Ok((DieselParams::default(), maps))
 }
 
-/// Sizing inputs from the options: the DieselEngine plant's own assumptions
-/// at the rating (`series::sizing_inputs`), each overridden by its option.
-pub fn sizing_inputs(o: &Options) -> Result<SizingInputs, String> {
-    let r = rating(o)?;
-    let (p, maps) = reference_engine()?;
-    let mut s = series::sizing_inputs(&r, &p, &maps).map_err(|e| e.to_string())?;
+/// Sizing inputs from the options: the plant `(p, maps)`'s own assumptions
+/// at the rating `r` (`series::sizing_inputs`), each overridden by its
+/// option.
+pub fn sizing_inputs(
+    o: &Options,
+    r: &Rating,
+    (p, maps): &(DieselParams, DieselMaps),
+) -> Result<SizingInputs, String> {
+    let mut s = series::sizing_inputs(r, p, maps).map_err(|e| e.to_string())?;
     let set = |name: &str, f: &mut f64, scale: f64| -> Result<(), String> {
         if let Some(v) = o.num(name)? {
             *f = v * scale;
@@ -362,12 +365,13 @@ pub fn sizing_json(s: &SizingInputs, r: &SizingResult, tm: &TurbineMap) -> Value
 /// The DieselEngine of the series for the rating (`series::size_diesel` on
 /// the shipped plant, what `turbo_sizing` 1 builds), checked at its rating:
 /// JSON (with the FMU start values that build it) and text.
-fn series_engine(r: &Rating) -> (Value, String) {
-    let result = reference_engine().and_then(|(p, maps)| {
-        let e = series::size_diesel(r, &p, &maps).map_err(|e| e.to_string())?;
-        let c = e.check(&e.plant().map_err(|e| e.to_string())?);
-        Ok((e, c))
-    });
+fn series_engine(r: &Rating, (p, maps): &(DieselParams, DieselMaps)) -> (Value, String) {
+    let result = series::size_diesel(r, p, maps)
+        .map_err(|e| e.to_string())
+        .and_then(|e| {
+            let c = e.check(&e.plant().map_err(|e| e.to_string())?);
+            Ok((e, c))
+        });
     let (e, check) = match result {
         Ok(v) => v,
         Err(m) => {
@@ -441,8 +445,9 @@ fn fmu_start_values(r: &Rating) -> Value {
 
 /// `size`: the JSON result and a human-readable text.
 pub fn size(o: &Options) -> Result<(Value, String), String> {
-    let s = sizing_inputs(o)?;
     let r = rating(o)?;
+    let reference = reference_engine()?;
+    let s = sizing_inputs(o, &r, &reference)?;
     let (cm, tm) = turbo_maps(o.str("compressor-map"), o.str("turbine-map"))?;
     let own_assumptions = ASSUMPTIONS.iter().all(|n| o.str(n).is_none())
         && o.str("compressor-map").is_none()
@@ -450,7 +455,7 @@ pub fn size(o: &Options) -> Result<(Value, String), String> {
     let fmu_params = o.str("fmu-params").map(PathBuf::from);
     o.check_unused()?;
     let r_sized = sizing::size(&s, &cm, &tm).map_err(|e| e.to_string())?;
-    let (engine, engine_text) = series_engine(&r);
+    let (engine, engine_text) = series_engine(&r, &reference);
     let mut v = sizing_json(&s, &r_sized, &tm);
     v["engine"] = engine;
     let c = &r_sized.compressor;
@@ -552,17 +557,19 @@ impl Genset {
 
 /// The diesel plant of one genset: the one-stage engine of the series
 /// (`series::engine_with_wheels`: the shipped plant carried to the genset's
-/// rating) with the given wheels on the given compressor and turbine maps.
+/// rating) with the given wheels on the given compressor and turbine maps;
+/// `reference`: the shipped plant ([`reference_engine`]).
 pub fn genset_plant(
     g: &Genset,
+    (p, maps): &(DieselParams, DieselMaps),
     compressor: &CompressorMap,
     turbine: &TurbineMap,
 ) -> Result<DieselPlant, String> {
-    let (p, mut maps) = reference_engine()?;
+    let mut maps = maps.clone();
     maps.compressor = compressor.clone();
     maps.turbine = turbine.clone();
     let wheels = (g.compressor_diameter, g.turbine_diameter);
-    let (params, maps) = series::engine_with_wheels(&g.rating(), &p, &maps, wheels);
+    let (params, maps) = series::engine_with_wheels(&g.rating(), p, &maps, wheels);
     DieselPlant::new(params, maps).map_err(|e| e.to_string())
 }
 
@@ -599,10 +606,13 @@ pub fn operating_points(
 
 /// Sizing inputs for a Table 5-1 engine at 1800 rpm: the plant's own
 /// assumptions (`series::sizing_inputs`) at the design air-fuel ratio.
-pub fn table_5_1_inputs(power_kw: f64, displacement_l: f64) -> Result<SizingInputs, String> {
-    let (p, maps) = reference_engine()?;
+pub fn table_5_1_inputs(
+    power_kw: f64,
+    displacement_l: f64,
+    (p, maps): &(DieselParams, DieselMaps),
+) -> Result<SizingInputs, String> {
     let r = Rating::new(power_kw * 1e3, 1800.0 * RPM, displacement_l * 1e-3);
-    series::sizing_inputs(&r, &p, &maps).map_err(|e| e.to_string())
+    series::sizing_inputs(&r, p, maps).map_err(|e| e.to_string())
 }
 
 /// One engine of the section 5.3 study.
@@ -620,11 +630,12 @@ pub fn section_5_3(
     tm: &TurbineMap,
     loads: &[f64],
 ) -> Result<Vec<StudyEngine>, String> {
+    let reference = reference_engine()?;
     TABLE_5_1
         .iter()
         .enumerate()
         .map(|(k, &(kw, l))| {
-            let s = table_5_1_inputs(kw, l)?;
+            let s = table_5_1_inputs(kw, l, &reference)?;
             let r = sizing::size(&s, cm, tm).map_err(|e| format!("engine {}: {e}", k + 1))?;
             let g = Genset {
                 power: s.power,
@@ -634,7 +645,7 @@ pub fn section_5_3(
                 turbine_diameter: r.turbine.diameter,
                 parallel: s.parallel,
             };
-            let plant = genset_plant(&g, cm, tm)?;
+            let plant = genset_plant(&g, &reference, cm, tm)?;
             let points = operating_points(&plant, &g, loads)
                 .map_err(|e| format!("engine {}: {e}", k + 1))?;
             Ok(StudyEngine {
@@ -729,7 +740,8 @@ pub fn points(o: &Options) -> Result<(Value, String), String> {
     if o.flag("table-5-1") {
         return points_table_5_1(o);
     }
-    let s = sizing_inputs(o)?;
+    let reference = reference_engine()?;
+    let s = sizing_inputs(o, &rating(o)?, &reference)?;
     let (cm, tm) = turbo_maps(o.str("compressor-map"), o.str("turbine-map"))?;
     let loads = parse_loads(o.str("loads").unwrap_or("20,40,60,80,100"))?;
     let label = o.str("label").unwrap_or("engine").to_string();
@@ -755,7 +767,7 @@ pub fn points(o: &Options) -> Result<(Value, String), String> {
         turbine_diameter: dt,
         parallel: s.parallel,
     };
-    let plant = genset_plant(&g, &cm, &tm)?;
+    let plant = genset_plant(&g, &reference, &cm, &tm)?;
     let pts = operating_points(&plant, &g, &loads)?;
     let mut text = format!(
         "{label}: {:.0} kW, {:.1} L, D_C {:.4} m, D_T {:.4} m\n  load   P_idx   c0_C   phi_C    PR     ER    c0_T   phi_T   AFR",

@@ -487,6 +487,13 @@ impl GasMaps {
         "gas_max_torque.json",
         "gas_throttle_area.json",
     ];
+
+    /// The torque ratio k of an engine of `power` at `speed` (W, rad/s) to
+    /// the default engine's maximum-torque curve there: the `k` of
+    /// [`GasParams::scaled`].
+    pub fn torque_ratio(&self, power: f64, speed: f64) -> f64 {
+        power / (self.max_torque.eval(speed) * speed)
+    }
 }
 
 impl MapSet for GasMaps {

@@ -141,6 +141,15 @@ pub struct RatedCheck {
 pub const POWER_TOLERANCE: f64 = 0.03;
 pub const AIR_FUEL_RATIO_TOLERANCE: f64 = 0.05;
 
+/// The chapter sizes one turbocharger stage: an engine of the series has one.
+pub fn one_stage(turbo_stages: u32) -> Result<(), String> {
+    if turbo_stages == 1 {
+        Ok(())
+    } else {
+        Err("the chapter 5 method sizes one turbocharger stage: set turbo_stages 1".into())
+    }
+}
+
 /// The sizing inputs that make eqs. 56-65 the plant's own assumptions at the
 /// rating: indicated efficiency from the map at full load less the friction,
 /// volumetric efficiency and exhaust temperature from the maps at full load,
@@ -383,7 +392,6 @@ impl RatedCheck {
 pub struct SizedGas {
     pub rating: Rating,
     pub params: GasParams,
-    pub inputs: SizingInputs,
     pub sizing: SizingResult,
 }
 
@@ -403,7 +411,7 @@ pub fn size_gas(rating: &Rating, maps: &GasMaps) -> Result<SizedGas, SeriesError
         GasPlant::new(p, maps.clone()).map_err(|e| SeriesError::Plant(e.to_string()))
     };
     let w = rating.speed;
-    let k = rating.torque() / maps.max_torque.eval(w);
+    let k = maps.torque_ratio(rating.power, w);
     let r = rating.displacement / reference.displacement;
     let mut params = GasParams {
         air_fuel_ratio: rating.air_fuel_ratio,
@@ -424,12 +432,9 @@ pub fn size_gas(rating: &Rating, maps: &GasMaps) -> Result<SizedGas, SeriesError
         sizing.turbine.diameter * reference.single.turbine_diameter / own.turbine.diameter;
     params.single.inertia =
         reference.single.inertia * (d_c / reference.single.compressor_diameter).powi(5);
-    let mut inputs = SizingInputs::new(rating.power, rating.displacement);
-    inputs.surge_margin = 1.0 - MATCH_PRESSURE_INDEX;
     Ok(SizedGas {
         rating: *rating,
         params,
-        inputs,
         sizing,
     })
 }
@@ -444,8 +449,9 @@ impl SizedGas {
     /// to its match index (`MATCH_PRESSURE_INDEX`) as its surge margin.
     pub fn check(&self, plant: &GasPlant, maps: &GasMaps) -> Result<RatedCheck, SeriesError> {
         let (cm, tm) = (&maps.compressor, &maps.turbine);
+        let margin = 1.0 - MATCH_PRESSURE_INDEX;
         plant
             .rated_point(&self.rating)?
-            .judge(&self.rating, self.inputs.surge_margin, cm, tm)
+            .judge(&self.rating, margin, cm, tm)
     }
 }

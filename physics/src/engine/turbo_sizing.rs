@@ -131,7 +131,7 @@ impl SizingInputs {
 
     /// Check every input; the error names the input and its allowed range.
     pub fn validate(&self) -> Result<(), SizingError> {
-        let checks: [(&'static str, f64, f64, f64); 19] = [
+        let checks: [(&'static str, f64, f64, f64); 18] = [
             ("power", self.power, 1.0, 1e9),
             ("displacement", self.displacement, 1e-5, 10.0),
             ("speed_rpm", self.speed_rpm, 10.0, 1e5),
@@ -165,12 +165,6 @@ impl SizingInputs {
             ),
             ("aftercooler_loss", self.aftercooler_loss, 0.0, 1e6),
             ("boost_loss_fraction", self.boost_loss_fraction, 0.0, 1.0),
-            (
-                "pressure_index",
-                self.pressure_index.unwrap_or(0.5),
-                0.01,
-                1.0 - self.surge_margin,
-            ),
             ("surge_margin", self.surge_margin, 0.0, 0.9),
             ("parallel", self.parallel, 1.0, 64.0),
             (
@@ -187,7 +181,10 @@ impl SizingInputs {
                 1.0,
             ),
         ];
-        for (name, v, lo, hi) in checks {
+        let index = self
+            .pressure_index
+            .map(|x| ("pressure_index", x, 0.01, 1.0 - self.surge_margin));
+        for (name, v, lo, hi) in checks.into_iter().chain(index) {
             if !(v.is_finite() && v >= lo && v <= hi) {
                 return Err(SizingError::Input {
                     name,

@@ -299,14 +299,14 @@ def max_torque_at(fmu: Fmu, speed: float, parameters: Mapping[str, object] | Non
                              f"{probe:.0f} N.m: cannot infer its maximum torque; give --max-torque-lbft")
         return float(y["brake_torque"]) / float(y["load_fraction"])
     if fmu.has("max_torque"):
-        return float(parameters.get("max_torque", fmu.start("max_torque")))
+        return fmu.value("max_torque", parameters)
     raise ValueError(f"{fmu.model_identifier} has neither a load_fraction output nor a max_torque "
                      "parameter: give the maximum torque with --max-torque-lbft")
 
 
 def rated_power(fmu: Fmu, parameters: Mapping[str, object] | None = None) -> float:
     """The engine's ``rated_power`` [W]: the parameter as set, else its start value."""
-    return float((parameters or {}).get("rated_power", fmu.start("rated_power")))
+    return fmu.value("rated_power", parameters)
 
 
 def afr_limit(fmu: Fmu, parameters: Mapping[str, object]) -> float | None:

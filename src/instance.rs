@@ -212,6 +212,9 @@ impl<M: Model> Fmi2Api for Instance<M> {
         if let Err(s) = self.check(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
             return s;
         }
+        if let Err(e) = self.model.check_values(&self.values) {
+            return self.fail(&format!("fmi2ExitInitializationMode: {e}"));
+        }
         // A steady start already solved for outputs read in initialization
         // mode, with nothing set since, is the one the FMU starts from.
         if self.outputs_stale
@@ -474,6 +477,10 @@ impl<M: Model> Fmi2Api for Instance<M> {
             ));
             return Status::Error;
         }
+        if let Err(e) = self.model.check_values(&self.values) {
+            self.last_status = Status::Error;
+            return self.fail(&format!("fmi2DoStep at t = {t} s: {e}"));
+        }
         match self
             .model
             .do_step(self.time, end, &mut self.values, &self.log)
@@ -691,6 +698,32 @@ mod tests {
         assert!(
             last(&log).contains("fmi2GetReal in initialization mode")
                 && last(&log).contains("u + x0 = 11"),
+            "{}",
+            last(&log)
+        );
+    }
+
+    #[test]
+    fn values_refused_together_fail_the_exit_and_the_step_but_not_a_read() {
+        let (mut i, log) = lag();
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.set(VarType::Real, &[U.0, X0.0], &[9.5, 0.2]), Status::Ok);
+        assert!((x(&mut i) - 9.7).abs() < 1e-12);
+        assert_eq!(i.exit_initialization_mode(), Status::Error);
+        assert!(
+            last(&log).contains("fmi2ExitInitializationMode") && last(&log).contains("u = 9.5"),
+            "{}",
+            last(&log)
+        );
+        let (mut i, log) = lag();
+        assert_eq!(i.set(VarType::Real, &[X0.0], &[0.2]), Status::Ok);
+        assert_eq!(i.enter_initialization_mode(), Status::Ok);
+        assert_eq!(i.exit_initialization_mode(), Status::Ok);
+        assert_eq!(i.do_step(0.0, 0.1), Status::Ok);
+        assert_eq!(i.set(VarType::Real, &[U.0], &[9.5]), Status::Ok);
+        assert_eq!(i.do_step(0.1, 0.1), Status::Error);
+        assert!(
+            last(&log).contains("fmi2DoStep at t = 0.1 s") && last(&log).contains("u = 9.5"),
             "{}",
             last(&log)
         );

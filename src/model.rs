@@ -91,6 +91,15 @@ pub trait Model: Send + 'static {
     /// the outputs. An infeasible point is an error that says why.
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String>;
 
+    /// Refuses values that each lie in their range but that the model cannot
+    /// run with together (a flow on a pump port not in use), with a message
+    /// that says which and why. The kit asks at `fmi2ExitInitializationMode`
+    /// and before every step, not on a read in initialization mode: a host
+    /// may still be setting values there, in any order.
+    fn check_values(&self, _values: &Values) -> Result<(), String> {
+        Ok(())
+    }
+
     /// Advances from `time` to `end` with inputs held, then writes the outputs.
     fn do_step(
         &mut self,

@@ -112,6 +112,17 @@ impl Model for Lag {
         v.set_real(X, x);
         Ok(())
     }
+    /// In range each, refused together: what `check_values` is for.
+    fn check_values(&self, v: &Values) -> Result<(), String> {
+        if v.real(U) > 9.0 && v.real(X0) > 0.0 {
+            return Err(format!(
+                "u = {} above 9 with x0 = {} above 0 is refused",
+                v.real(U),
+                v.real(X0)
+            ));
+        }
+        Ok(())
+    }
     fn do_step(&mut self, _t: f64, end: f64, v: &mut Values, _: &Logger) -> Result<(), StepError> {
         assert!(!v.boolean(PANIC), "asked to panic");
         self.held.set((v.real(U), v.real(TAU)));

@@ -11,10 +11,14 @@ gcc -std=c11 -Wall -Wextra -Werror -Iinclude -o "$work/host" tests-c/host.c -ldl
 # the driveline: 1800 rpm engine speed, discharge 3000 -> 5000 psi (in Pa),
 # impeller_torque (value reference 3) between 1000 and 20000 N.m at the end
 driveline_args=(188.5 2.0684e7 3.4474e7 3 1000 20000)
-for fmu in dist/SimplifiedDiesel.fmu dist/DieselEngine.fmu dist/GasEngine.fmu dist/FracDriveline.fmu; do
+# the manifold: 0.1 m3/s on pump_flow[1], pump_flow[2] (not in use at pump_units 1) held at 0,
+# discharge_pressure (value reference 32) at the default well's 7000 psi + k Q^2 = 7710 psi
+manifold_args=(0.1 0 0 32 5.0e7 5.6e7)
+for fmu in dist/SimplifiedDiesel.fmu dist/DieselEngine.fmu dist/GasEngine.fmu dist/FracDriveline.fmu dist/FracManifold.fmu; do
   name=$(basename "$fmu" .fmu)
   args=()
   [ "$name" = FracDriveline ] && args=("${driveline_args[@]}")
+  [ "$name" = FracManifold ] && args=("${manifold_args[@]}")
   dir="$work/$name unpacked é"
   mkdir -p "$dir"
   (cd "$dir" && python3 -c "import zipfile,sys; zipfile.ZipFile(sys.argv[1]).extractall()" "$OLDPWD/$fmu")

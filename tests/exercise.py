@@ -2,8 +2,9 @@
 
 The generic tests (hosts agree, state, threads, any step size, bad inputs) run
 on every FMU in dist/; this module is the one place that knows what "a load
-change" means for an engine (load_torque) and for the driveline (its input
-speed), so a test does not branch on the model.
+change" means for an engine (load_torque), for the driveline (its input
+speed) and for the manifold (its pump flow), so a test does not branch on
+the model.
 
 Kept free of pytest so that the subprocess probe (`probe.py`) can import it.
 """
@@ -15,13 +16,13 @@ import os
 from pathlib import Path
 
 from spool.cosim import Fmu
-from spool.units import lbft_to_nm, rpm_to_rads
+from spool.units import M3_PER_BBL, lbft_to_nm, rpm_to_rads
 
 ROOT = Path(__file__).resolve().parents[1]
 DIST = Path(os.environ.get("SPOOL_DIST") or ROOT / "dist")
 
 ENGINES = ("SimplifiedDiesel", "DieselEngine", "GasEngine")
-ALL_FMUS = ENGINES + ("FracDriveline",)
+ALL_FMUS = ENGINES + ("FracDriveline", "FracManifold")
 #: FMUs whose absence is a failure (the others are skipped until they are built).
 REQUIRED = ("SimplifiedDiesel",)
 
@@ -30,6 +31,9 @@ RPM = 1800.0
 LOAD_A_NM = lbft_to_nm(2200.0)
 LOAD_B_NM = lbft_to_nm(3700.0)
 RAMP_RATE_NM_S = lbft_to_nm(833.0)
+#: The manifold's operating point: 40 bbl/min on its first port (the one in use at the default
+#: pump_units 1; a parameter could not be set again with the inputs in step mode).
+PUMP_FLOW_M3_S = 40.0 * M3_PER_BBL / 60.0
 
 
 def is_engine(fmu: Fmu) -> bool:
@@ -45,7 +49,8 @@ def speed_output(fmu: Fmu) -> str:
 
 
 def operating_point(fmu: Fmu) -> dict:
-    """Inputs to initialize with: engines at 1800 rpm and 2200 lb-ft; others at their start values."""
+    """Inputs to initialize with: engines at 1800 rpm and 2200 lb-ft; the manifold at 40 bbl/min;
+    others at their start values."""
     if is_engine(fmu):
         return {"speed_setpoint": rpm_to_rads(RPM), "load_torque": LOAD_A_NM}
     point = {}
@@ -55,17 +60,28 @@ def operating_point(fmu: Fmu) -> dict:
             point[name] = v.start
     if fmu.has("engine_speed") and not point.get("engine_speed"):
         point["engine_speed"] = rpm_to_rads(RPM)
+    if fmu.has("pump_flow[1]") and not point.get("pump_flow[1]"):
+        point["pump_flow[1]"] = PUMP_FLOW_M3_S
     return point
 
 
 def perturbed(fmu: Fmu) -> dict:
-    """The inputs after a change at t = 0+: engines take 3700 lb-ft; the driveline 5 % more input speed."""
+    """The inputs after a change at t = 0+: engines take 3700 lb-ft; the driveline 5 % more input speed;
+    the manifold 5 % more flow."""
     point = operating_point(fmu)
     if is_engine(fmu):
         point["load_torque"] = LOAD_B_NM
     elif "engine_speed" in point:
         point["engine_speed"] = 1.05 * point["engine_speed"]
+    elif "pump_flow[1]" in point:
+        point["pump_flow[1]"] = 1.05 * point["pump_flow[1]"]
     return point
+
+
+def accumulating(fmu: Fmu) -> list[str]:
+    """Outputs that count a flow since the start (the manifold's pumped and well volumes): with held
+    inputs their rate holds, not their value."""
+    return [n for n in ("pumped_volume", "well_volume") if fmu.has(n)]
 
 
 def ramp_inputs(fmu: Fmu, t_start: float = 0.5):

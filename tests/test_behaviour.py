@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from exercise import is_engine, operating_point, perturbed, ramp_inputs, speed_output
+from exercise import accumulating, is_engine, operating_point, perturbed, ramp_inputs, speed_output
 from spool.cosim import Instance, simulate
 from spool.scenarios import max_torque_at
 from spool.units import lbft_to_nm, rpm_to_rads
@@ -30,7 +30,8 @@ def assert_clean(trace):
 
 def test_steady_start(any_fmu):
     """fmpy.simulate_fmu (what a user types first), inputs held at the operating point for 10 s:
-    every Real output stays where initialization put it (1e-6 relative)."""
+    every Real output stays where initialization put it (1e-6 relative); one that counts a flow
+    since the start (a volume pumped) keeps its rate instead."""
     result = simulate_fmu(str(any_fmu.path), start_values=operating_point(any_fmu), stop_time=10.0,
                           step_size=STEP, output_interval=STEP, output=real_outputs(any_fmu), validate=False)
     moved = []
@@ -50,9 +51,12 @@ def test_steady_start(any_fmu):
             if abs(b - a) > 2e-3 * scale:
                 moved.append(f"{name}: revolution mean {a!r} -> {b!r} ({abs(b - a) / scale:.2e} of its magnitude)")
     else:
+        counting = accumulating(any_fmu)
         for name in real_outputs(any_fmu):
             y = result[name]
             assert np.all(np.isfinite(y)), name
+            if name in counting:
+                y = np.diff(y) / np.diff(result["time"])
             scale = max(abs(y[0]), 1e-9)
             drift = float(np.max(np.abs(y - y[0])))
             if drift > 1e-6 * scale:

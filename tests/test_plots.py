@@ -119,6 +119,8 @@ SCENARIO_RUNS = {  # scenario: (options, FMUs it needs)
     "microgrid": ({"engine": "simplified", "step-at-s": 0.5, "after-s": 2.0}, ("SimplifiedDiesel",)),
     "frac-shift": ({"engine": "diesel"}, ("DieselEngine", "FracDriveline")),
     "engine-series": ({"engines": "800:25", "steps-pct": "20", "after-s": 2.0}, ("DieselEngine",)),
+    "frac-spread": ({"units": 2, "step-s": 1.0, "stop-s": 3.0, "trip-unit": 2, "trip-s": 2.0},
+                    ("DieselEngine", "FracDriveline", "FracManifold")),
 }
 #: Axis labels that are counts or names, not quantities with a unit.
 DIMENSIONLESS = {"gear", "class reached", "parameter (nominal)"}

@@ -56,3 +56,15 @@ def test_manifolds_fall_to_ambient(stall):
     assert boost[-1] < 0.05 * boost[at_stall], f"{name}: boost left {boost[-1]:.0f} Pa of {boost[at_stall]:.0f}"
     assert abs(tr["exhaust_manifold_pressure"][-1] / p_amb - 1.0) < 0.005
     assert tr["load_fraction"][-1] < 0.01 and tr["engine_speed"][-1] == pytest.approx(0.0, abs=0.1)
+
+
+def test_a_stalled_engine_stays_shut_down(stall):
+    """From the stall on the controller keeps the fuel off whatever its governor asks: the
+    derivative on a falling speed would otherwise fuel an engine coasting down under its load (a
+    tripped frac unit's diesel did, at 1000-4000 N.m, before the fuel was cut at the latch)."""
+    name, case, fmu = stall
+    tr = case.trace
+    after = tr["stalled"] > 0.5
+    assert np.all(tr["fuel_mass_flow"][after] == 0.0)
+    # friction only (at rest a residue under 1 N.m of the thousands of N.m the engines make)
+    assert np.all(tr["brake_torque"][after] <= 1.0)

@@ -250,14 +250,7 @@ impl EstimatedModel for DieselPlant {
             speed_setpoint: speed,
             load_torque: port.load_torque,
             gains: self.governor_gains(load),
-        }
-    }
-
-    /// A stalled engine's fuel is cut: no limit holds it.
-    fn shown(out: DieselOutputs, port: &PortInputs) -> DieselOutputs {
-        DieselOutputs {
-            smoke_limited: out.smoke_limited && !port.stalled,
-            ..out
+            shut_down: port.stalled,
         }
     }
 }

@@ -53,10 +53,6 @@ pub trait EstimatedModel: StatePlant {
     /// `speed` (its reference at the load estimate, 0 once stalled) and its
     /// load estimate `load`.
     fn port_inputs(&self, port: &PortInputs, speed: f64, load: f64) -> Self::Inputs;
-    /// The outputs as the FMU shows them (a stalled engine's may differ).
-    fn shown(out: Self::Outputs, _port: &PortInputs) -> Self::Outputs {
-        out
-    }
 }
 
 /// The plant and the filter whose state follows the plant's.
@@ -148,10 +144,8 @@ impl<P: EstimatedModel> EnginePlant for LoadEstimated<P> {
     }
 
     fn outputs(&self, _t: f64, y: &[f64], port: &PortInputs) -> P::Outputs {
-        let out = self
-            .plant
-            .outputs(&y[..self.plant.dim()], &self.inputs(y, port));
-        P::shown(out, port)
+        self.plant
+            .outputs(&y[..self.plant.dim()], &self.inputs(y, port))
     }
 
     fn brake_torque(out: &P::Outputs) -> f64 {

@@ -785,6 +785,77 @@ const VALVES: Component = Component {
     ],
 };
 
+const DISCHARGE_VOLUME: Component = Component {
+    title: "Discharge manifold",
+    equations: &[
+        Equation(
+            "dp/dt = (K / V) (Σ<sub>i≤N</sub> Q<sub>i</sub> − Q<sub>well</sub>(p))",
+            Addition(
+                "the dissertation has no manifold: the units' common discharge, one compressible volume",
+            ),
+        ),
+        Equation(
+            "dV<sub>in</sub>/dt = Σ<sub>i≤N</sub> Q<sub>i</sub>, dV<sub>out</sub>/dt = Q<sub>well</sub>(p), V<sub>stored</sub> = V (p − p<sub>start</sub>) / K",
+            Addition(
+                "the bookkeeping: V<sub>in</sub> = V<sub>out</sub> + V<sub>stored</sub> is a linear invariant the integrator keeps",
+            ),
+        ),
+        Equation(
+            "start: p such that Q<sub>well</sub>(p) = Σ<sub>i≤N</sub> Q<sub>i</sub>, V<sub>in</sub> = V<sub>out</sub> = 0",
+            Addition("the steady start, in closed form"),
+        ),
+    ],
+    symbols: &[
+        ("p", "discharge_pressure, Pa gauge"),
+        (
+            "Q<sub>i</sub>, N",
+            "pump_flow[i], m<sup>3</sup>/s, of the pump_units ports in use",
+        ),
+        (
+            "V, K",
+            "volume (m<sup>3</sup>) and bulk modulus (Pa), <code>manifold.json</code>",
+        ),
+        (
+            "V<sub>in</sub>, V<sub>out</sub>, V<sub>stored</sub>",
+            "pumped_volume, well_volume, stored_volume, m<sup>3</sup>",
+        ),
+    ],
+};
+
+const WELL: Component = Component {
+    title: "Well",
+    equations: &[
+        Equation(
+            "|p − p<sub>well</sub>| ≥ Δp<sub>b</sub>: Q<sub>well</sub> = sign(p − p<sub>well</sub>) √(|p − p<sub>well</sub>| / k), i.e. p = p<sub>well</sub> + k Q |Q|",
+            Addition(
+                "closure pressure plus the friction of casing and perforations; backflow below p<sub>well</sub>",
+            ),
+        ),
+        Equation(
+            "|p − p<sub>well</sub>| &lt; Δp<sub>b</sub>: Q<sub>well</sub> = Q<sub>b</sub> x (5 − x<sup>2</sup>) / 4, x = (p − p<sub>well</sub>) / Δp<sub>b</sub>, Q<sub>b</sub> = √(Δp<sub>b</sub> / k)",
+            Addition(
+                "laminar at zero flow, meeting the square root with its slope (C1): dQ/dp stays finite",
+            ),
+        ),
+        Equation(
+            "friction_pressure = k Q<sub>well</sub> |Q<sub>well</sub>|; time constant (V / K) / (dQ<sub>well</sub>/dp) = (V / K) 2 k Q",
+            Addition("what the outputs and the documentation derive from it"),
+        ),
+    ],
+    symbols: &[
+        ("p<sub>well</sub>", "well_pressure, Pa gauge"),
+        (
+            "k",
+            "friction_coefficient, Pa/(m<sup>3</sup>/s)<sup>2</sup>",
+        ),
+        (
+            "Δp<sub>b</sub>",
+            "laminar blend pressure, Pa, <code>manifold.json</code>",
+        ),
+        ("Q<sub>well</sub>", "well_flow_rate, m<sup>3</sup>/s"),
+    ],
+};
+
 const TRIVIAL: Component = Component {
     title: "Output",
     equations: &[Equation("y = u", Addition("a copy, for the benchmarks"))],
@@ -872,6 +943,7 @@ pub fn components(identifier: &str) -> Option<Vec<&'static Component>> {
             &CHAMBERS,
             &VALVES,
         ],
+        "FracManifold" => vec![&DISCHARGE_VOLUME, &WELL],
         "Trivial" => vec![&TRIVIAL],
         _ => return None,
     })

@@ -9,6 +9,7 @@ use std::collections::BTreeSet;
 fn models() -> Vec<&'static ModelInfo> {
     let mut m = fmu_engine::models();
     m.extend(fmu_driveline::models());
+    m.extend(fmu_manifold::models());
     m.extend(fmu_trivial::models());
     m
 }

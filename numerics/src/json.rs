@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use crate::table::{MapError, Table1D, Table2D};
+use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 use spool_units::Unit;
@@ -21,6 +22,45 @@ pub fn load_json<T: DeserializeOwned>(dir: &Path, file: &str) -> Result<T, Strin
 /// Parses JSON text of a resource named `what` (for the message) into `T`.
 pub fn parse_json<T: DeserializeOwned>(text: &str, what: &str) -> Result<T, String> {
     serde_json::from_str(text).map_err(|e| format!("resource {what} is not a valid map: {e}"))
+}
+
+/// A number with its unit, as an equipment file writes each value
+/// (`{"value": 10.0, "unit": "psi", "source": "..."}`; the source is for
+/// people and not read).
+#[derive(Debug, Deserialize)]
+pub struct Quantity {
+    pub value: f64,
+    pub unit: String,
+}
+
+impl Quantity {
+    /// The value in `unit` (read in its own unit or one of its display
+    /// units), which must be finite and > 0; an error names the file and
+    /// the field.
+    pub fn positive_si(&self, file: &str, field: &str, unit: Unit) -> Result<f64, String> {
+        let x = unit
+            .to_si(self.value, &self.unit)
+            .map_err(|e| format!("resource {file}: {field}: {e}"))?;
+        if x.is_finite() && x > 0.0 {
+            Ok(x)
+        } else {
+            Err(format!(
+                "resource {file}: {field} = {} {} must be a finite number > 0",
+                self.value, self.unit
+            ))
+        }
+    }
+}
+
+/// Checks the `kind` a typed equipment file declares.
+pub fn check_kind(file: &str, got: &str, want: &str) -> Result<(), String> {
+    if got == want {
+        Ok(())
+    } else {
+        Err(format!(
+            "resource {file}: kind is `{got}`, expected `{want}`"
+        ))
+    }
 }
 
 /// Parse the text of a map file.
@@ -152,5 +192,31 @@ mod tests {
         assert!(err.contains("no-such-map.json"), "{err}");
         let err = parse_json::<Vec<f64>>("[1, 2,", "m.json").unwrap_err();
         assert!(err.contains("m.json"), "{err}");
+    }
+
+    #[test]
+    fn quantities_are_read_in_their_unit_and_must_be_positive() {
+        let q = |value, unit: &str| Quantity {
+            value,
+            unit: unit.into(),
+        };
+        let psi = q(10.0, "psi").positive_si("f.json", "band", spool_units::PASCAL);
+        assert!((psi.unwrap() - 10.0 * spool_units::PA_PER_PSI).abs() < 1e-9);
+        let e = q(1.0, "atm")
+            .positive_si("f.json", "band", spool_units::PASCAL)
+            .unwrap_err();
+        assert!(
+            e.contains("f.json") && e.contains("band") && e.contains("atm"),
+            "{e}"
+        );
+        let e = q(-1.0, "Pa")
+            .positive_si("f.json", "band", spool_units::PASCAL)
+            .unwrap_err();
+        assert!(e.contains("band") && e.contains("> 0"), "{e}");
+        assert!(
+            check_kind("f.json", "a", "b")
+                .unwrap_err()
+                .contains("f.json")
+        );
     }
 }

@@ -13,7 +13,9 @@ through fmpy on the packaged FMUs, one core, and printed as a table.
   driveline's below the host's overhead in every gear of its table; a stalled engine (the stall latched
   by a load far above its maximum torque) costs no more per step than a
   running one (10 % and 0.2 us of timing noise allowed);
-* memory: resident set size before and after 10^6 steps of 1 ms.
+* memory: resident set size before and after 10^6 steps of 1 ms;
+* the frac spread's scaling (both cores): wall time per simulated second at 1-16
+  units in one process and on HELICS in one and two processes (`spread_table`).
 
 Heap allocations inside doStep are counted in Rust, by
 ``cargo bench -p fmu-engine --bench step_alloc`` (the Makefile runs both).
@@ -225,14 +227,65 @@ def fleet_table(dist: Path):
         print(f"{n:>6}{wall:>9.2f}{wall / FLEET_SIM_S:>10.3f}s{wall / FLEET_SIM_S / n:>19.3f}s")
 
 
+#: Units in the spread's scaling table, and the simulated time of each run [s].
+SPREAD_UNITS = (1, 4, 8, 16)
+SPREAD_SIM_S = 4.0
+#: In-process cost per unit and simulated second at the most units, against at 4: "no worse than linear".
+SPREAD_LINEAR_SLACK = 1.25
+
+
+def spread_table(dist: Path, cores: set[int]) -> bool:
+    """Wall time of `spool run frac-spread` (diesel units at 12000 psi, no shift) per simulated second
+    at 1, 4, 8 and 16 units: in one process, and on HELICS with every federate in one process and
+    in two; with HELICS's overhead per communication step and federate (the one-process HELICS run
+    against the in-process one). Targets: the in-process cost per unit at 16 units within 1.25 x
+    that at 4 (linear), and two processes faster than one from 8 units on. Runs on `cores` (the
+    table needs both of a two-core machine)."""
+    from .scenarios import run_scenario
+
+    def wall(n, **helics):
+        opts = {"units": n, "engine": "diesel", "pressure-psi": 12000.0, "shift-s": 0.0,
+                "stop-s": SPREAD_SIM_S, "fmu": str(dist), **helics}
+        return run_scenario("frac-spread", opts).summary
+
+    mask = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, cores)
+    try:
+        wall(1)  # the FMUs' first extraction
+        rows = []
+        for n in SPREAD_UNITS:
+            local = wall(n)
+            one = wall(n, helics=True, **{"federates-per-process": local["federates"]})
+            two = wall(n, helics=True, **{"federates-per-process": -(-local["federates"] // 2)})
+            steps = round(SPREAD_SIM_S / local["dt_s"])
+            overhead_us = (one["wall_s"] - local["wall_s"]) / (steps * local["federates"]) * 1e6
+            rows.append((n, local["wall_s"], one["wall_s"], two["wall_s"], overhead_us))
+    finally:
+        os.sched_setaffinity(0, mask)
+    per_unit = {n: w / SPREAD_SIM_S / n for n, w, *_ in rows}
+    linear = per_unit[SPREAD_UNITS[-1]] <= SPREAD_LINEAR_SLACK * per_unit[4]
+    parallel = all(two < one for n, _, one, two, _ in rows if n >= 8)
+    print(f"frac-spread, diesel units at 12000 psi, {SPREAD_SIM_S:g} s simulated at 5 ms, {len(cores)} cores "
+          "(wall s per simulated s; HELICS overhead per step and federate):")
+    print(f"{'units':>6}{'in-process':>12}{'per unit':>10}{'HELICS 1 proc':>15}{'HELICS 2 proc':>15}{'overhead':>11}")
+    for n, local, one, two, overhead in rows:
+        print(f"{n:>6}{local / SPREAD_SIM_S:>11.3f}s{per_unit[n]:>9.3f}s{one / SPREAD_SIM_S:>14.3f}s"
+              f"{two / SPREAD_SIM_S:>14.3f}s{overhead:>9.0f}us")
+    print(f"linear in units in-process (per unit at {SPREAD_UNITS[-1]} <= {SPREAD_LINEAR_SLACK:g} x at 4): "
+          f"{'ok' if linear else 'MISSED'}; 2 processes beat 1 from 8 units: {'ok' if parallel else 'MISSED'}")
+    return linear and parallel
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--dist", default=os.environ.get("SPOOL_DIST", "dist"))
     p.add_argument("--memory-steps", type=int, default=1_000_000)
     p.add_argument("--only", nargs="+", metavar="MODEL",
-                   help="benchmark only these models (modelIdentifier), e.g. FracDriveline")
+                   help="benchmark only these models (modelIdentifier), e.g. FracDriveline; frac-spread: the "
+                        "spread's scaling table")
     a = p.parse_args(argv)
-    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    cores = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(cores)})  # one core
     dist = Path(a.dist)
     trivial = Bench(dist / "bench" / "Trivial.fmu")
     rows, stalls, ok = [], [], True
@@ -272,6 +325,8 @@ def main(argv=None) -> int:
         ok &= driveline_table(driveline, trivial)
     if not a.only:
         fleet_table(dist)
+    if not a.only or "frac-spread" in a.only:
+        ok &= spread_table(dist, cores)
     return 0 if ok else 1
 
 

@@ -1,5 +1,6 @@
 """The `spool` command: `spool run SCENARIO ...`, `spool sweep SCENARIO ...`,
-`spool sensitivity SCENARIO ...`, `spool demo`, `spool turbo ...` (SPEC sections 2 and 6).
+`spool sensitivity SCENARIO ...`, `spool demo`, `spool turbo ...` (SPEC sections 2 and 6),
+`spool federate ...` (some federates of a HELICS federation, `spool.federation`).
 
 Each scenario's options come from its `Option` table in `spool.scenarios`, so
 the command line, the sweep grid keys and the Python API accept the same
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from .cosim import FmuError
 from .demo import run_demo
+from .federation import FederationError, federate_command
 from .results import TRACE_UNITS, write_result
 from .scenarios import SCENARIOS, Scenario, read_start_values, run_scenario
 from .sensitivity import DEFAULT_REL, run_sensitivity
@@ -33,6 +35,10 @@ def _help(text: str) -> str:
 def _add_scenario_options(parser: argparse.ArgumentParser, scenario: Scenario):
     group = parser.add_argument_group(f"{scenario.name} options")
     for o in scenario.all_options():
+        if o.type is bool:  # a flag: present is true
+            group.add_argument(f"--{o.name}", dest=o.dest, action="store_true", default=argparse.SUPPRESS,
+                               help=_help(o.help))
+            continue
         default = "" if o.default is None else f" (default: {o.default})"
         group.add_argument(f"--{o.name}", dest=o.dest, type=o.type, choices=o.choices, default=argparse.SUPPRESS,
                            metavar=o.dest.upper() if not o.choices else None, help=_help(o.help + default))
@@ -44,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="spool",
         description="Run Spool's engine FMUs through fmpy: dissertation scenarios, metrics, plots, sweeps.")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,sensitivity,demo,turbo}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{run,sweep,sensitivity,demo,turbo,federate}")
     parser.scenario_parsers = {}  # (command, scenario) -> its parser, for errors in the scenario's own usage
 
     run = commands.add_parser("run", help="run one scenario; writes summary.json, trace.csv and PNGs",
@@ -71,9 +77,12 @@ def build_parser() -> argparse.ArgumentParser:
                             "writes); --param values given too take precedence")
         p.add_argument("--out", type=Path, default=None, help="output folder (default: out/SCENARIO)")
         p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
-        p.add_argument("--units", choices=TRACE_UNITS, default="si",
+        trace_units = ["--trace-units"] + ([] if any(o.name == "units" for o in scenario.options) else ["--units"])
+        p.add_argument(*trace_units, dest="trace_units", choices=TRACE_UNITS, default="si",
                        help="units of trace.csv: the FMUs' SI units (default) or their display units "
-                            "(rpm, lbf.ft, bar, kW, degC); the header names each column's unit")
+                            "(rpm, lbf.ft, bar, kW, degC); the header names each column's unit"
+                            + ("" if len(trace_units) == 1 else " (--units: the same, kept for scripts "
+                               "written before --trace-units)"))
 
         s = sweep_scenarios.add_parser(scenario.name, help=_help(scenario.help), allow_abbrev=False, description=desc +
                                        " Options given outside --grid apply to every case.")
@@ -108,10 +117,20 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", type=Path, default=Path("out"), help="output folder (default: out)")
     demo.add_argument("--fmu", default=None, help="folder holding the FMUs (default: dist/ or SPOOL_DIST)")
     add_turbo_parser(commands)
+    fed = commands.add_parser(
+        "federate", help="run some federates of a HELICS federation (a frac spread's units, ...) on this machine",
+        description="Run the federates --names of a federation in this one process, connected to its HELICS "
+                    "broker elsewhere: how a frac spread, or any federation spool.federation.run_helics runs, "
+                    "spreads over several machines. run_helics starts these processes itself on its own "
+                    "machine, and prints this command for the federates it leaves to others.")
+    fed.add_argument("--spec", type=Path, required=True, metavar="FILE",
+                     help="the federation.json run_helics wrote (copied to this machine)")
+    fed.add_argument("--broker", required=True, metavar="ADDRESS", help="the broker's address, e.g. tcp://10.0.0.5:23500")
+    fed.add_argument("--names", required=True, metavar="NAME,...", help="the federates to run here, comma-separated")
     return parser
 
 
-_META = {"command", "scenario", "out", "no_plots", "units", "grid", "scheduler", "workers", "keep_cases", "params", "metric",
+_META = {"command", "scenario", "out", "no_plots", "trace_units", "grid", "scheduler", "workers", "keep_cases", "params", "metric",
          "rel"}
 
 
@@ -148,6 +167,8 @@ def main(argv=None) -> int:
         own.error(f"unrecognized arguments: {' '.join(unknown)}")
     options = {k: v for k, v in vars(args).items() if k not in _META}
     try:
+        if args.command == "federate":
+            return federate_command(args.spec, args.broker, args.names)
         if args.command == "turbo":
             return run_turbo(args)
         if args.command == "demo":
@@ -159,7 +180,7 @@ def main(argv=None) -> int:
             SCENARIOS[args.scenario].normalize(options)  # the options' own errors first
             _check_out(out)
             result = run_scenario(args.scenario, options)
-            write_result(result, out, plots=not args.no_plots, units=args.units)
+            write_result(result, out, plots=not args.no_plots, units=args.trace_units)
             print(f"{result.line()} -> {out}")
         elif args.command == "sensitivity":
             out = args.out or Path("out") / f"sensitivity-{args.scenario}"
@@ -189,7 +210,7 @@ def main(argv=None) -> int:
                 print(f"spool: case {_point(r, keys)} failed: {r['error']}", file=sys.stderr)
             if failed:
                 return 1
-    except (FmuError, FileNotFoundError, ValueError, KeyError) as e:
+    except (FmuError, FederationError, FileNotFoundError, ValueError, KeyError) as e:
         print(f"spool: error: {e}", file=sys.stderr)
         return 1
     return 0

@@ -47,6 +47,14 @@ DEMO_RUNS = (
     ("frac-shift-diesel-12000psi", "frac-shift", {"engine": "diesel", "pressure-psi": 12000.0}, "FracDriveline"),
     ("frac-shift-gas-3000psi", "frac-shift", {"engine": "gas", "pressure-psi": 3000.0}, "FracDriveline"),
     ("frac-shift-gas-12000psi", "frac-shift", {"engine": "gas", "pressure-psi": 12000.0}, "FracDriveline"),
+    # a spread of 8 units on one manifold: diesel through a stage-rate step (an upshift of every unit) and a
+    # trip at 3000 psi; gas at 12000 psi, which stalls as one unit does (issue 19)
+    ("frac-spread-diesel-3000psi", "frac-spread", {"units": 8, "engine": "diesel", "pressure-psi": 3000.0,
+                                                   "trip-unit": 3, "trip-s": 20.0, "stop-s": 32.0}, "FracManifold"),
+    ("frac-spread-gas-12000psi", "frac-spread", {"units": 8, "engine": "gas", "pressure-psi": 12000.0},
+     "FracManifold"),
+    ("frac-spread-mixed-12000psi", "frac-spread", {"units": 8, "engine": "mixed", "pressure-psi": 12000.0},
+     "FracManifold"),
     # chapter 5: Table 5-1's four gensets sized from power and displacement, and their load acceptance
     ("engine-series", "engine-series", {}, "DieselEngine"),
 )

@@ -25,7 +25,8 @@ import numpy as np  # noqa: E402
 from .metrics import (ISO8528_CLASSES, RECOVERY_BAND_PCT, class_rank, largest_step_per_class, running_mean,  # noqa: E402
                       steps_worse_than_bigger)
 from .scenarios.base import Option, afr_limit, reference_text  # noqa: E402
-from .units import GPM_PER_M3S, PA_PER_BAR, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
+from .spread import unit_prefix  # noqa: E402
+from .units import BBL_MIN_PER_M3S, GPM_PER_M3S, PA_PER_BAR, PA_PER_PSI, frequency_hz, nm_to_lbft, rads_to_rpm  # noqa: E402
 
 BAND_COLOR = "#d9e8f5"
 METRIC_LABELS = {
@@ -403,6 +404,8 @@ def case_figures(case, out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
     if case.kind == "fleet":
         return [fleet_figure(case, out_dir / "fleet.png")]
+    if case.kind == "spread":
+        return [spread_figure(case, out_dir / "spread.png")]
     paths = [speed_figure(case, out_dir / "speed.png"), torque_figure(case, out_dir / "torque.png")]
     if case.kind == "ramp" and "smoke_limited" in case.trace and "fuel_limit_smoke" in case.trace:
         paths.append(load_acceptance_figure(case, out_dir / "load_acceptance.png"))
@@ -655,6 +658,40 @@ def fleet_figure(case, path: Path):
     for i, u in enumerate(units):
         ax3.plot(t, tr[f"u{i + 1}.mechanical_power"] / (u["rated_power_kw"] * 1000), lw=1.3, label=labels[i])
     _event_panel(ax3, case, "load fraction [1]", xlabel="time [s]", legend_size=7)
+    return _finish(fig, path)
+
+
+def spread_figure(case, path: Path):
+    """A frac spread through its stage: the well rate against its setpoint, the discharge pressure,
+    each unit's engine speed and command, each unit's load fraction and gear."""
+    tr, s = case.trace, case.summary
+    t = tr.time
+    fig, (ax1, ax2, ax3, ax4) = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    ax1.plot(t, tr["manifold.total_pump_flow"] * BBL_MIN_PER_M3S, color="C2", lw=0.7, alpha=0.5,
+             label="sum of the pump flows")
+    ax1.plot(t, tr["manifold.well_flow_rate"] * BBL_MIN_PER_M3S, color="C0", lw=1.5, label="well rate")
+    ax1.plot(t, tr["rate_setpoint"] * BBL_MIN_PER_M3S, color="0.3", ls="--", lw=1, label="rate setpoint")
+    held = "rate held" if s["rate_held"] else f"rate NOT held ({s['rate_lost_bbl_min']:.1f} bbl/min lost)"
+    ax1.set_title(f"{s['units_count']} units ({'/'.join(s['engine_mix'])}) at {s['pressure_psi']:g} psi, gear "
+                  f"{s['from_gear']} -> {s['to_gear']}: {held}"
+                  + (f", units {s['stalled_units']} stalled" if s["stalled_units"] else ""), fontsize=10)
+    _event_panel(ax1, case, "rate [bbl/min]", legend_size=7)
+    ax2.plot(t, tr["manifold.discharge_pressure"] / PA_PER_PSI, color="C3", lw=1.2, label="discharge pressure")
+    _event_panel(ax2, case, "pressure [psi]", legend_size=7)
+    for u in s["units"]:
+        p = unit_prefix(u["unit"])
+        label = f"unit {u['unit']} ({u['engine']})" + (", tripped" if u["tripped"] else "") + \
+            (", stalled" if u["stalled"] else "")
+        line, = ax3.plot(t, rads_to_rpm(tr[p + "engine_speed"]), lw=1.2, label=label)
+        ax3.plot(t, rads_to_rpm(tr[p + "speed_command"]), lw=0.8, ls="--", color=line.get_color())
+        ax4.plot(t, tr[p + "load_fraction"], lw=1.1, color=line.get_color(), label=f"unit {u['unit']}")
+    ax3.plot([], [], color="0.3", ls="--", lw=0.8, label="commanded (dashed)")
+    _event_panel(ax3, case, "engine speed [rpm]", legend_size=7)
+    ax5 = ax4.twinx()
+    ax5.step(t, tr[unit_prefix(1) + "gear"], where="post", color="0.3", lw=1, label="unit 1 engaged gear (right)")
+    ax5.set_ylabel("gear")
+    ax5.legend(loc="lower right", fontsize=7)
+    _event_panel(ax4, case, "load fraction [1]", xlabel="time [s]", legend_size=7, loc="lower left")
     return _finish(fig, path)
 
 

@@ -40,7 +40,7 @@ def write_json(path: Path, data: dict):
         f.write("\n")
 
 
-#: What `--units` offers for trace.csv: the FMUs' SI units, or the unit each declares for display.
+#: What `--trace-units` offers for trace.csv: the FMUs' SI units, or the unit each declares for display.
 TRACE_UNITS = ("si", "display")
 
 

@@ -25,6 +25,10 @@ W_PER_HP = 745.6998715822702
 M3_PER_GALLON = 3.785411784e-3
 #: gal/min in one m3/s.
 GPM_PER_M3S = 60.0 / M3_PER_GALLON
+#: m3 in one oil barrel (42 US gallons), the frac industry's unit of rate (bbl/min).
+M3_PER_BBL = 42.0 * M3_PER_GALLON
+#: bbl/min in one m3/s.
+BBL_MIN_PER_M3S = 60.0 / M3_PER_BBL
 
 
 def lbft_to_nm(x):

@@ -53,6 +53,10 @@ pub const M_PER_INCH: f64 = 0.0254;
 pub const W_PER_HP: f64 = 745.699_871_582_270_2;
 /// m3 in one US gallon.
 pub const M3_PER_GALLON: f64 = 3.785_411_784e-3;
+/// m3 in one oil barrel (42 US gallons), the unit frac rates are read in.
+pub const M3_PER_BARREL: f64 = 42.0 * M3_PER_GALLON;
+/// m3/s in one bbl/min.
+pub const M3_S_PER_BBL_MIN: f64 = M3_PER_BARREL / 60.0;
 
 impl Unit {
     /// `value` given in `unit_name` (this unit or one of its display units)
@@ -140,15 +144,39 @@ pub const METRE2: Unit = Unit {
     }],
     ..unit("m2", 0, 2, 0, 0, 0)
 };
-pub const METRE3: Unit = unit("m3", 0, 3, 0, 0, 0);
-pub const KILOGRAM_PER_METRE3: Unit = unit("kg/m3", 1, -3, 0, 0, 0);
-pub const METRE3_PER_S: Unit = Unit {
+pub const METRE3: Unit = Unit {
     display: &[DisplayUnit {
-        name: "gal/min",
-        factor: 60.0 / M3_PER_GALLON,
+        name: "bbl",
+        factor: 1.0 / M3_PER_BARREL,
         offset: 0.0,
     }],
+    ..unit("m3", 0, 3, 0, 0, 0)
+};
+pub const KILOGRAM_PER_METRE3: Unit = unit("kg/m3", 1, -3, 0, 0, 0);
+pub const METRE3_PER_S: Unit = Unit {
+    display: &[
+        DisplayUnit {
+            name: "gal/min",
+            factor: 60.0 / M3_PER_GALLON,
+            offset: 0.0,
+        },
+        DisplayUnit {
+            name: "bbl/min",
+            factor: 1.0 / M3_S_PER_BBL_MIN,
+            offset: 0.0,
+        },
+    ],
     ..unit("m3/s", 0, 3, -1, 0, 0)
+};
+/// A friction coefficient k of a pressure drop k Q^2, Pa per (m3/s)^2;
+/// shown in psi per (bbl/min)^2 (0.5 is 5000 psi at 100 bbl/min).
+pub const PASCAL_SECOND2_PER_METRE6: Unit = Unit {
+    display: &[DisplayUnit {
+        name: "psi/(bbl/min)2",
+        factor: PSI_PER_PA * M3_S_PER_BBL_MIN * M3_S_PER_BBL_MIN,
+        offset: 0.0,
+    }],
+    ..unit("Pa.s2/m6", 1, -7, 0, 0, 0)
 };
 pub const PER_SECOND: Unit = unit("1/s", 0, 0, -1, 0, 0);
 /// A speed governor's gains: output per rad/s of speed error (proportional),
@@ -168,6 +196,8 @@ mod tests {
         assert_eq!(PASCAL.to_si(2.0, "Pa"), Ok(2.0));
         assert!((PASCAL.to_si(1.0, "psi").unwrap() - 6894.757293168361).abs() < 1e-9);
         assert!((KELVIN.to_si(25.0, "degC").unwrap() - 298.15).abs() < 1e-12);
+        // 42 US gallons, 0.158987294928 m3
+        assert!((METRE3.to_si(1.0, "bbl").unwrap() - 0.158_987_294_928).abs() < 1e-15);
         let err = PASCAL.to_si(1.0, "atm").unwrap_err();
         assert!(err.contains("atm") && err.contains("psi"), "{err}");
     }

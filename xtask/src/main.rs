@@ -1,4 +1,4 @@
-//! `cargo run -p xtask -- fmus`: builds the engine library in release mode and
+//! `cargo run -p xtask -- fmus`: builds each FMU library in release mode and
 //! packages one `dist/<modelIdentifier>.fmu` per model, with the generated
 //! `modelDescription.xml`, the binary, the model's JSON maps and its
 //! documentation. Archives are reproducible (fixed timestamps, sorted entries).
@@ -43,6 +43,13 @@ const LIBRARIES: &[Library] = &[
         lib_file: "libfmu_driveline.so",
         resources: "fmu-driveline/resources",
         models: fmu_driveline::models,
+        dist: "dist",
+    },
+    Library {
+        package: "fmu-manifold",
+        lib_file: "libfmu_manifold.so",
+        resources: "fmu-manifold/resources",
+        models: fmu_manifold::models,
         dist: "dist",
     },
     // Not a product: the benchmarks' measure of host overhead.

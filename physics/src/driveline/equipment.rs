@@ -13,20 +13,13 @@
 use std::path::Path;
 
 use serde::Deserialize;
-use spool_numerics::json::{load_json, parse_json};
-use spool_units::{DIMENSIONLESS, KILOGRAM_PER_METRE3, METRE2, PASCAL, Unit};
+use spool_numerics::json::{Quantity, check_kind, load_json, parse_json};
+use spool_units::{DIMENSIONLESS, KILOGRAM_PER_METRE3, METRE2, PASCAL};
 
 use crate::driveline::components::torque_converter::TorqueConverter;
 
 // The files as written. Their `description`, `source` and `replace` texts
 // are for people and not read here.
-
-/// A number with its unit.
-#[derive(Debug, Deserialize)]
-struct Quantity {
-    value: f64,
-    unit: String,
-}
 
 /// A list of numbers with their unit.
 #[derive(Debug, Deserialize)]
@@ -123,8 +116,8 @@ impl Equipment {
     }
 
     fn from_files(c: ConverterFile, v: ValvesFile) -> Result<Equipment, String> {
-        kind(CONVERTER_FILE, &c.kind, "torque_converter")?;
-        kind(VALVES_FILE, &v.kind, "pump_valves")?;
+        check_kind(CONVERTER_FILE, &c.kind, "torque_converter")?;
+        check_kind(VALVES_FILE, &v.kind, "pump_valves")?;
         let bad = |file: &str, e: String| format!("resource {file}: {e}");
         let curve = |name: &str, c: &Curve, unit: &str| {
             if c.unit == unit {
@@ -153,22 +146,7 @@ impl Equipment {
             1.0,
         )
         .map_err(|e| bad(CONVERTER_FILE, e))?;
-        let si = |name: &str, q: &Quantity, unit: Unit| {
-            let x = unit
-                .to_si(q.value, &q.unit)
-                .map_err(|e| bad(VALVES_FILE, format!("{name}: {e}")))?;
-            if x.is_finite() && x > 0.0 {
-                Ok(x)
-            } else {
-                Err(bad(
-                    VALVES_FILE,
-                    format!(
-                        "{name} = {} {} must be a finite number > 0",
-                        q.value, q.unit
-                    ),
-                ))
-            }
-        };
+        let si = |name: &str, q: &Quantity, unit| q.positive_si(VALVES_FILE, name, unit);
         let valves = PumpValves {
             flow_area: si("flow_area", &v.flow_area, METRE2)?,
             discharge_coefficient: si(
@@ -181,16 +159,6 @@ impl Equipment {
             fluid_density: si("fluid_density", &v.fluid_density, KILOGRAM_PER_METRE3)?,
         };
         Ok(Equipment { converter, valves })
-    }
-}
-
-fn kind(file: &str, got: &str, want: &str) -> Result<(), String> {
-    if got == want {
-        Ok(())
-    } else {
-        Err(format!(
-            "resource {file}: kind is `{got}`, expected `{want}`"
-        ))
     }
 }
 

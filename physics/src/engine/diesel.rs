@@ -286,6 +286,10 @@ pub struct DieselInputs {
     pub load_torque: f64,
     /// Governor gains held since the last governor sample.
     pub gains: GovernorGains,
+    /// The engine controller has shut the engine down (a stall): the fuel is
+    /// off whatever the governor asks (its derivative on a falling speed
+    /// would otherwise fuel an engine that is coasting down under its load).
+    pub shut_down: bool,
 }
 
 /// Everything the plant reports at one state.
@@ -498,6 +502,7 @@ impl DieselPlant {
             speed_setpoint,
             load_torque,
             gains: self.governor_gains(l),
+            shut_down: false,
         }
     }
 
@@ -556,7 +561,7 @@ impl DieselPlant {
         let cyl = c.cylinders(self.intake.density(p2), w, tau_max, |air| {
             let limits = governor.limits(air, mf_curve);
             let gov = governor.output(&inputs.gains, error, x_i, w, x_d, &limits);
-            (gov.fuel, (limits, gov))
+            (if inputs.shut_down { 0.0 } else { gov.fuel }, (limits, gov))
         });
         let (limits, gov) = cyl.control;
         let (load, air, fuel) = (cyl.load, cyl.air, cyl.fuel);
@@ -598,7 +603,7 @@ impl DieselPlant {
             cylinder_exhaust_temperature: t_exh,
             turbo_speed: ts.omega_hp,
             turbo_speed_lp: ts.omega_lp,
-            smoke_limited: gov.smoke_limited,
+            smoke_limited: gov.smoke_limited && !inputs.shut_down,
             fuel_limited: gov.saturated_high,
             mechanical_power: tau_b * w,
             fuel_demand: gov.demand,

@@ -3,6 +3,12 @@ trip, and the same run in one process and as HELICS federates."""
 
 from __future__ import annotations
 
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -117,7 +123,7 @@ def test_a_trip_beyond_the_others_limits_says_which_units_and_how_much_rate_was_
 
 def test_in_process_and_helics_runs_agree():
     """The same spread (4 units, a shift) in one process and as HELICS federates in separate
-    processes: the same rate within 0.1 % at every point, the same outcome."""
+    processes: the same rate within 0.1 % at every point (bit for bit, every column), the same outcome."""
     options = dict(units=4, engine="diesel", pressure_psi=3000.0, rate_bbl_min=40.0, start_rate_pct=87.5,
                    step_s=1.0, stop_s=3.0)
     local = spread(**options)
@@ -125,6 +131,50 @@ def test_in_process_and_helics_runs_agree():
     assert federated.summary["mode"] == "helics"
     a, b = local.trace["manifold.well_flow_rate"], federated.trace["manifold.well_flow_rate"]
     assert len(a) == len(b)
-    assert np.max(np.abs(a - b)) <= 1e-3 * np.max(np.abs(a))
+    assert np.max(np.abs(a - b)) <= 1e-3 * np.max(np.abs(a))  # the issue's bound
+    # and in fact the same numbers: both are Jacobi on one grid with the same start (spool.federation)
+    for name in federated.trace.names:
+        np.testing.assert_array_equal(federated.trace[name], local.trace[name], err_msg=name)
     assert local.summary["stalled_units"] == federated.summary["stalled_units"]
     assert local.summary["rate_held"] == federated.summary["rate_held"]
+
+
+def test_units_started_elsewhere_with_spool_federate_join_the_run(tmp_path):
+    """A user on several machines: a broker, the command running all but two units, and `spool
+    federate` in another process (another machine's part) running those two from the federation's
+    file. The run is the in-process one, to the digits trace.csv keeps."""
+    options = dict(units=4, engine="diesel", pressure_psi=3000.0, rate_bbl_min=40.0, step_s=0.0, stop_s=1.0)
+    with socket.socket() as s:
+        s.bind(("", 0))
+        port = s.getsockname()[1]
+    broker = subprocess.Popen([str(Path(sys.executable).with_name("helics_broker")), "-f", "7", "-t", "zmq",
+                               "--port", str(port), "--loglevel=no_print"])
+    address = f"tcp://127.0.0.1:{port}"
+    spec = tmp_path / "federation.json"
+    spool = [str(Path(sys.executable).with_name("spool"))]
+    run = subprocess.Popen(spool + ["run", "frac-spread", "--units", "4", "--rate-bbl-min", "40", "--step-s", "0",
+                                    "--stop-s", "1", "--fmu", str(DIST), "--helics", "--broker", address,
+                                    "--external", "unit3,unit4", "--helics-dir", str(tmp_path), "--no-plots",
+                                    "--out", str(tmp_path / "out")],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    other = None
+    try:
+        deadline = time.monotonic() + 60
+        while not spec.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        other = subprocess.run(spool + ["federate", "--spec", str(spec), "--broker", address, "--names", "unit3,unit4"],
+                               capture_output=True, text=True, timeout=120)
+        out, err = run.communicate(timeout=120)
+    finally:
+        for p in (run, broker):
+            p.kill()
+            p.wait()
+    assert other.returncode == 0, other.stderr
+    assert run.returncode == 0, err
+    assert "spool federate" in out + err and "unit3,unit4" in out + err
+    from spool.cosim import Trace
+
+    federated = Trace.read_csv(tmp_path / "out" / "trace.csv")
+    local = spread(**options).trace
+    for name in federated.names:  # trace.csv holds 10 significant digits
+        np.testing.assert_allclose(federated[name], local[name], rtol=1e-9, atol=0, err_msg=name)

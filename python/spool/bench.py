@@ -227,50 +227,53 @@ def fleet_table(dist: Path):
         print(f"{n:>6}{wall:>9.2f}{wall / FLEET_SIM_S:>10.3f}s{wall / FLEET_SIM_S / n:>19.3f}s")
 
 
-#: Units in the spread's scaling table, and the simulated time of each run [s].
+#: Units in the spread's scaling table, and the two simulated times whose difference is measured [s]
+#: (start-up, the federate processes and the coupled start, cancels out).
 SPREAD_UNITS = (1, 4, 8, 16)
-SPREAD_SIM_S = 4.0
+SPREAD_SIM_S = (1.0, 5.0)
 #: In-process cost per unit and simulated second at the most units, against at 4: "no worse than linear".
 SPREAD_LINEAR_SLACK = 1.25
 
 
 def spread_table(dist: Path, cores: set[int]) -> bool:
-    """Wall time of `spool run frac-spread` (diesel units at 12000 psi, no shift) per simulated second
-    at 1, 4, 8 and 16 units: in one process, and on HELICS with every federate in one process and
-    in two; with HELICS's overhead per communication step and federate (the one-process HELICS run
-    against the in-process one). Targets: the in-process cost per unit at 16 units within 1.25 x
-    that at 4 (linear), and two processes faster than one from 8 units on. Runs on `cores` (the
-    table needs both of a two-core machine)."""
+    """Wall time of `spool run frac-spread` (diesel units at 12000 psi, a steady stage) per simulated
+    second at 1, 4, 8 and 16 units: in one process, and on HELICS with every federate in one process
+    and in two; and HELICS's overhead per communication step and federate (the one-process HELICS
+    run against the in-process one). Each figure is the difference of a 5 s and a 1 s run over 4 s,
+    so start-up is not in it. Targets: the in-process cost per unit at 16 units within 1.25 x that at
+    4 (linear), and two processes faster than one from 8 units on. Runs on `cores` (the table needs
+    both of a two-core machine)."""
     from .scenarios import run_scenario
 
-    def wall(n, **helics):
-        opts = {"units": n, "engine": "diesel", "pressure-psi": 12000.0, "shift-s": 0.0,
-                "stop-s": SPREAD_SIM_S, "fmu": str(dist), **helics}
-        return run_scenario("frac-spread", opts).summary
+    def per_sim_s(n, **helics):
+        walls = []
+        for stop in SPREAD_SIM_S:
+            opts = {"units": n, "engine": "diesel", "pressure-psi": 12000.0, "step-s": 0.0, "stop-s": stop,
+                    "fmu": str(dist), **helics}
+            walls.append(run_scenario("frac-spread", opts).summary)
+        return (walls[1]["wall_s"] - walls[0]["wall_s"]) / (SPREAD_SIM_S[1] - SPREAD_SIM_S[0]), walls[1]
 
     mask = os.sched_getaffinity(0)
     os.sched_setaffinity(0, cores)
     try:
-        wall(1)  # the FMUs' first extraction
+        per_sim_s(1)  # the FMUs' first extraction
         rows = []
         for n in SPREAD_UNITS:
-            local = wall(n)
-            one = wall(n, helics=True, **{"federates-per-process": local["federates"]})
-            two = wall(n, helics=True, **{"federates-per-process": -(-local["federates"] // 2)})
-            steps = round(SPREAD_SIM_S / local["dt_s"])
-            overhead_us = (one["wall_s"] - local["wall_s"]) / (steps * local["federates"]) * 1e6
-            rows.append((n, local["wall_s"], one["wall_s"], two["wall_s"], overhead_us))
+            local, s = per_sim_s(n)
+            one, _ = per_sim_s(n, helics=True, **{"federates-per-process": s["federates"]})
+            two, _ = per_sim_s(n, helics=True, **{"federates-per-process": -(-s["federates"] // 2)})
+            overhead_us = (one - local) * s["dt_s"] / s["federates"] * 1e6
+            rows.append((n, local, one, two, overhead_us))
     finally:
         os.sched_setaffinity(0, mask)
-    per_unit = {n: w / SPREAD_SIM_S / n for n, w, *_ in rows}
+    per_unit = {n: local / n for n, local, *_ in rows}
     linear = per_unit[SPREAD_UNITS[-1]] <= SPREAD_LINEAR_SLACK * per_unit[4]
     parallel = all(two < one for n, _, one, two, _ in rows if n >= 8)
-    print(f"frac-spread, diesel units at 12000 psi, {SPREAD_SIM_S:g} s simulated at 5 ms, {len(cores)} cores "
-          "(wall s per simulated s; HELICS overhead per step and federate):")
+    print(f"frac-spread, diesel units at 12000 psi, 5 ms steps, {len(cores)} cores: wall s per simulated s "
+          "(a 5 s run less a 1 s run, over 4 s); HELICS overhead per step and federate:")
     print(f"{'units':>6}{'in-process':>12}{'per unit':>10}{'HELICS 1 proc':>15}{'HELICS 2 proc':>15}{'overhead':>11}")
     for n, local, one, two, overhead in rows:
-        print(f"{n:>6}{local / SPREAD_SIM_S:>11.3f}s{per_unit[n]:>9.3f}s{one / SPREAD_SIM_S:>14.3f}s"
-              f"{two / SPREAD_SIM_S:>14.3f}s{overhead:>9.0f}us")
+        print(f"{n:>6}{local:>11.3f}s{per_unit[n]:>9.3f}s{one:>14.3f}s{two:>14.3f}s{overhead:>9.0f}us")
     print(f"linear in units in-process (per unit at {SPREAD_UNITS[-1]} <= {SPREAD_LINEAR_SLACK:g} x at 4): "
           f"{'ok' if linear else 'MISSED'}; 2 processes beat 1 from 8 units: {'ok' if parallel else 'MISSED'}")
     return linear and parallel

@@ -123,6 +123,10 @@ class FracSpread(Scenario):
         Option("helics", bool, False, "run every unit, the manifold and the controller as HELICS federates"),
         Option("broker", str, None, "HELICS broker address to join (default: start one here); with --helics"),
         Option("federates-per-process", int, 1, "HELICS federates per process started here", above=0),
+        Option("external", str, None, "federates this command leaves to `spool federate` on other machines, "
+               "comma-separated (e.g. unit5,unit6); it prints their command; with --helics"),
+        Option("helics-dir", str, None, "folder the federation's file (federation.json) is written to (default: a "
+               "temporary one); with --external, the other machines run from a copy of it"),
     )
 
     def all_options(self):
@@ -131,8 +135,11 @@ class FracSpread(Scenario):
                                     for o in super().all_options() if o not in self.options)
 
     def cases(self, opts):
-        if (opts["broker"] is not None or opts["federates_per_process"] != 1) and not opts["helics"]:
-            raise ValueError("--broker and --federates-per-process are options of a --helics run")
+        helics_only = ("broker", "external", "helics_dir")
+        if (any(opts[k] is not None for k in helics_only) or opts["federates_per_process"] != 1) \
+                and not opts["helics"]:
+            raise ValueError("--broker, --federates-per-process, --external and --helics-dir are options of a "
+                             "--helics run")
         step = opts["step_s"] if opts["step_s"] > 0 else None
         spread = plan_spread(opts["units"], opts["engine"], opts["pressure_psi"], opts["rate_bbl_min"],
                              start_rate_pct=opts["start_rate_pct"], step_s=step, trip_unit=opts["trip_unit"],
@@ -145,9 +152,11 @@ class FracSpread(Scenario):
               f"{' on HELICS' if opts['helics'] else ''}", file=sys.stderr, flush=True)
         start = time.perf_counter()
         if opts["helics"]:
+            external = [n.strip() for n in (opts["external"] or "").split(",") if n.strip()]
             with tempfile.TemporaryDirectory(prefix="spool-helics-") as work:
                 trace = run_helics(grid, spread.specs, broker=opts["broker"],
-                                   federates_per_process=opts["federates_per_process"], workdir=Path(work))
+                                   federates_per_process=opts["federates_per_process"], external=external,
+                                   workdir=Path(opts["helics_dir"] or work))
             mode = {"mode": "helics", "federates": len(spread.specs),
                     "federates_per_process": opts["federates_per_process"]}
         else:

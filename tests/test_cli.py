@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -183,9 +184,15 @@ def test_sweep_checks_every_grid_value_before_starting(tmp_path):
 
 
 def test_demo_writes_the_simplified_results(simplified_fmu, tmp_path):
-    """What `make demo` runs: the simplified-ramp and genset results with plots, and a table."""
-    run = spool("demo", "--out", tmp_path, "--fmu", simplified_fmu.parent)
+    """What `make demo` runs: the simplified-ramp and genset results with plots, and a table; on a
+    folder holding only SimplifiedDiesel.fmu, so that the runs of the other FMUs are listed as skipped
+    (the whole demo takes minutes: each of its scenarios has its own tests)."""
+    fmus = tmp_path / "fmus"
+    fmus.mkdir()
+    shutil.copy(simplified_fmu, fmus)
+    run = spool("demo", "--out", tmp_path, "--fmu", fmus)
     assert run.returncode == 0, run.stdout + run.stderr
+    assert "skipped" in run.stdout and "FracManifold.fmu not built" in run.stdout, run.stdout
     assert "3700-5200lbft" in run.stdout and "0-750kW" in run.stdout, run.stdout
     for case in ("700-2200lbft", "2200-3700lbft", "3700-5200lbft"):
         assert (tmp_path / "simplified-ramp" / case / "speed.png").is_file()

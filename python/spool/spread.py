@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Mapping, Sequence
+from typing import Callable, Mapping
 
 from .cosim import ENGINE_FMUS, Fmu, Prefixed, find_fmu
 from .federation import FederateSpec
@@ -40,6 +40,8 @@ MAX_SPREAD_RPM = MAX_RPM
 #: share of it [%] (1800 rpm in that gear).
 DEFAULT_STAGE_RPM = 2000.0
 DEFAULT_START_PCT = 90.0
+#: When the default stage steps to its rate [s].
+DEFAULT_STEP_S = 10.0
 #: A tripped unit's speed command: the engines' lowest admissible setpoint (1 rad/s), fuel off.
 TRIP_SPEED = 1.0
 #: The rate PI: proportional gain on the relative rate error, integral gain [1/s], and the time
@@ -65,6 +67,11 @@ UNIT_COLUMNS = ("engine_speed", "brake_torque", "load_fraction", "stalled", "tur
 ENGINE_EXTRA_COLUMNS = ("throttle_position", "smoke_limited")
 MANIFOLD_COLUMNS = ("discharge_pressure", "well_flow_rate", "total_pump_flow", "friction_pressure",
                     "pumped_volume", "well_volume", "stored_volume")
+
+
+def recorded_columns(eng_fmu: Fmu, drv_fmu: Fmu) -> list[str]:
+    """A unit's outputs every run records: UNIT_COLUMNS, and ENGINE_EXTRA_COLUMNS its engine has."""
+    return [n for n in UNIT_COLUMNS + ENGINE_EXTRA_COLUMNS if n in eng_fmu.outputs or n in drv_fmu.outputs]
 
 
 def unit_prefix(i: int) -> str:
@@ -140,8 +147,7 @@ class PumpUnit:
         both = set(eng_fmu.outputs) & set(drv_fmu.outputs)
         if both:
             raise ValueError(f"{eng_fmu.model_identifier} and FracDriveline both output {sorted(both)}")
-        self.output_names = [n for n in UNIT_COLUMNS + ENGINE_EXTRA_COLUMNS
-                             if n in eng_fmu.outputs or n in drv_fmu.outputs]
+        self.output_names = recorded_columns(eng_fmu, drv_fmu)
         self._y: dict[str, object] = {}
 
     def start(self, speed_setpoint: float, gear: int, discharge: float, suction: float, t0: float = 0.0):
@@ -372,18 +378,23 @@ class SpreadController:
 
 @dataclass
 class _Group:
-    """One federate's participants; `start` initializes them (see `spool.federation.Group`)."""
+    """One federate's one participant (see `spool.federation.Group`): `starter(inputs)` initializes
+    it, `owner` frees what it holds (the FMU instances)."""
 
-    participants: list
-    starter: object
-    connections: list
+    participant: object
+    starter: Callable[[Mapping[str, float]], None]
+    owner: object
+    connections: tuple = ()
+
+    @property
+    def participants(self) -> list:
+        return [self.participant]
 
     def start(self, inputs: Mapping[str, float]) -> None:
         self.starter(inputs)
 
     def free(self) -> None:
-        for p in self.participants:
-            getattr(getattr(p, "inner", p), "free")()
+        self.owner.free()
 
 
 def build_unit(index: int, engine: str, fmu: str | None, eng_params: dict, drv_params: dict,
@@ -394,7 +405,7 @@ def build_unit(index: int, engine: str, fmu: str | None, eng_params: dict, drv_p
                     engine_parameters(engine, eng_params), drv_params)
     def starter(inputs):
         unit.start(plan.start_speed(), plan.start_gear(), plan.discharge_pressure, plan.suction_pressure)
-    return _Group([Prefixed(unit, unit_prefix(index))], starter, [])
+    return _Group(Prefixed(unit, unit_prefix(index)), starter, unit)
 
 
 def build_manifold(units: int, fmu: str | None, params: dict) -> _Group:
@@ -406,13 +417,13 @@ def build_manifold(units: int, fmu: str | None, params: dict) -> _Group:
         flows = {f"pump_flow[{i}]": inputs[f"manifold.pump_flow[{i}]"] for i in range(1, units + 1)}
         inst.enter({"pump_units": units, **params}, flows)
         inst.exit_initialization_mode()
-    return _Group([part], starter, [])
+    return _Group(part, starter, inst)
 
 
 def build_controller(plan: dict) -> _Group:
     """The controller's federate."""
     ctl = SpreadController(StagePlan(**plan))
-    return _Group([ctl], ctl.start, [])
+    return _Group(ctl, ctl.start, ctl)
 
 
 @dataclass(frozen=True)
@@ -426,7 +437,7 @@ class Spread:
 
 
 def plan_spread(units: int, engine: str, pressure_psi: float, rate_bbl_min: float | None = None, *,
-                start_rate_pct: float = DEFAULT_START_PCT, step_s: float | None = 10.0,
+                start_rate_pct: float = DEFAULT_START_PCT, step_s: float | None = DEFAULT_STEP_S,
                 trip_unit: int | None = None, trip_s: float | None = None, suction_psi: float = 60.0,
                 friction_pct: float = FRICTION_PCT, fmu: str | None = None,
                 eng_params: Mapping | None = None, drv_params: Mapping | None = None) -> Spread:
@@ -482,7 +493,7 @@ def plan_spread(units: int, engine: str, pressure_psi: float, rate_bbl_min: floa
             inputs={f"{p}speed_setpoint": f"controller/{p}speed_command",
                     f"{p}gear_command": f"controller/{p}gear_command",
                     f"{p}discharge_pressure": "manifold/manifold.discharge_pressure"},
-            published=[p + c for c in _unit_columns(eng, fmu)]))
+            published=[p + c for c in recorded_columns(Fmu.open(find_fmu(ENGINE_FMUS[eng], fmu)), drv_fmu)]))
     specs.append(FederateSpec(
         "manifold", "spool.spread:build_manifold", {"units": units, "fmu": fmu, "params": manifold_params},
         inputs={f"manifold.pump_flow[{i}]": f"unit{i}/{unit_prefix(i)}pump_flow_rate" for i in range(1, units + 1)},
@@ -494,12 +505,3 @@ def plan_spread(units: int, engine: str, pressure_psi: float, rate_bbl_min: floa
     return Spread(specs, plan, engines, manifold_params)
 
 
-def _unit_columns(engine: str, fmu: str | None) -> list[str]:
-    eng = Fmu.open(find_fmu(ENGINE_FMUS[engine], fmu))
-    drv = Fmu.open(find_fmu("FracDriveline", fmu))
-    return [n for n in UNIT_COLUMNS + ENGINE_EXTRA_COLUMNS if n in eng.outputs or n in drv.outputs]
-
-
-def unit_columns(spread: Spread, i: int) -> Sequence[str]:
-    """The published columns of unit i (1-based)."""
-    return spread.specs[i - 1].published

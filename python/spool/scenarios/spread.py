@@ -14,7 +14,7 @@ import numpy as np
 from .. import metrics
 from ..cosim import Fmu, TimeGrid, find_fmu, ENGINE_FMUS
 from ..federation import run_helics, run_in_process
-from ..spread import FRICTION_PCT, Spread, plan_spread, unit_prefix
+from ..spread import DEFAULT_START_PCT, DEFAULT_STEP_S, FRICTION_PCT, Spread, plan_spread, unit_prefix
 from ..units import BBL_MIN_PER_M3S, PA_PER_PSI, rads_to_rpm
 from .base import Case, Option, Scenario
 
@@ -111,8 +111,8 @@ class FracSpread(Scenario):
         Option("pressure-psi", float, 3000.0, "discharge pressure at the stage rate [psi]", above=0.0),
         Option("rate-bbl-min", float, None, "stage rate [bbl/min] (default: what the units pump at 2000 rpm in "
                "the gear below the highest that carries the pressure, so that reaching it shifts them up)", above=0.0),
-        Option("start-rate-pct", float, 90.0, "rate before the step, % of the stage rate", above=0.0),
-        Option("step-s", float, 10.0, "time the rate steps to the stage rate [s]; 0: the stage starts at it",
+        Option("start-rate-pct", float, DEFAULT_START_PCT, "rate before the step, % of the stage rate", above=0.0),
+        Option("step-s", float, DEFAULT_STEP_S, "time the rate steps to the stage rate [s]; 0: the stage starts at it",
                at_least=0.0),
         Option("trip-unit", int, None, "unit whose engine trips (1..N)"),
         Option("trip-s", float, None, "time of the trip [s]", above=0.0),

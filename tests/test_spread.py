@@ -14,7 +14,8 @@ import pytest
 
 from exercise import DIST
 from spool.scenarios import run_scenario
-from spool.spread import MAX_SPREAD_RPM, PumpData
+from spool.frac import PumpData
+from spool.spread import MAX_SPREAD_RPM
 from spool.cosim import Fmu
 from spool.units import BBL_MIN_PER_M3S, PA_PER_PSI, rpm_to_rads
 

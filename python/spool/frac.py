@@ -37,7 +37,8 @@ shift: the pump runs at its top rate, 16 bbl/min) and 3rd -> 4th at 12000 psi
 from __future__ import annotations
 
 import math
-
+from dataclasses import dataclass
+from typing import Mapping
 
 from .cosim import ENGINE_FMUS, Connection, Fmu, Instance, TimeGrid, coupled_start, find_fmu, run_coupled
 from .units import PA_PER_PSI, W_PER_HP, rpm_to_rads
@@ -59,23 +60,59 @@ GAS_2500HP = {"engine_size": 1, "rated_power": RATED_POWER_W, "rated_speed": rpm
 PUMP_HOLD_PCT = 3.0
 
 
-def pump_load_nm(drv, gear: int, dp_pa: float, parameters=None) -> float:
-    """Mean pump load at the engine with the clutch locked, N.m (no compressibility loss)."""
-    parameters = parameters or {}
-    d, stroke = drv.value("plunger_diameter", parameters), drv.value("stroke", parameters)
-    v_rev = 5 * math.pi / 4 * d * d * stroke
-    ratio = drv.value(f"gear_ratio[{gear}]", parameters)
-    return dp_pa * v_rev / (2 * math.pi * drv.value("reduction_ratio", parameters) * ratio)
+@dataclass(frozen=True)
+class PumpData:
+    """FracDriveline's pump as the frac master and the spread's operator reckon with it (from its
+    parameters): the gear choice's load, the engine speed that pumps a rate."""
+
+    displacement: float      # m3 per pump revolution, five plungers
+    clearance_ratio: float   # clearance volume over swept volume, per cylinder
+    bulk_modulus: float      # Pa
+    reduction_ratio: float
+    gear_ratios: tuple[float, ...]
+
+    @classmethod
+    def of(cls, drv: Fmu, parameters: Mapping[str, object] | None = None) -> "PumpData":
+        d, stroke = drv.value("plunger_diameter", parameters), drv.value("stroke", parameters)
+        swept = math.pi / 4 * d * d * stroke
+        return cls(5 * swept, drv.value("clearance_volume", parameters) / swept,
+                   drv.value("bulk_modulus", parameters), drv.value("reduction_ratio", parameters),
+                   tuple(drv.value(f"gear_ratio[{g}]", parameters) for g in range(1, 9)))
+
+    def volumetric_efficiency(self, dp: float) -> float:
+        """Delivered over swept volume: the swept and clearance fluid compressed by dp before the
+        discharge valve opens, 1 - (1 + V_c / V_s) dp / K."""
+        return 1.0 - (1.0 + self.clearance_ratio) * dp / self.bulk_modulus
+
+    def load_torque(self, gear: int, dp: float) -> float:
+        """Mean pump load at the engine in `gear` with the clutch locked, N.m (no compressibility loss)."""
+        return dp * self.displacement / (2 * math.pi * self.reduction_ratio * self.gear_ratios[gear - 1])
+
+    def carries(self, gear: int, dp: float) -> bool:
+        """`gear` keeps the pump's load within LOAD_LIMIT of the 2500 hp rated torque."""
+        return self.load_torque(gear, dp) <= LOAD_LIMIT * RATED_TORQUE_NM
+
+    def engine_speed(self, flow: float, gear: int, dp: float) -> float:
+        """Engine speed [rad/s] that pumps `flow` [m3/s] in `gear` against `dp` [Pa] with the clutch locked."""
+        pump = flow / (self.displacement * self.volumetric_efficiency(dp)) * 2.0 * math.pi
+        return pump * self.reduction_ratio * self.gear_ratios[gear - 1]
+
+
+def engine_parameters(engine: str, params: Mapping[str, object] | None = None) -> dict:
+    """An engine's parameters in the frac study: the gas engine is the 2500 hp one (GAS_2500HP)
+    unless its size is set otherwise."""
+    params = dict(params or {})
+    if engine == "gas" and params.get("engine_size", 1) == 1:
+        params = {**GAS_2500HP, **params}
+    return params
 
 
 def choose_gears(drv, dp_pa: float, parameters=None) -> int:
     """The gear to shift up from: the highest whose next gear carries the pump within the limits."""
-    parameters = parameters or {}
+    pump = PumpData.of(drv, parameters)
     for g in range(7, 0, -1):
-        ratio = drv.value(f"gear_ratio[{g}]", parameters) / drv.value(f"gear_ratio[{g + 1}]", parameters)
-        after = pump_load_nm(drv, g + 1, dp_pa, parameters)
-        cut_speed = rpm_to_rads(MAX_RPM / ratio)
-        if after <= LOAD_LIMIT * RATED_TORQUE_NM and after * cut_speed <= RATED_POWER_W:
+        cut_speed = rpm_to_rads(MAX_RPM * pump.gear_ratios[g] / pump.gear_ratios[g - 1])
+        if pump.carries(g + 1, dp_pa) and pump.load_torque(g + 1, dp_pa) * cut_speed <= RATED_POWER_W:
             return g
     raise ValueError(f"no gear carries {dp_pa / PA_PER_PSI:.0f} psi within {LOAD_LIMIT:.0%} of the rated torque")
 
@@ -134,9 +171,7 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
     """One coupled upshift; returns (trace, info dict, engine Fmu, driveline Fmu)."""
     eng_fmu = Fmu.open(find_fmu(ENGINE_FMUS[engine], fmu_option))
     drv_fmu = Fmu.open(find_fmu("FracDriveline", fmu_option))
-    eng_params = dict(eng_params or {})
-    if engine == "gas" and eng_params.get("engine_size", 1) == 1:
-        eng_params = {**GAS_2500HP, **eng_params}
+    eng_params = engine_parameters(engine, eng_params)
     drv_params = dict(drv_params or {})
     p_d, p_s = pressure_psi * PA_PER_PSI, suction_psi * PA_PER_PSI
     g0 = from_gear or choose_gears(drv_fmu, p_d - p_s, drv_params)

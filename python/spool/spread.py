@@ -26,7 +26,7 @@ from typing import Callable, Mapping
 
 from .cosim import ENGINE_FMUS, Fmu, Prefixed, find_fmu
 from .federation import FederateSpec
-from .frac import GAS_2500HP, LOAD_LIMIT, MAX_RPM, RATED_TORQUE_NM, pump_load_nm, start_coupled
+from .frac import LOAD_LIMIT, MAX_RPM, PumpData, engine_parameters, start_coupled
 from .units import BBL_MIN_PER_M3S, PA_PER_PSI, rpm_to_rads
 
 #: Engine speed the controller keeps each unit within [rpm]. Below 1500 rpm the diesel lugs: its
@@ -87,51 +87,6 @@ def unit_engines(engine: str, n: int) -> list[str]:
         raise ValueError(f"--engine must be diesel, gas or mixed, got {engine!r}")
     return [engine] * n
 
-
-def engine_parameters(engine: str, params: Mapping[str, object] | None = None) -> dict:
-    """A unit engine's parameters: the gas engine is the 2500 hp one of the frac study."""
-    params = dict(params or {})
-    if engine == "gas" and params.get("engine_size", 1) == 1:
-        params = {**GAS_2500HP, **params}
-    return params
-
-
-# --------------------------------------------------------------------------
-# The pump: what the operator knows of it
-# --------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class PumpData:
-    """The figures the controller sets engine speeds from (FracDriveline's parameters)."""
-
-    displacement: float      # m3 per pump revolution, five plungers
-    clearance_ratio: float   # clearance volume over swept volume, per cylinder
-    bulk_modulus: float      # Pa
-    reduction_ratio: float
-    gear_ratios: tuple[float, ...]
-
-    @classmethod
-    def of(cls, drv: Fmu, parameters: Mapping[str, object] | None = None) -> "PumpData":
-        d, stroke = drv.value("plunger_diameter", parameters), drv.value("stroke", parameters)
-        swept = math.pi / 4 * d * d * stroke
-        return cls(5 * swept, drv.value("clearance_volume", parameters) / swept,
-                   drv.value("bulk_modulus", parameters), drv.value("reduction_ratio", parameters),
-                   tuple(drv.value(f"gear_ratio[{g}]", parameters) for g in range(1, 9)))
-
-    def volumetric_efficiency(self, dp: float) -> float:
-        """Delivered over swept volume: the swept and clearance fluid compressed by dp before the
-        discharge valve opens, 1 - (1 + V_c / V_s) dp / K."""
-        return 1.0 - (1.0 + self.clearance_ratio) * dp / self.bulk_modulus
-
-    def engine_speed(self, flow: float, gear: int, dp: float) -> float:
-        """Engine speed [rad/s] that pumps `flow` [m3/s] in `gear` against `dp` [Pa] with the clutch locked."""
-        pump = flow / (self.displacement * self.volumetric_efficiency(dp)) * 2.0 * math.pi
-        return pump * self.reduction_ratio * self.gear_ratios[gear - 1]
-
-
-# --------------------------------------------------------------------------
-# Participants
-# --------------------------------------------------------------------------
 
 class PumpUnit:
     """One pump unit as one participant: its engine and driveline coupled inside (Jacobi at each
@@ -260,7 +215,7 @@ class SpreadController:
     Each unit running pumps an equal share of the setpoint. Its gear: `StagePlan.gear_for` the
     share, chosen again (for every unit at once) when the setpoint steps or a unit is lost; while
     a unit shifts (its engaged gear not yet the commanded one) its speed command is held. Its
-    speed command: the speed that pumps the share in the gear (`PumpData.engine_speed`)
+    speed command: the speed that pumps the share in the gear (`frac.PumpData.engine_speed`)
     times (1 + kp e + trim), e the relative error of the filtered well rate, within [MIN_RPM,
     MAX_SPREAD_RPM]. The trim integrates ki e, held for HOLD_AFTER_EVENT_S after a gear command
     or a unit lost, and not wound beyond where every running unit sits at a speed limit. A stalled
@@ -268,8 +223,11 @@ class SpreadController:
     """
 
     name = "SpreadController"
-    #: What the controller reads of each unit, with its unit.
+    #: What the controller reads of each unit, and what it commands each, with their units.
     UNIT_INPUTS = {"engine_speed": "rad/s", "gear": None, "load_fraction": "1", "stalled": None}
+    UNIT_OUTPUTS = {"speed_command": "rad/s", "gear_command": None, "at_limit": None}
+    #: Its outputs for the whole spread.
+    SPREAD_OUTPUTS = {"rate_setpoint": "m3/s", "rate_measured": "m3/s", "rate_trim": "1", "units_running": "1"}
 
     def __init__(self, plan: StagePlan):
         self.plan = plan
@@ -277,13 +235,10 @@ class SpreadController:
         n = plan.units
         self.warnings: list[str] = []
         self.log: list = []
-        self.output_names = ["rate_setpoint", "rate_measured", "rate_trim", "units_running"] + \
-            [f"{unit_prefix(i)}{c}" for i in range(1, n + 1) for c in ("speed_command", "gear_command", "at_limit")]
-        self.units = {"rate_setpoint": "m3/s", "rate_measured": "m3/s", "rate_trim": "1", "units_running": "1",
-                      **{f"{unit_prefix(i)}speed_command": "rad/s" for i in range(1, n + 1)},
-                      **{f"{unit_prefix(i)}gear_command": None for i in range(1, n + 1)},
-                      **{f"{unit_prefix(i)}at_limit": None for i in range(1, n + 1)},
-                      **{name: unit for name, (_, unit) in self.sources(n).items()}}
+        outputs = {**self.SPREAD_OUTPUTS,
+                   **{unit_prefix(i) + c: u for i in range(1, n + 1) for c, u in self.UNIT_OUTPUTS.items()}}
+        self.output_names = list(outputs)
+        self.units = {**outputs, **{name: unit for name, (_, unit) in self.sources(n).items()}}
         self.display_units = {}
         self.inputs: dict[str, float] = {}
         self.rate_filtered = plan.rate_at(0.0)
@@ -456,11 +411,11 @@ def plan_spread(units: int, engine: str, pressure_psi: float, rate_bbl_min: floa
     drv_fmu = Fmu.open(find_fmu("FracDriveline", fmu))
     drv_params = dict(drv_params or {})
     p_d, p_s = pressure_psi * PA_PER_PSI, suction_psi * PA_PER_PSI
-    carried = [g for g in range(1, 9) if pump_load_nm(drv_fmu, g, p_d - p_s, drv_params) <= LOAD_LIMIT * RATED_TORQUE_NM]
+    pump = PumpData.of(drv_fmu, drv_params)
+    carried = [g for g in range(1, len(pump.gear_ratios) + 1) if pump.carries(g, p_d - p_s)]
     if not carried:
         raise ValueError(f"no gear carries {pressure_psi:g} psi within {LOAD_LIMIT:.0%} of the rated torque")
     max_gear = max(carried)
-    pump = PumpData.of(drv_fmu, drv_params)
     if rate_bbl_min is None:
         rate = units * rpm_to_rads(DEFAULT_STAGE_RPM) / pump.engine_speed(1.0, max(max_gear - 1, 1), p_d - p_s)
     else:

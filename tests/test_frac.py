@@ -180,3 +180,32 @@ def test_the_gas_throttle_closes_before_the_new_gear_and_reopens_after_it():
     closing = np.min(x[(t >= GEAR_COMMAND_S) & (t < GEAR_ENGAGED_S)])
     assert 0.5 < closing < before - 0.05, (before, closing)
     assert np.max(x[t >= CLUTCH_CLOSED_S]) >= before
+
+
+#: The split-range boost control (GasEngine ``boost_override_gain``, default 0) at the gain its note names.
+OVERRIDE = {"param.boost_override_gain": 0.5}
+
+
+def test_with_the_split_range_boost_override_the_3000_psi_gas_upshift_is_only_slightly_slower_than_the_diesel():
+    """Section 4.3 at 3000 psi ("slightly slower than the diesel"), the issue's bounds: at most 5 % below the
+    commanded speed after the gear change and back within 1 % no more than 3 s after the diesel. Met when the
+    throttle demand beyond wide open closes the wastegate; not with the default (no override), whose dip is
+    asserted in `test_the_gas_engines_deeper_dip_costs_more_pumped_volume_than_the_diesels`."""
+    gas = run_scenario("frac-shift", {"engine": "gas", "pressure-psi": 3000.0, **OVERRIDE,
+                                      "fmu": str(DIST)}).summary
+    diesel = outcome("diesel", 3000.0)
+    assert not gas["stalled"], gas["line"]
+    assert gas["min_engine_speed_after_shift_rpm"] >= 0.95 * gas["commanded_rpm_after_shift"], gas["line"]
+    assert gas["recovery_time_s"] is not None and gas["settled"], gas["line"]
+    assert gas["recovery_time_s"] <= diesel["recovery_time_s"] + 3.0, (gas["recovery_time_s"], diesel["recovery_time_s"])
+
+
+def test_the_same_override_carries_the_12000_psi_upshift_and_ramp_b_through():
+    """Why the default has no override: the boost control that meets section 4.3's 3000 psi text also saves
+    the two cases SPEC section 5 items 4 and 5 require to stall (this model holds less boost in reserve at
+    part load than it needs for either, and only a faster wastegate gives it)."""
+    frac = run_scenario("frac-shift", {"engine": "gas", "pressure-psi": 12000.0, **OVERRIDE,
+                                       "fmu": str(DIST)}).summary
+    ramp_b = run_scenario("gas-ramp", {"from-pct": 40.0, "to-pct": 65.0, **OVERRIDE, "fmu": str(DIST)}).summary
+    assert not frac["stalled"], frac["line"]
+    assert not ramp_b["stalled"], ramp_b["line"]

@@ -141,6 +141,8 @@ const TABLE: &[Row] = &[
         .unit(METRE3)
         .start(DEFAULT.displacement)
         .range(0.001, 1.0)),
+    Row::param(Var::real(RealVar(43), "boost_override_gain", "wastegate position the boost controller gives up per unit of the throttle governor's demand beyond wide open (split range: with the throttle wide open more air can only come from more boost); 0: no override")
+        .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_override_gain).range(0.0, 100.0), |p, x| p.boost_override_gain = x),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "throttle_wide_open", "the throttle is saturated wide open now").output(), |o| f64::from(u8::from(o.throttle_wide_open))),
 ];
@@ -155,7 +157,7 @@ The intercooler and the intake manifold are two volumes separated by the throttl
 (eqs. 29-33), constant discharge coefficient, area from a position table (<code>gas_throttle_area.json</code>). The speed governor is a PID on the speed \
 error (its derivative on the measured speed) whose output, saturated to [0, 1] with clamping anti-windup, is the throttle position. A wastegate \
 (turbine bypass) is positioned by a PI controller that holds the throttle pressure ratio p2 / p1 at boost_pressure_ratio_setpoint (a small pressure \
-drop kept as the throttle's reserve). The derivative action (governor_kd) is what lets the engine settle: with a PI governor the throttle, the \
+drop kept as the throttle's reserve). With boost_override_gain above 0 the two are one split-range controller: the throttle demand the governor makes beyond wide open, u - 1, enters the wastegate controller's error as -boost_override_gain (u - 1), so the demand the throttle cannot meet closes the wastegate through that controller's integrator. It is 0 by default: with it ramp B of section 3.2 and the 12000 psi upshift of section 4.3 no longer stall (see the README). The derivative action (governor_kd) is what lets the engine settle: with a PI governor the throttle, the \
 wastegate controller and the turbocharger rotor form a loop that is unstable at every steady point from 35 % to 95 % load, and a genset hunts by \
 about 1 % with a period of 4-7 s. The fuel valve holds the commanded air-fuel ratio on the \
 measured air flow, saturated between zero and its maximum. Compressor, turbine, rotors, plenums and combustion are the diesel's components \

@@ -795,7 +795,8 @@ def series_figure(engines: list[dict], path: Path):
 
 def tornado_figure(rows: list[dict], metric: str, rel: float, path: Path, title: str = ""):
     """One bar per parameter from the metric at -rel to the metric at +rel, around the nominal run's,
-    widest on top; an end where the outcome flips (a stall appears or goes) is marked and named."""
+    widest on top; an end where the outcome flips (a stall appears or goes: the row's ``flip_low`` and
+    ``flip_high``) is marked and named."""
     label = METRIC_LABELS.get(metric, metric.replace("_", " "))
     nominal = rows[0][f"{metric}_nominal"]
 
@@ -820,8 +821,8 @@ def tornado_figure(rows: list[dict], metric: str, rel: float, path: Path, title:
                 continue
             ax.barh(y, v - base, left=base, color=color, height=0.6,
                     label=f"parameter {sign}{100 * rel:g} %" if y == 0 else None)
-            if stalled != r["stalled_nominal"]:
-                ax.text(v, y, " stalls" if stalled else " recovers", va="center", fontsize=8, color="#c0392b")
+            if r[f"flip_{end}"]:
+                ax.text(v, y, f" {r[f'flip_{end}']}", va="center", fontsize=8, color="#c0392b")
     ax.axvline(base, color="k", lw=1, label=f"nominal run ({base:.4g})")
     ax.set_yticks(range(len(order)))
     ax.set_yticklabels([f"{r['parameter']} ({r['nominal']:.4g})" for r in order])

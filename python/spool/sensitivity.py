@@ -77,6 +77,8 @@ def run_sensitivity(scenario: str, names: Sequence[str], metric: str, options: M
             "high": values[name] * (1 + rel), f"{metric}_low": low.get(metric), f"{metric}_nominal": nominal[metric],
             f"{metric}_high": high.get(metric), "stalled_low": low.get("stalled"),
             "stalled_nominal": nominal.get("stalled"), "stalled_high": high.get("stalled"),
+            "flip_low": flip(low.get("stalled"), nominal.get("stalled")),
+            "flip_high": flip(high.get("stalled"), nominal.get("stalled")),
             "error": "; ".join(e for e in (low.get("error"), high.get("error")) if e)})
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -96,13 +98,17 @@ def write_rows(rows: list[dict], path: Path):
             writer.writerow({k: ("" if v is None else v) for k, v in r.items()})
 
 
+def flip(stalled, stalled_nominal) -> str:
+    """What the outcome does at a perturbed value: "stalls" or "recovers" where it differs from the
+    nominal run's, else "" (also when the run gave no outcome)."""
+    if stalled is None or stalled == stalled_nominal:
+        return ""
+    return "stalls" if stalled else "recovers"
+
+
 def flips(row: dict) -> list[str]:
-    """The ends at which the outcome differs from the nominal run's ("stalls at -10 %")."""
-    out = []
-    for end in ("low", "high"):
-        if row[f"stalled_{end}"] is not None and row[f"stalled_{end}"] != row["stalled_nominal"]:
-            out.append(f"{'stalls' if row[f'stalled_{end}'] else 'recovers'} at the {end} value")
-    return out
+    """The ends at which the outcome differs from the nominal run's ("stalls at the low value")."""
+    return [f"{row[f'flip_{end}']} at the {end} value" for end in ("low", "high") if row[f"flip_{end}"]]
 
 
 def summary_line(scenario: str, metric: str, rows: list[dict], out_dir) -> str:

@@ -252,6 +252,17 @@ pub struct GasParams {
     /// governor, as such loops are tuned so they do not fight the throttle.
     /// With 4x faster gains ramp B recovers (minimum about 1500 rpm).
     pub boost_ki: f64,
+    /// Split-range override k_o (`BoostController::override_gain`): the
+    /// throttle governor's demand beyond wide open, u - 1, enters the boost
+    /// controller's error as -k_o (u - 1), so a demand the wide-open
+    /// throttle cannot meet closes the wastegate (engine controllers
+    /// sequence throttle and boost so). Default 0 (no override) [Cal, SPEC
+    /// section 5 item 4]: at 0.5 the 3000 psi upshift of section 4.3 dips
+    /// 1.3 % and is back within 1 % 3.7 s after the engagement, but ramp B
+    /// then recovers (from k_o 0.05 on) and so does the 12000 psi upshift,
+    /// both of which must stall. Steady states do not depend on it (their
+    /// throttle demand is at most 1).
+    pub boost_override_gain: f64,
 }
 
 /// The default throttle pressure reserve 1 - r_set (see
@@ -337,6 +348,7 @@ impl GasParams {
         boost_pressure_ratio_setpoint: 1.0 - THROTTLE_PRESSURE_RESERVE,
         boost_kp: 5.0,
         boost_ki: 5.0,
+        boost_override_gain: 0.0,
     };
 }
 
@@ -446,6 +458,7 @@ impl GasParams {
             pressure_ratio_setpoint: self.boost_pressure_ratio_setpoint,
             kp: self.boost_kp,
             ki: self.boost_ki,
+            override_gain: self.boost_override_gain,
         }
     }
 
@@ -843,9 +856,16 @@ impl GasPlant {
         let tf = c.turbo.evaluate(&ts, p1, p3, t3);
         // --- wastegate: exhaust manifold to the stack, around the turbine(s) ---
         let amb = self.params.ambient;
-        let wg = self
-            .wastegate
-            .evaluate(p1, p2, x_wg, p3, t3, amb.pressure, amb.temperature);
+        let wg = self.wastegate.evaluate(
+            p1,
+            p2,
+            x_wg,
+            gov.demand,
+            p3,
+            t3,
+            amb.pressure,
+            amb.temperature,
+        );
 
         if let Some(dy) = dy {
             dy[l.omega_e] = c.crankshaft.acceleration(tau_b, load_torque);
@@ -1046,7 +1066,7 @@ impl GasPlant {
         };
         match solved {
             Ok(mut y) => {
-                self.settle_wastegate_integrator(&mut y);
+                self.settle_wastegate_integrator(&mut y, inputs);
                 let out = self.outputs(&y, inputs);
                 if out.throttle_demand > 1.0 + 1e-6 || (out.engine_speed - w).abs() > 1e-6 * w {
                     return Err(beyond_wot(wot().map(|(_, o)| o.brake_torque)));
@@ -1079,12 +1099,12 @@ impl GasPlant {
     /// integrator has no rate at any value beyond the limit: put it on the
     /// limit (the value at which the clamping engaged), so a transient from
     /// this point leaves the saturation as soon as the error reverses.
-    fn settle_wastegate_integrator(&self, y: &mut [f64]) {
+    fn settle_wastegate_integrator(&self, y: &mut [f64], inputs: &GasInputs) {
         let l = &self.layout;
         let c = &self.wastegate.controller;
         let p1 = y[l.p1].clamp(P_FLOOR, P_CEIL);
         let p2 = y[l.p2].clamp(P_FLOOR, P_CEIL);
-        let e = c.error(p1, p2);
+        let e = c.error(p1, p2, self.outputs(y, inputs).throttle_demand);
         let demand = c.kp * e + y[l.x_wg];
         if demand > 1.0 {
             y[l.x_wg] = 1.0 - c.kp * e;

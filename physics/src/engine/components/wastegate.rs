@@ -42,6 +42,12 @@ pub struct BoostController {
     pub kp: f64,
     /// Integral gain, valve position per unit pressure ratio per s.
     pub ki: f64,
+    /// Override gain k_o: pressure-ratio error per unit of the speed
+    /// governor's throttle demand beyond wide open. Split range: once the
+    /// throttle has no more to give, more air can only come from more
+    /// boost, so the demand the throttle cannot meet closes the valve
+    /// through this controller's own integrator. 0 disables it.
+    pub override_gain: f64,
 }
 
 impl BoostController {
@@ -59,11 +65,14 @@ impl BoostController {
         derivative_filter: 1.0,
     };
 
-    /// Error e = r_set - p_2 / p_1 (positive: the throttle drops more than
-    /// the margin, open the valve).
+    /// Error e = r_set - p_2 / p_1 - k_o max(0, u - 1) (positive: the
+    /// throttle drops more than the margin, open the valve), with u the
+    /// speed governor's unsaturated throttle demand.
     #[inline]
-    pub fn error(&self, p1: f64, p2: f64) -> f64 {
-        self.pressure_ratio_setpoint - p2 / p1
+    pub fn error(&self, p1: f64, p2: f64, throttle_demand: f64) -> f64 {
+        self.pressure_ratio_setpoint
+            - p2 / p1
+            - self.override_gain * (throttle_demand - 1.0).max(0.0)
     }
 
     /// Valve position command in [0, 1] from the error and the integrator.
@@ -87,6 +96,12 @@ impl BoostController {
         }
         if !(self.kp.is_finite() && self.kp >= 0.0) {
             return Err(format!("boost controller kp = {} must be >= 0", self.kp));
+        }
+        if !(self.override_gain.is_finite() && self.override_gain >= 0.0) {
+            return Err(format!(
+                "boost override gain = {} must be >= 0",
+                self.override_gain
+            ));
         }
         if !(self.ki.is_finite() && self.ki > 0.0) {
             return Err(format!(
@@ -141,8 +156,8 @@ impl Wastegate {
     }
 
     /// Controller and valve at compressor outlet `p1`, intake manifold `p2`,
-    /// integrator `x_wg`, exhaust manifold (`p3`, `t3`) and outlet
-    /// (`p_out`, `t_out`).
+    /// integrator `x_wg`, the speed governor's throttle demand, exhaust
+    /// manifold (`p3`, `t3`) and outlet (`p_out`, `t_out`).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn evaluate(
@@ -150,12 +165,13 @@ impl Wastegate {
         p1: f64,
         p2: f64,
         x_wg: f64,
+        throttle_demand: f64,
         p3: f64,
         t3: f64,
         p_out: f64,
         t_out: f64,
     ) -> WastegateFlow {
-        let error = self.controller.error(p1, p2);
+        let error = self.controller.error(p1, p2, throttle_demand);
         let command = self.controller.output(error, x_wg);
         let flow = if command.output > 0.0 {
             self.valve.evaluate(command.output, p3, t3, p_out, t_out)
@@ -193,6 +209,7 @@ mod tests {
                 pressure_ratio_setpoint: 0.95,
                 kp: 2.0,
                 ki: 1.0,
+                override_gain: 4.0,
             },
         )
         .unwrap()
@@ -201,13 +218,26 @@ mod tests {
     #[test]
     fn opens_on_a_large_throttle_drop_and_shuts_on_a_small_one() {
         let g = gate();
-        let open = g.evaluate(2.0e5, 1.5e5, 0.2, 2.0e5, 800.0, 1.0e5, 298.0);
+        let open = g.evaluate(2.0e5, 1.5e5, 0.2, 0.5, 2.0e5, 800.0, 1.0e5, 298.0);
         assert!(open.error > 0.0 && open.command.output > 0.2 && open.flow.mass_flow > 0.0);
         assert!(g.integrator_rate(&open) > 0.0);
-        let shut = g.evaluate(2.0e5, 1.99e5, 0.0, 2.0e5, 800.0, 1.0e5, 298.0);
+        let shut = g.evaluate(2.0e5, 1.99e5, 0.0, 0.5, 2.0e5, 800.0, 1.0e5, 298.0);
         assert_eq!(shut.command.output, 0.0);
         assert_eq!(shut.flow.mass_flow, 0.0);
         assert!(shut.command.saturated_low);
         assert_eq!(g.integrator_rate(&shut), 0.0, "clamping anti-windup");
+    }
+
+    #[test]
+    fn a_throttle_demand_beyond_wide_open_closes_the_valve() {
+        let g = gate();
+        let at = |demand| g.evaluate(2.0e5, 1.5e5, 0.8, demand, 2.0e5, 800.0, 1.0e5, 298.0);
+        // within the throttle's range the override does nothing
+        assert_eq!(at(0.5), at(1.0));
+        // beyond it the error falls by k_o (u - 1): the valve closes and so does its integrator
+        let beyond = at(1.1);
+        assert!((at(1.0).error - beyond.error - 4.0 * 0.1).abs() < 1e-12);
+        assert!(beyond.command.output < at(1.0).command.output);
+        assert!(g.integrator_rate(&beyond) < 0.0);
     }
 }

@@ -209,3 +209,21 @@ def test_the_same_override_carries_the_12000_psi_upshift_and_ramp_b_through():
     ramp_b = run_scenario("gas-ramp", {"from-pct": 40.0, "to-pct": 65.0, **OVERRIDE, "fmu": str(DIST)}).summary
     assert not frac["stalled"], frac["line"]
     assert not ramp_b["stalled"], ramp_b["line"]
+
+
+#: frac-shift at c60773a, before the turbocharger assist (an idle machine and its energy store added to
+#: both engines' states) and the discharge relief: (engine, psi) -> (lowest speed after the shift in rpm,
+#: recovery time in s).
+BEFORE_SUPPORTS = {("gas", 3000.0): (1088.720091366343, 11.782446464764831),
+                   ("diesel", 3000.0): (1520.1760561764995, 1.227359683943341),
+                   ("diesel", 12000.0): (1566.645846086727, 2.98063937110647)}
+
+
+@pytest.mark.parametrize("case", sorted(BEFORE_SUPPORTS))
+def test_idle_supports_leave_the_upshift_as_it_was(case):
+    """Idle supports change nothing but the solver's error norm (one more state, at rest): the upshift's
+    lowest speed and recovery time within 0.05 % of what they were before the supports existed."""
+    s = outcome(*case)
+    low, recovery = BEFORE_SUPPORTS[case]
+    assert s["min_engine_speed_after_shift_rpm"] == pytest.approx(low, rel=5e-4)
+    assert s["recovery_time_s"] == pytest.approx(recovery, rel=5e-4)

@@ -32,6 +32,7 @@ use crate::engine_port as port;
 const LOAD_FILTER_TIME: RealVar = RealVar(24);
 const TURBO_SIZING: IntVar = IntVar(3);
 const DESIGN_AFR: RealVar = RealVar(40);
+const TURBO_ASSIST_POWER: RealVar = RealVar(41);
 const SHARING: port::SharingVars = port::SharingVars {
     speed_bias: RealVar(36),
     droop: RealVar(37),
@@ -146,6 +147,13 @@ const TABLE: &[Row] = &[
         .unit(DIMENSIONLESS)
         .start(DESIGN_AIR_FUEL_RATIO)
         .range(15.0, 40.0)),
+    Row::adapter(port::turbo_assist_power(TURBO_ASSIST_POWER)),
+    Row::param(port::turbo_assist_rating(RealVar(42)), |p, x| p.turbo_assist.rating = x),
+    Row::param(port::turbo_assist_efficiency(RealVar(43)), |p, x| p.turbo_assist.efficiency = x),
+    Row::param(port::turbo_assist_tip_speed_limit(RealVar(44)), |p, x| p.turbo_assist.tip_speed_limit = x),
+    Row::output(port::turbo_assist_shaft_power(RealVar(45)), |o| o.turbo_assist_shaft_power),
+    Row::output(port::turbo_assist_energy(RealVar(46)), |o| o.turbo_assist_energy),
+    Row::output(port::turbo_assist_speed_limit(RealVar(47)), |o| o.turbo_assist_speed_limit),
     Row::adapter(port::turbo_sizing(TURBO_SIZING, "0: the wheels as given; 1: an engine of the chapter 5 series sized at the start for rated_power at rated_speed with this displacement and turbochargers (one stage: set turbo_stages 1); the sizing sets the wheels, rotor inertia, manifold volumes, friction, maximum torque and fueling, governor gains and the one-stage smoke limit (afr_min 20) and checks the engine at its rating")),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "smoke_limited", "fuel is held at the smoke limit now").output(), |o| f64::from(u8::from(o.smoke_limited))),
@@ -219,6 +227,19 @@ pub type DieselEngine = EngineFmu<LoadEstimated<DieselPlant>>;
 impl EstimatedModel for DieselPlant {
     type Maps = DieselMaps;
     type Params = DieselParams;
+    /// The turbocharger assist's commanded power, W.
+    type OwnInputs = f64;
+
+    fn own_inputs(values: &Values) -> f64 {
+        values.real(TURBO_ASSIST_POWER)
+    }
+
+    fn with_own_inputs(inputs: DieselInputs, assist: &f64) -> DieselInputs {
+        DieselInputs {
+            turbo_assist_power: *assist,
+            ..inputs
+        }
+    }
     const SHARING: port::SharingVars = SHARING;
     const LOAD_FILTER_TIME: RealVar = LOAD_FILTER_TIME;
 
@@ -251,6 +272,7 @@ impl EstimatedModel for DieselPlant {
             load_torque: port.load_torque,
             gains: self.governor_gains(load),
             shut_down: port.stalled,
+            turbo_assist_power: 0.0,
         }
     }
 }

@@ -52,9 +52,14 @@ pub trait EnginePlant: Send + Sync + Sized + 'static {
     fn max_internal_step(&self) -> Option<f64> {
         None
     }
-    /// Takes the tunable parameters now in `values` (before each step and
-    /// after a set between steps); the plant is built once, at the start.
-    fn tune(&self, _values: &Values) {}
+    /// Takes the tunable parameters and the model's own inputs now in
+    /// `values` (before each step and after a set between steps); the plant
+    /// is built once, at the start. Returns whether an input that steps (an
+    /// assist's command) has changed: the solver then restarts, since a
+    /// multistep method's history does not hold across a jump in the rates.
+    fn tune(&self, _values: &Values) -> bool {
+        false
+    }
     /// Where the model keeps `speed_bias` and `droop`.
     const SHARING: port::SharingVars;
     /// The speed the governor's droop is a fraction of, rad/s.
@@ -240,6 +245,8 @@ impl<P: EnginePlant> OdeSystem for System<P> {
 pub struct EngineFmu<P: EnginePlant> {
     maps: P::Maps,
     integrator: Option<Integrator<System<P>>>,
+    /// A stepping input changed since the last step (seen by a refresh).
+    restart: bool,
 }
 
 fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
@@ -303,6 +310,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
         Ok(EngineFmu {
             maps: P::load_maps(resources)?,
             integrator: None,
+            restart: false,
         })
     }
 
@@ -357,7 +365,11 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             .integrator
             .as_mut()
             .ok_or("the model was not initialized")?;
-        int.system().plant.tune(values);
+        let changed = int.system().plant.tune(values);
+        if std::mem::take(&mut self.restart) || changed {
+            let y = int.state().to_vec();
+            int.reset(time, &y).map_err(|e| e.to_string())?;
+        }
         let h = int.system().hold(values);
         let was_stalled = h.port.stalled;
         let stall_speed = values.real(p.stall_speed);
@@ -393,7 +405,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
 
     fn refresh_outputs(&mut self, values: &mut Values) -> Result<(), String> {
         if let Some(int) = &self.integrator {
-            int.system().plant.tune(values);
+            self.restart |= int.system().plant.tune(values);
             int.system().hold(values);
         }
         self.write_outputs(values)

@@ -8,11 +8,12 @@
 //! machine model's to carry).
 
 use spool_fmi::units::{
-    DIMENSIONLESS, KELVIN, KILOGRAM_METRE2, KILOGRAM_PER_S, NEWTON_METRE, PASCAL, RAD_PER_S,
-    RPM_PER_RAD_S, SECOND, WATT,
+    DIMENSIONLESS, JOULE, KELVIN, KILOGRAM_METRE2, KILOGRAM_PER_S, METRE_PER_S, NEWTON_METRE,
+    PASCAL, RAD_PER_S, RPM_PER_RAD_S, SECOND, WATT,
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
 use spool_physics::engine::components::rotor::TURBO_RUNDOWN_TIME;
+use spool_physics::engine::components::turbo_assist::DEFAULT_ASSIST;
 
 /// Value references of the port variables.
 #[derive(Debug, Clone, Copy)]
@@ -419,4 +420,89 @@ pub const fn turbo_rundown_time(v: RealVar) -> Var {
     .unit(SECOND)
     .start(TURBO_RUNDOWN_TIME)
     .range(1.0, 3600.0)
+}
+
+// --- the turbocharger assist (section 4.4, Figure 4-19), both engines ---
+
+pub const fn turbo_assist_power(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_power",
+        "electrical power commanded of the turbocharger assist, an electric machine on the high-pressure rotor through a one-way clutch (section 4.4, Figure 4-19): it draws at most turbo_assist_rating and gives nothing at or above turbo_assist_speed_limit; 0: idle",
+    )
+    .input()
+    .unit(WATT)
+    .display("kW")
+    .start(0.0)
+    .range(0.0, 1e7)
+}
+
+pub const fn turbo_assist_rating(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_rating",
+        "largest electrical power the turbocharger assist draws; 100 kW [E: tens to a few hundred kW for large engines]",
+    )
+    .fixed()
+    .unit(WATT)
+    .display("kW")
+    .start(DEFAULT_ASSIST.rating)
+    .range(0.0, 1e7)
+}
+
+pub const fn turbo_assist_efficiency(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_efficiency",
+        "shaft power over electrical power of the turbocharger assist; 0.9 [E: a high-speed permanent-magnet machine with its inverter]",
+    )
+    .fixed()
+    .unit(DIMENSIONLESS)
+    .start(DEFAULT_ASSIST.efficiency)
+    .range(0.01, 1.0)
+}
+
+pub const fn turbo_assist_tip_speed_limit(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_tip_speed_limit",
+        "compressor tip speed the turbocharger assist never drives the high-pressure rotor beyond (a wheel-stress limit, so one figure for any wheel size; turbo_assist_speed_limit is the rotor speed it gives): the power fades to zero over the last 2 % below it; 480 m/s [E: just below the top speed line of the generic compressor map, 482 m/s]",
+    )
+    .fixed()
+    .unit(METRE_PER_S)
+    .start(DEFAULT_ASSIST.tip_speed_limit)
+    .range(50.0, 1000.0)
+}
+
+pub const fn turbo_assist_speed_limit(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_speed_limit",
+        "high-pressure rotor speed the turbocharger assist respects: turbo_assist_tip_speed_limit over the compressor wheel's radius (constant)",
+    )
+    .output()
+    .unit(RAD_PER_S)
+    .display("rpm")
+}
+
+pub const fn turbo_assist_shaft_power(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_shaft_power",
+        "mechanical power the turbocharger assist gives the high-pressure rotor(s) (never negative: the one-way clutch)",
+    )
+    .output()
+    .unit(WATT)
+    .display("kW")
+}
+
+pub const fn turbo_assist_energy(v: RealVar) -> Var {
+    Var::real(
+        v,
+        "turbo_assist_energy",
+        "electrical energy the turbocharger assist has used since the start (the integral of its drawn power, turbo_assist_shaft_power / turbo_assist_efficiency)",
+    )
+    .output()
+    .unit(JOULE)
+    .display("kJ")
 }

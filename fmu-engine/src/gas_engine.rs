@@ -25,6 +25,7 @@ const ENGINE_SIZE: IntVar = IntVar(2);
 const TURBO_SIZING: IntVar = IntVar(4);
 const TURBOCHARGERS: IntVar = IntVar(3);
 const DISPLACEMENT: RealVar = RealVar(42);
+const TURBO_ASSIST_POWER: RealVar = RealVar(44);
 const AIR_FUEL_RATIO: RealVar = RealVar(21);
 
 type Row = Declared<GasParams, GasOutputs>;
@@ -141,8 +142,15 @@ const TABLE: &[Row] = &[
         .unit(METRE3)
         .start(DEFAULT.displacement)
         .range(0.001, 1.0)),
-    Row::param(Var::real(RealVar(43), "boost_override_gain", "wastegate position the boost controller gives up per unit of the throttle governor's demand beyond wide open (split range: with the throttle wide open more air can only come from more boost); 0: no override")
+    Row::param(Var::real(RealVar(43), "boost_override_gain", "split-range override: the pressure-ratio error the wastegate controller takes per unit of the throttle governor's demand beyond wide open, so that a demand the wide-open throttle cannot meet closes the wastegate (more air can then only come from more boost); 0: no override (the default, which keeps SPEC's gas stalls)")
         .fixed().unit(DIMENSIONLESS).start(DEFAULT.boost_override_gain).range(0.0, 100.0), |p, x| p.boost_override_gain = x),
+    Row::adapter(port::turbo_assist_power(TURBO_ASSIST_POWER)),
+    Row::param(port::turbo_assist_rating(RealVar(45)), |p, x| p.turbo_assist.rating = x),
+    Row::param(port::turbo_assist_efficiency(RealVar(46)), |p, x| p.turbo_assist.efficiency = x),
+    Row::param(port::turbo_assist_tip_speed_limit(RealVar(47)), |p, x| p.turbo_assist.tip_speed_limit = x),
+    Row::output(port::turbo_assist_shaft_power(RealVar(48)), |o| o.turbo_assist_shaft_power),
+    Row::output(port::turbo_assist_energy(RealVar(49)), |o| o.turbo_assist_energy),
+    Row::output(port::turbo_assist_speed_limit(RealVar(50)), |o| o.turbo_assist_speed_limit),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "throttle_wide_open", "the throttle is saturated wide open now").output(), |o| f64::from(u8::from(o.throttle_wide_open))),
 ];
@@ -194,6 +202,19 @@ pub type GasEngine = EngineFmu<LoadEstimated<GasPlant>>;
 impl EstimatedModel for GasPlant {
     type Maps = GasMaps;
     type Params = GasParams;
+    /// The turbocharger assist's commanded power, W.
+    type OwnInputs = f64;
+
+    fn own_inputs(values: &Values) -> f64 {
+        values.real(TURBO_ASSIST_POWER)
+    }
+
+    fn with_own_inputs(inputs: GasInputs, assist: &f64) -> GasInputs {
+        GasInputs {
+            turbo_assist_power: *assist,
+            ..inputs
+        }
+    }
     const SHARING: port::SharingVars = SHARING;
     const LOAD_FILTER_TIME: RealVar = LOAD_FILTER_TIME;
 

@@ -10,6 +10,7 @@ use std::path::Path;
 use spool_fmi::declared::Declared;
 use spool_fmi::model::ModelInfo;
 use spool_fmi::variables::{RealVar, Values};
+use spool_numerics::held::Held;
 use spool_physics::engine::components::speed_reference::LoadEstimate;
 use spool_physics::engine::diesel::{DieselInputs, DieselOutputs, DieselPlant};
 use spool_physics::engine::gas::{GasInputs, GasOutputs, GasPlant};
@@ -53,19 +54,27 @@ pub trait EstimatedModel: StatePlant {
     /// `speed` (its reference at the load estimate, 0 once stalled) and its
     /// load estimate `load`.
     fn port_inputs(&self, port: &PortInputs, speed: f64, load: f64) -> Self::Inputs;
+    /// The model's own inputs beyond the port's (the assists' commands),
+    /// read before each step and held over it.
+    type OwnInputs: Copy + PartialEq + Send + 'static;
+    fn own_inputs(values: &Values) -> Self::OwnInputs;
+    /// The plant's inputs with the model's own set.
+    fn with_own_inputs(inputs: Self::Inputs, own: &Self::OwnInputs) -> Self::Inputs;
 }
 
-/// The plant and the filter whose state follows the plant's.
-pub struct LoadEstimated<P> {
+/// The plant, the filter whose state follows the plant's, and the model's
+/// own inputs held over the step.
+pub struct LoadEstimated<P: EstimatedModel> {
     pub plant: P,
     pub estimate: LoadEstimate,
+    own: Held<P::OwnInputs>,
 }
 
 impl<P: EstimatedModel> LoadEstimated<P> {
     fn inputs(&self, y: &[f64], port: &PortInputs) -> P::Inputs {
         let load = y[self.plant.dim()];
         let speed = port.commanded_speed(self.plant.rated_speed(), load);
-        self.plant.port_inputs(port, speed, load)
+        P::with_own_inputs(self.plant.port_inputs(port, speed, load), &self.own.get())
     }
 }
 
@@ -93,7 +102,13 @@ impl<P: EstimatedModel> EnginePlant for LoadEstimated<P> {
             estimate: LoadEstimate {
                 time_constant: values.real(P::LOAD_FILTER_TIME),
             },
+            own: Held::new(P::own_inputs(values)),
         })
+    }
+
+    fn tune(&self, values: &Values) -> bool {
+        let own = P::own_inputs(values);
+        self.own.update(|held| std::mem::replace(held, own) != own)
     }
 
     fn dim(&self) -> usize {
@@ -127,7 +142,7 @@ impl<P: EstimatedModel> EnginePlant for LoadEstimated<P> {
 
     /// The plant's steady state, the estimate at its load fraction.
     fn steady_state(&self, speed: f64, load_torque: f64) -> Result<Vec<f64>, String> {
-        let inputs = self.plant.inputs(speed, load_torque);
+        let inputs = P::with_own_inputs(self.plant.inputs(speed, load_torque), &self.own.get());
         let mut y = self.plant.steady_state(&inputs)?;
         let load = P::load_fraction(&self.plant.outputs(&y, &inputs));
         y.push(load);

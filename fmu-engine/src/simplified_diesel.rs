@@ -202,8 +202,9 @@ impl EnginePlant for Simplified {
         (self.dead_time > 0.0).then_some(self.dead_time)
     }
 
-    fn tune(&self, values: &Values) {
+    fn tune(&self, values: &Values) -> bool {
         self.memory.update(|m| m.governor = governor(values));
+        false
     }
 
     const SHARING: port::SharingVars = SHARING;

@@ -360,7 +360,7 @@ fn one_stage_or_default(stages: u32) -> DieselParams {
 fn one_stage_engine_reaches_a_plausible_steady_state() {
     let params = one_stage_or_default(1);
     let p = DieselPlant::new(params, DieselMaps::shipped().unwrap()).unwrap();
-    assert_eq!(p.dim(), 7);
+    assert_eq!(p.dim(), 8);
     let (_, _, o) = steady(&p, 1800.0, 0.9 * p.max_torque(1800.0 * RPM));
     println!(
         "one stage, 1800 rpm 90 %: p2 {:.2} bar, p3 {:.2} bar, AFR {:.1}, turbo {:.0} rpm",

@@ -184,7 +184,7 @@ fn rates_vanish_and_balances_close_at_steady_state() {
             ..Default::default()
         };
         let p = GasPlant::new(params, GasMaps::shipped().unwrap()).unwrap();
-        assert_eq!(p.dim(), if stages == 1 { 10 } else { 15 });
+        assert_eq!(p.dim(), if stages == 1 { 11 } else { 16 });
         for (rpm, frac) in [(1800.0, 0.15), (1800.0, 0.5), (1800.0, 0.8), (1500.0, 0.5)] {
             let (y, inp, o) = steady(&p, rpm, frac * p.max_torque(rpm * RPM));
             let mut dy = vec![0.0; p.dim()];
@@ -340,7 +340,8 @@ fn the_closed_loop_is_stable_at_every_loaded_steady_point() {
                 let load = 0.05 * k as f64;
                 let inp = p.inputs(rpm * RPM, load * p.max_torque(rpm * RPM));
                 let y = p.steady_state(&inp).unwrap();
-                let (re, im) = least_damped_mode(|y, dy| p.rhs(y, &inp, dy), &y, p.state_nominal());
+                let (re, im) =
+                    least_damped_mode(|y, dy| p.steady_rhs(y, &inp, dy), &y, p.state_nominal());
                 if re > worst.0 {
                     worst = (re, im, rpm, load);
                 }

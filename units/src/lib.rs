@@ -110,6 +110,21 @@ pub const WATT: Unit = Unit {
     ],
     ..unit("W", 1, 2, -3, 0, 0)
 };
+pub const JOULE: Unit = Unit {
+    display: &[
+        DisplayUnit {
+            name: "kJ",
+            factor: 1e-3,
+            offset: 0.0,
+        },
+        DisplayUnit {
+            name: "kWh",
+            factor: 1.0 / 3.6e6,
+            offset: 0.0,
+        },
+    ],
+    ..unit("J", 1, 2, -2, 0, 0)
+};
 pub const KILOGRAM_METRE2: Unit = unit("kg.m2", 1, 2, 0, 0, 0);
 pub const KILOGRAM_PER_S: Unit = unit("kg/s", 1, 0, -1, 0, 0);
 pub const PASCAL: Unit = Unit {
@@ -136,6 +151,7 @@ pub const KELVIN: Unit = Unit {
     ..unit("K", 0, 0, 0, 1, 0)
 };
 pub const METRE: Unit = unit("m", 0, 1, 0, 0, 0);
+pub const METRE_PER_S: Unit = unit("m/s", 0, 1, -1, 0, 0);
 pub const METRE2: Unit = Unit {
     display: &[DisplayUnit {
         name: "in2",

@@ -17,6 +17,7 @@ use crate::engine::components::gas::{GasProperties, P_FLOOR, T_FLOOR};
 use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::rotor::Rotor;
 use crate::engine::components::turbine::{Turbine, TurbineFlow, TurbineMap};
+use crate::engine::components::turbo_assist::{AssistPower, TurboAssist, TurboAssistParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -267,6 +268,8 @@ pub struct TurboTrain {
     pub hp_turbine: Turbine,
     pub hp_rotor: Rotor,
     pub lp: Option<LpStage>,
+    /// The electric machine on the high-pressure rotor(s).
+    pub assist: TurboAssist,
 }
 
 /// Where the train's states live in a plant's state vector.
@@ -280,11 +283,15 @@ pub struct TurboIndices {
     /// Turbine interstage pressure and temperature.
     pub p_ti: Option<usize>,
     pub t_ti: Option<usize>,
+    /// Electrical energy the assist has used, J (a store: its rate is the
+    /// drawn power; a steady state does not determine it).
+    pub assist_energy: usize,
 }
 
 impl TurboIndices {
-    /// One stage: its rotor at `omega_hp`.
-    pub const fn one_stage(omega_hp: usize) -> Self {
+    /// One stage: its rotor at `omega_hp`, the assist's energy at
+    /// `assist_energy`.
+    pub const fn one_stage(omega_hp: usize, assist_energy: usize) -> Self {
         TurboIndices {
             omega_hp,
             omega_lp: None,
@@ -292,13 +299,19 @@ impl TurboIndices {
             t_ci: None,
             p_ti: None,
             t_ti: None,
+            assist_energy,
         }
     }
 
     /// Two stages: the rotors at `omega_hp` and the next index, the compressor
     /// interstage (p, T) after them, the turbine interstage (p, T) at
-    /// `turbine_interstage` (after the exhaust manifold, whose gas it takes).
-    pub const fn two_stages(omega_hp: usize, turbine_interstage: usize) -> Self {
+    /// `turbine_interstage` (after the exhaust manifold, whose gas it takes),
+    /// the assist's energy at `assist_energy`.
+    pub const fn two_stages(
+        omega_hp: usize,
+        turbine_interstage: usize,
+        assist_energy: usize,
+    ) -> Self {
         TurboIndices {
             omega_hp,
             omega_lp: Some(omega_hp + 1),
@@ -306,6 +319,7 @@ impl TurboIndices {
             t_ci: Some(omega_hp + 3),
             p_ti: Some(turbine_interstage),
             t_ti: Some(turbine_interstage + 1),
+            assist_energy,
         }
     }
 }
@@ -330,6 +344,7 @@ pub struct TurboFlows {
     pub hp_compressor: CompressorFlow,
     pub hp_turbine: TurbineFlow,
     pub lp_turbine: TurbineFlow,
+    pub assist: AssistPower,
 }
 
 impl TurboTrain {
@@ -345,6 +360,7 @@ impl TurboTrain {
         exhaust: GasProperties,
         compressor_restriction: f64,
         rundown_time: f64,
+        assist: &TurboAssistParams,
     ) -> Self {
         let compressor = |s: &TurboStageParams| Compressor {
             map: compressor_map.clone(),
@@ -383,6 +399,7 @@ impl TurboTrain {
                     gas: exhaust,
                 },
             }),
+            assist: assist.on_wheel(hp.compressor_diameter),
         }
     }
 
@@ -404,10 +421,18 @@ impl TurboTrain {
         }
     }
 
-    /// Compressors delivering into a boost volume at `p_boost` and turbines
-    /// fed from the exhaust manifold at (`p_exh`, `t_exh`) (eqs. 9-16).
+    /// Compressors delivering into a boost volume at `p_boost`, turbines
+    /// fed from the exhaust manifold at (`p_exh`, `t_exh`) (eqs. 9-16) and
+    /// the assist commanded at `assist_power` (W, electrical).
     #[inline]
-    pub fn evaluate(&self, s: &TurboState, p_boost: f64, p_exh: f64, t_exh: f64) -> TurboFlows {
+    pub fn evaluate(
+        &self,
+        s: &TurboState,
+        p_boost: f64,
+        p_exh: f64,
+        t_exh: f64,
+        assist_power: f64,
+    ) -> TurboFlows {
         let amb = self.ambient;
         let (lpc, lpt, hp_out) = match &self.lp {
             Some(lp) => (
@@ -433,15 +458,28 @@ impl TurboTrain {
             hp_compressor: hpc,
             hp_turbine: hpt,
             lp_turbine: lpt,
+            assist: self.assist.evaluate(assist_power, s.omega_hp),
         }
     }
 
-    /// Write the rotor accelerations (eq. 17) and the interstage plenum rates
-    /// (eqs. 18-19) into `dy`.
+    /// At a steady state or a linearization the assist's energy is held at
+    /// zero (rate -E, a stable pseudo-mode at -1 1/s): its rate is the
+    /// drawn power, which nothing else depends on, so it would be a zero row
+    /// of the Jacobian.
+    #[inline]
+    pub fn hold_stores(&self, ix: &TurboIndices, y: &[f64], dy: &mut [f64]) {
+        dy[ix.assist_energy] = -y[ix.assist_energy];
+    }
+
+    /// Write the rotor accelerations (eq. 17), the interstage plenum rates
+    /// (eqs. 18-19) and the assist's drawn power into `dy`.
     #[inline]
     pub fn write_rates(&self, f: &TurboFlows, ix: &TurboIndices, dy: &mut [f64]) {
+        dy[ix.assist_energy] = f.assist.electrical_power;
+        // the assist's torque is shared by the parallel rotors it drives
+        let assist = f.assist.torque / self.hp_compressor.parallel;
         dy[ix.omega_hp] = self.hp_rotor.acceleration(
-            f.hp_turbine.torque,
+            f.hp_turbine.torque + assist,
             f.hp_compressor.torque,
             f.state.omega_hp,
         );

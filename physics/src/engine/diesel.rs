@@ -49,6 +49,7 @@ use crate::engine::components::governor::{GainSchedule, Governor, GovernorGains}
 use crate::engine::components::intercooler::IsothermalPlenum;
 use crate::engine::components::rotor::TURBO_RUNDOWN_TIME;
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
+use crate::engine::components::turbo_assist::{DEFAULT_ASSIST, TurboAssistParams};
 pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
 use serde::{Deserialize, Serialize};
@@ -149,6 +150,9 @@ pub struct DieselParams {
     /// Coast-down time constant of a turbocharger rotor with no gas flow, s
     /// (`components::rotor`). Default 60 s [E].
     pub turbo_rundown_time: f64,
+    /// Electric assist on the high-pressure rotor (`components::turbo_assist`,
+    /// section 4.4). Default `DEFAULT_ASSIST` [E], idle until commanded.
+    pub turbo_assist: TurboAssistParams,
     /// Rated speed, rad/s: the speed the governor's droop is a fraction of.
     /// Default 1900 rpm (QSK50: 2500 hp at 1900 rpm) [D].
     pub rated_speed: f64,
@@ -200,6 +204,7 @@ impl Default for DieselParams {
             speed_floor: 5.0,
             compressor_restriction: 1.0,
             turbo_rundown_time: TURBO_RUNDOWN_TIME,
+            turbo_assist: DEFAULT_ASSIST,
             rated_speed: 1900.0 * RPM,
             stall_speed: 300.0 * RPM,
         }
@@ -290,6 +295,8 @@ pub struct DieselInputs {
     /// off whatever the governor asks (its derivative on a falling speed
     /// would otherwise fuel an engine that is coasting down under its load).
     pub shut_down: bool,
+    /// Electrical power commanded of the turbocharger assist, W.
+    pub turbo_assist_power: f64,
 }
 
 /// Everything the plant reports at one state.
@@ -359,6 +366,13 @@ pub struct DieselOutputs {
     pub hp_turbine: TurbineFlow,
     /// Low-pressure turbine (zero with one stage).
     pub lp_turbine: TurbineFlow,
+    /// Mechanical power the turbocharger assist gives the rotor(s), W.
+    pub turbo_assist_shaft_power: f64,
+    /// Electrical energy the assist has used, J.
+    pub turbo_assist_energy: f64,
+    /// The rotor speed the assist respects (its tip speed limit on the
+    /// high-pressure compressor wheel), rad/s.
+    pub turbo_assist_speed_limit: f64,
 }
 
 /// Indices of the states (None where a stage is absent).
@@ -379,14 +393,17 @@ pub struct StateLayout {
 const STATES_2: StateTable = StateTable {
     names: &[
         "omega_e", "omega_hp", "omega_lp", "p1", "t1", "p2", "p3", "t3", "p4", "t4", "x_i", "x_d",
+        "e_assist",
     ],
     nominal: &[
-        100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0,
+        100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.01, 100.0, 1.0,
     ],
 };
 const STATES_1: StateTable = StateTable {
-    names: &["omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d"],
-    nominal: &[100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0],
+    names: &[
+        "omega_e", "omega_hp", "p2", "p3", "t3", "x_i", "x_d", "e_assist",
+    ],
+    nominal: &[100.0, 1000.0, 1e5, 1e5, 300.0, 0.01, 100.0, 1.0],
 };
 
 /// Scaled-residual tolerance of the steady-state solve.
@@ -413,25 +430,25 @@ impl DieselPlant {
         let (layout, states) = if params.turbo_stages == 2 {
             let layout = StateLayout {
                 omega_e: 0,
-                turbo: TurboIndices::two_stages(1, 8),
+                turbo: TurboIndices::two_stages(1, 8, 12),
                 p2: 5,
                 p3: 6,
                 t3: 7,
                 x_i: 10,
                 x_d: 11,
-                dim: 12,
+                dim: 13,
             };
             (layout, STATES_2)
         } else {
             let layout = StateLayout {
                 omega_e: 0,
-                turbo: TurboIndices::one_stage(1),
+                turbo: TurboIndices::one_stage(1, 7),
                 p2: 2,
                 p3: 3,
                 t3: 4,
                 x_i: 5,
                 x_d: 6,
-                dim: 7,
+                dim: 8,
             };
             (layout, STATES_1)
         };
@@ -503,6 +520,7 @@ impl DieselPlant {
             load_torque,
             gains: self.governor_gains(l),
             shut_down: false,
+            turbo_assist_power: 0.0,
         }
     }
 
@@ -550,7 +568,7 @@ impl DieselPlant {
         // from the exhaust manifold, interstage plenums) ---
         let c = &self.core;
         let ts = c.turbo.state(y, &l.turbo);
-        let tf = c.turbo.evaluate(&ts, p2, p3, t3);
+        let tf = c.turbo.evaluate(&ts, p2, p3, t3, inputs.turbo_assist_power);
         let hpc = tf.hp_compressor;
 
         // --- combustion, friction, governor (load loop) ---
@@ -614,6 +632,9 @@ impl DieselPlant {
             lp_compressor: tf.lp_compressor,
             hp_turbine: tf.hp_turbine,
             lp_turbine: tf.lp_turbine,
+            turbo_assist_shaft_power: tf.assist.shaft_power,
+            turbo_assist_energy: y[l.turbo.assist_energy],
+            turbo_assist_speed_limit: c.turbo.assist.speed_limit,
         }
     }
 
@@ -677,7 +698,8 @@ impl DieselPlant {
             ..self.governor
         };
         let rhs = |y: &[f64], dy: &mut [f64]| {
-            self.evaluate(y, inputs, Some(dy), &unlimited);
+            self.evaluate(y, inputs, Some(&mut *dy), &unlimited);
+            self.core.turbo.hold_stores(&self.layout.turbo, y, dy);
         };
         let solve = |y0: Vec<f64>| solve_steady(y0, scale, &positive, STEADY_TOL, rhs);
         // Newton with pseudo-transient continuation from the guess; where it

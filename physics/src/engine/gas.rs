@@ -72,6 +72,7 @@ use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::rotor::TURBO_RUNDOWN_TIME;
 use crate::engine::components::throttle::{OrificeRegime, Throttle, ThrottleAreaTable};
 use crate::engine::components::turbine::{TurbineFlow, TurbineMap};
+use crate::engine::components::turbo_assist::{DEFAULT_ASSIST, TurboAssistParams};
 use crate::engine::components::wastegate::{BoostController, Wastegate};
 pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
@@ -209,6 +210,9 @@ pub struct GasParams {
     /// Coast-down time constant of a turbocharger rotor with no gas flow, s
     /// (`components::rotor`). Default 60 s, as the diesel [E].
     pub turbo_rundown_time: f64,
+    /// Electric assist on the high-pressure rotor (`components::turbo_assist`,
+    /// section 4.4). Default `DEFAULT_ASSIST` [E], idle until commanded.
+    pub turbo_assist: TurboAssistParams,
     /// Rated speed, rad/s: the speed the governor's droop is a fraction of.
     /// Default 1800 rpm (QSK60G: 1456 kWm at 1800 rpm) [D].
     pub rated_speed: f64,
@@ -340,6 +344,7 @@ impl GasParams {
         speed_floor: 5.0,
         compressor_restriction: 1.0,
         turbo_rundown_time: TURBO_RUNDOWN_TIME,
+        turbo_assist: DEFAULT_ASSIST,
         rated_speed: 1800.0 * RPM,
         stall_speed: 600.0 * RPM,
         max_torque_scale: 1.0,
@@ -536,6 +541,8 @@ pub struct GasInputs {
     /// on a falling speed would otherwise open the throttle again and the
     /// fuel valve, which follows the air, would keep the engine firing).
     pub shut_down: bool,
+    /// Electrical power commanded of the turbocharger assist, W.
+    pub turbo_assist_power: f64,
 }
 
 /// Everything the plant reports at one state.
@@ -609,6 +616,13 @@ pub struct GasOutputs {
     pub wastegate_demand: f64,
     /// Exhaust mass flow bypassing the turbine(s), kg/s.
     pub wastegate_mass_flow: f64,
+    /// Mechanical power the turbocharger assist gives the rotor(s), W.
+    pub turbo_assist_shaft_power: f64,
+    /// Electrical energy the assist has used, J.
+    pub turbo_assist_energy: f64,
+    /// The rotor speed the assist respects (its tip speed limit on the
+    /// high-pressure compressor wheel), rad/s.
+    pub turbo_assist_speed_limit: f64,
     pub hp_compressor: CompressorFlow,
     pub lp_compressor: CompressorFlow,
     pub hp_turbine: TurbineFlow,
@@ -634,17 +648,20 @@ pub struct GasStateLayout {
 
 const STATES_1: StateTable = StateTable {
     names: &[
-        "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg",
+        "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg", "e_assist",
     ],
-    nominal: &[100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1],
+    nominal: &[
+        100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1, 1.0,
+    ],
 };
 const STATES_2: StateTable = StateTable {
     names: &[
         "omega_e", "omega_hp", "omega_lp", "p_ci", "t_ci", "p1", "p2", "t2", "p3", "t3", "p4",
-        "t4", "x_i", "x_d", "x_wg",
+        "t4", "x_i", "x_d", "x_wg", "e_assist",
     ],
     nominal: &[
-        100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1,
+        100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0,
+        0.1, 1.0,
     ],
 };
 
@@ -675,7 +692,7 @@ impl GasPlant {
         let (layout, states) = if params.turbo_stages == 2 {
             let layout = GasStateLayout {
                 omega_e: 0,
-                turbo: TurboIndices::two_stages(1, 10),
+                turbo: TurboIndices::two_stages(1, 10, 15),
                 p1: 5,
                 p2: 6,
                 t2: 7,
@@ -684,13 +701,13 @@ impl GasPlant {
                 x_i: 12,
                 x_d: 13,
                 x_wg: 14,
-                dim: 15,
+                dim: 16,
             };
             (layout, STATES_2)
         } else {
             let layout = GasStateLayout {
                 omega_e: 0,
-                turbo: TurboIndices::one_stage(1),
+                turbo: TurboIndices::one_stage(1, 10),
                 p1: 2,
                 p2: 3,
                 t2: 4,
@@ -699,7 +716,7 @@ impl GasPlant {
                 x_i: 7,
                 x_d: 8,
                 x_wg: 9,
-                dim: 10,
+                dim: 11,
             };
             (layout, STATES_1)
         };
@@ -786,6 +803,17 @@ impl GasPlant {
             speed_setpoint,
             load_torque,
             shut_down: false,
+            turbo_assist_power: 0.0,
+        }
+    }
+
+    /// The right-hand side a steady state and its modes are taken of: the
+    /// stores a steady state does not determine (what the assists have
+    /// used) held at zero (`TurboTrain::hold_stores`).
+    pub fn steady_rhs(&self, y: &[f64], inputs: &GasInputs, dy: &mut [f64]) {
+        self.rhs(y, inputs, dy);
+        if y.len() >= self.layout.dim && dy.len() >= self.layout.dim {
+            self.core.turbo.hold_stores(&self.layout.turbo, y, dy);
         }
     }
 
@@ -853,7 +881,7 @@ impl GasPlant {
         let (tau_i, tau_f, tau_b) = (cyl.indicated_torque, cyl.friction_torque, cyl.brake_torque);
         let (m_exh, t_exh) = (cyl.exhaust_mass_flow, cyl.exhaust_temperature);
 
-        let tf = c.turbo.evaluate(&ts, p1, p3, t3);
+        let tf = c.turbo.evaluate(&ts, p1, p3, t3, inputs.turbo_assist_power);
         // --- wastegate: exhaust manifold to the stack, around the turbine(s) ---
         let amb = self.params.ambient;
         let wg = self.wastegate.evaluate(
@@ -941,6 +969,9 @@ impl GasPlant {
             wastegate_position: wg.command.output,
             wastegate_demand: wg.command.demand,
             wastegate_mass_flow: wg.flow.mass_flow,
+            turbo_assist_shaft_power: tf.assist.shaft_power,
+            turbo_assist_energy: y[l.turbo.assist_energy],
+            turbo_assist_speed_limit: c.turbo.assist.speed_limit,
             hp_compressor: tf.hp_compressor,
             lp_compressor: tf.lp_compressor,
             hp_turbine: tf.hp_turbine,
@@ -1004,7 +1035,9 @@ impl GasPlant {
         let scale = self.state_nominal();
         let positive: Vec<bool> = (0..n).map(|i| i != l.x_i && i != l.x_wg).collect();
         let solve = |y0: Vec<f64>, inp: &GasInputs, tol: f64| {
-            solve_steady(y0, scale, &positive, tol, |y, dy| self.rhs(y, inp, dy))
+            solve_steady(y0, scale, &positive, tol, |y, dy| {
+                self.steady_rhs(y, inp, dy)
+            })
         };
         // Directly from the initial guess; failing that (Newton can cycle on
         // the kinks of the tabulated compressor map near surge, where a
@@ -1014,7 +1047,9 @@ impl GasPlant {
         // load) the transient only has to close the throttle, so it is tried
         // first at heavy load.
         let settle = |y0: Vec<f64>, tol: f64| {
-            settle_steady(y0, scale, tol, 600.0, |y, dy| self.rhs(y, inputs, dy))
+            settle_steady(y0, scale, tol, 600.0, |y, dy| {
+                self.steady_rhs(y, inputs, dy)
+            })
         };
         // Within 1 % of the wide-open torque the throttle is on its stop and
         // the wastegate shut: the steady state sits on both kinks.
@@ -1125,7 +1160,7 @@ impl GasPlant {
     pub fn wide_open_point(&self, omega: f64) -> Option<(Vec<f64>, GasOutputs)> {
         let l = self.layout;
         let n = l.dim;
-        let fixed = [l.omega_e, l.x_i, l.x_d, l.x_wg];
+        let fixed = [l.omega_e, l.x_i, l.x_d, l.x_wg, l.turbo.assist_energy];
         let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
         let inputs = self.inputs(omega, 0.0);
         let full0 = self.initial_guess(&self.inputs(omega, self.max_torque(omega)));

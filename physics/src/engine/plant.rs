@@ -18,6 +18,7 @@ use crate::engine::components::friction::LinearFriction;
 use crate::engine::components::gas::GasProperties;
 use crate::engine::components::plenum::AdiabaticPlenum;
 use crate::engine::components::turbine::TurbineMap;
+use crate::engine::components::turbo_assist::TurboAssistParams;
 use crate::engine::diesel::{DieselMaps, DieselParams};
 use crate::engine::gas::{GasMaps, GasParams};
 use spool_numerics::steady::secant_fixed_point;
@@ -44,6 +45,7 @@ pub struct EngineParams {
     turbo_rundown_time: f64,
     rated_speed: f64,
     stall_speed: f64,
+    turbo_assist: TurboAssistParams,
 }
 
 /// The maps both plants read, copied out of either's set
@@ -76,7 +78,7 @@ shared_view!(EngineParams from [DieselParams, GasParams] {
     turbo_stages, displacement, lhv, ambient, volume_exhaust,
     volume_compressor_interstage, volume_turbine_interstage, single, hp, lp,
     friction, crank_inertia, speed_floor, compressor_restriction, turbo_rundown_time,
-    rated_speed, stall_speed,
+    rated_speed, stall_speed, turbo_assist,
 });
 shared_view!(EngineMaps from [DieselMaps, GasMaps] {
     compressor, turbine, volumetric_efficiency, thermal_efficiency, exhaust_temperature,
@@ -112,7 +114,10 @@ impl EngineParams {
         positive("stall_speed", self.stall_speed)?;
         positive("turbo_rundown_time", self.turbo_rundown_time)?;
         positive("rated_speed", self.rated_speed)?;
-        non_negative("compressor_restriction", self.compressor_restriction)
+        non_negative("compressor_restriction", self.compressor_restriction)?;
+        self.turbo_assist
+            .validate()
+            .map_err(|m| ParamError::new("turbo_assist", m))
     }
 }
 
@@ -176,6 +181,7 @@ impl EngineCore {
                 exh,
                 p.compressor_restriction,
                 p.turbo_rundown_time,
+                &p.turbo_assist,
             ),
             exhaust_manifold: AdiabaticPlenum {
                 volume: p.volume_exhaust,

@@ -24,4 +24,5 @@ pub mod rotor;
 pub mod speed_reference;
 pub mod throttle;
 pub mod turbine;
+pub mod turbo_assist;
 pub mod wastegate;

@@ -178,6 +178,7 @@ inertia x k^(5/3)); the frac driveline study's engine is rated_power 2500 hp (18
 and displacement: the same rules with the displacement's ratio r for what goes with the displacement (volumes, friction, crankshaft inertia) and \
 the wheels from the chapter 5 match at the rating (eqs. 56-65, compressor at P_idx 0.75) times the default's calibrated wheels over its own match; \
 it is checked at its rating (power within 3 %, both wheels inside their maps). At the default's speed and mean effective pressure it is engine_size 1.</p>\n\
+<p>Turbocharger assist (section 4.4, Figure 4-19; an addition): an electric machine on the high-pressure rotor through a one-way clutch. It draws <code>turbo_assist_power</code> up to <code>turbo_assist_rating</code> and gives the rotor <code>turbo_assist_efficiency</code> of it, never braking the rotor and fading to nothing over the last 2 % below the rotor speed where the compressor tip reaches <code>turbo_assist_tip_speed_limit</code> (<code>turbo_assist_speed_limit</code>); <code>turbo_assist_energy</code> is the electrical energy used. Idle (0, the default) it changes nothing. A change of the command restarts the solver at the step.</p>\n\
 <p>A stall (speed below stall_speed) latches <code>stalled</code>, shuts the gas off and closes the throttle; the turbocharger rotor then runs down against its bearings (turbo_rundown_time) and the manifolds empty back through the compressor to ambient; shaft_mode 1 drives the engine by shaft_speed (see DieselEngine).</p>",
     variables: &VARIABLES,
     resources: &GasMaps::FILES,

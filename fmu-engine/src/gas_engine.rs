@@ -12,9 +12,11 @@ use std::path::Path;
 use spool_fmi::declared::{self, Declared};
 use spool_fmi::model::ModelInfo;
 use spool_fmi::units::{
-    DIMENSIONLESS, METRE3, PER_RAD, PER_SECOND, RPM_PER_RAD_S, SECOND_PER_RAD, SECOND2_PER_RAD,
+    DIMENSIONLESS, KELVIN, KILOGRAM, METRE3, PASCAL, PER_RAD, PER_SECOND, RPM_PER_RAD_S,
+    SECOND_PER_RAD, SECOND2_PER_RAD,
 };
 use spool_fmi::variables::{BoolVar, IntVar, RealVar, Values, Var};
+use spool_physics::engine::components::air_assist::DEFAULT_TANK;
 
 use crate::engine_fmu::{EngineFmu, PortInputs};
 use crate::engine_port as port;
@@ -26,6 +28,7 @@ const TURBO_SIZING: IntVar = IntVar(4);
 const TURBOCHARGERS: IntVar = IntVar(3);
 const DISPLACEMENT: RealVar = RealVar(42);
 const TURBO_ASSIST_POWER: RealVar = RealVar(44);
+const AIR_ASSIST_COMMAND: RealVar = RealVar(51);
 const AIR_FUEL_RATIO: RealVar = RealVar(21);
 
 type Row = Declared<GasParams, GasOutputs>;
@@ -151,6 +154,18 @@ const TABLE: &[Row] = &[
     Row::output(port::turbo_assist_shaft_power(RealVar(48)), |o| o.turbo_assist_shaft_power),
     Row::output(port::turbo_assist_energy(RealVar(49)), |o| o.turbo_assist_energy),
     Row::output(port::turbo_assist_speed_limit(RealVar(50)), |o| o.turbo_assist_speed_limit),
+    Row::adapter(Var::real(AIR_ASSIST_COMMAND, "air_assist_command", "opening of the compressed-air boost's valve from the air tank into the intake manifold (section 4.4, Figures 4-20 and 4-21; valve data in gas_air_assist_valve.json): 0 shut .. 1 open; the fuel valve meters on the cylinders' air, so the extra air is fuelled at the commanded air-fuel ratio")
+        .input().unit(DIMENSIONLESS).start(0.0).range(0.0, 1.0)),
+    Row::param(Var::real(RealVar(52), "air_tank_volume", "volume of the compressed-air boost's tank; 0.5 m3 [E: an engine room's air-start receiver]")
+        .fixed().unit(METRE3).start(DEFAULT_TANK.volume).range(1e-4, 100.0), |p, x| p.air_tank.volume = x),
+    Row::param(Var::real(RealVar(53), "air_tank_initial_pressure", "absolute pressure of the air tank at the start; 30 bar [E: air-start receivers are charged to about 30 bar]")
+        .fixed().unit(PASCAL).display("bar").start(DEFAULT_TANK.initial_pressure).range(1e5, 1e8), |p, x| p.air_tank.initial_pressure = x),
+    Row::param(Var::real(RealVar(54), "air_tank_temperature", "temperature of the air in the tank, held through a blowdown (isothermal tank); 298.15 K")
+        .fixed().unit(KELVIN).start(DEFAULT_TANK.temperature).range(200.0, 500.0), |p, x| p.air_tank.temperature = x),
+    Row::output(port::pressure_output(RealVar(55), "air_tank_pressure", "pressure in the compressed-air boost's tank"), |o| o.air_tank_pressure),
+    Row::output(port::mass_flow_output(RealVar(56), "air_assist_mass_flow", "air from the tank into the intake manifold (never back: a non-return valve)"), |o| o.air_assist_mass_flow),
+    Row::output(Var::real(RealVar(57), "air_assist_mass_used", "air the tank has given the intake manifold since the start")
+        .output().unit(KILOGRAM), |o| o.air_assist_mass_used),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "throttle_wide_open", "the throttle is saturated wide open now").output(), |o| f64::from(u8::from(o.throttle_wide_open))),
 ];
@@ -203,16 +218,21 @@ pub type GasEngine = EngineFmu<LoadEstimated<GasPlant>>;
 impl EstimatedModel for GasPlant {
     type Maps = GasMaps;
     type Params = GasParams;
-    /// The turbocharger assist's commanded power, W.
-    type OwnInputs = f64;
+    /// The turbocharger assist's commanded power (W) and the air assist's
+    /// valve command.
+    type OwnInputs = (f64, f64);
 
-    fn own_inputs(values: &Values) -> f64 {
-        values.real(TURBO_ASSIST_POWER)
+    fn own_inputs(values: &Values) -> (f64, f64) {
+        (
+            values.real(TURBO_ASSIST_POWER),
+            values.real(AIR_ASSIST_COMMAND),
+        )
     }
 
-    fn with_own_inputs(inputs: GasInputs, assist: &f64) -> GasInputs {
+    fn with_own_inputs(inputs: GasInputs, &(power, air): &(f64, f64)) -> GasInputs {
         GasInputs {
-            turbo_assist_power: *assist,
+            turbo_assist_power: power,
+            air_assist_command: air,
             ..inputs
         }
     }

@@ -184,7 +184,7 @@ fn rates_vanish_and_balances_close_at_steady_state() {
             ..Default::default()
         };
         let p = GasPlant::new(params, GasMaps::shipped().unwrap()).unwrap();
-        assert_eq!(p.dim(), if stages == 1 { 11 } else { 16 });
+        assert_eq!(p.dim(), if stages == 1 { 13 } else { 18 });
         for (rpm, frac) in [(1800.0, 0.15), (1800.0, 0.5), (1800.0, 0.8), (1500.0, 0.5)] {
             let (y, inp, o) = steady(&p, rpm, frac * p.max_torque(rpm * RPM));
             let mut dy = vec![0.0; p.dim()];

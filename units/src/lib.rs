@@ -125,6 +125,7 @@ pub const JOULE: Unit = Unit {
     ],
     ..unit("J", 1, 2, -2, 0, 0)
 };
+pub const KILOGRAM: Unit = unit("kg", 1, 0, 0, 0, 0);
 pub const KILOGRAM_METRE2: Unit = unit("kg.m2", 1, 2, 0, 0, 0);
 pub const KILOGRAM_PER_S: Unit = unit("kg/s", 1, 0, -1, 0, 0);
 pub const PASCAL: Unit = Unit {

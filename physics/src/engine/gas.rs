@@ -60,6 +60,7 @@ use crate::engine::common::{
     P_CEIL, RPM, SteadyPoint, T_CEIL, TurboIndices, W_CEIL, X_CEIL, positive,
 };
 pub use crate::engine::common::{ParamError, SteadyStateError, TurboStageParams};
+use crate::engine::components::air_assist::{AirAssist, AirTank, AirValveData, DEFAULT_TANK};
 use crate::engine::components::ambient::Ambient;
 use crate::engine::components::combustion::{SpeedCurve, SpeedLoadMap, air_fuel_ratio};
 use crate::engine::components::compressor::{CompressorFlow, CompressorMap};
@@ -210,6 +211,10 @@ pub struct GasParams {
     /// Coast-down time constant of a turbocharger rotor with no gas flow, s
     /// (`components::rotor`). Default 60 s, as the diesel [E].
     pub turbo_rundown_time: f64,
+    /// Compressed-air boost tank (`components::air_assist`, section 4.4).
+    /// Default `DEFAULT_TANK` [E]: 0.5 m^3 at 30 bar, its valve shut until
+    /// commanded.
+    pub air_tank: AirTank,
     /// Electric assist on the high-pressure rotor (`components::turbo_assist`,
     /// section 4.4). Default `DEFAULT_ASSIST` [E], idle until commanded.
     pub turbo_assist: TurboAssistParams,
@@ -345,6 +350,7 @@ impl GasParams {
         compressor_restriction: 1.0,
         turbo_rundown_time: TURBO_RUNDOWN_TIME,
         turbo_assist: DEFAULT_ASSIST,
+        air_tank: DEFAULT_TANK,
         rated_speed: 1800.0 * RPM,
         stall_speed: 600.0 * RPM,
         max_torque_scale: 1.0,
@@ -445,6 +451,9 @@ impl GasParams {
                 format!("is {cd}, must lie in (0, 1]"),
             ));
         }
+        self.air_tank
+            .validate()
+            .map_err(|m| ParamError::new("air_tank", m))?;
         self.boost_controller()
             .validate()
             .map_err(|m| ParamError::new("boost_controller", m))?;
@@ -491,12 +500,14 @@ pub struct GasMaps {
     pub exhaust_temperature: SpeedLoadMap,
     pub max_torque: SpeedCurve,
     pub throttle_area: ThrottleAreaTable,
+    /// The compressed-air boost's valve (`components::air_assist`).
+    pub air_valve: AirValveData,
 }
 
 impl GasMaps {
     /// File names of the maps, in `resources/`: the generic turbocharger maps
     /// are shared with the diesel (scaled by wheel diameter).
-    pub const FILES: [&'static str; 7] = [
+    pub const FILES: [&'static str; 8] = [
         "compressor_map.json",
         "turbine_map.json",
         "gas_volumetric_efficiency.json",
@@ -504,6 +515,7 @@ impl GasMaps {
         "gas_exhaust_temperature.json",
         "gas_max_torque.json",
         "gas_throttle_area.json",
+        "gas_air_assist_valve.json",
     ];
 
     /// The torque ratio k of an engine of `power` at `speed` (W, rad/s) to
@@ -516,7 +528,7 @@ impl GasMaps {
 
 impl MapSet for GasMaps {
     fn read(text: &mut dyn FnMut(&str) -> Result<String, MapError>) -> Result<Self, MapError> {
-        let [cm, tm, ve, th, tx, mt, ta] = Self::FILES;
+        let [cm, tm, ve, th, tx, mt, ta, av] = Self::FILES;
         Ok(GasMaps {
             compressor: CompressorMap::from_json(cm, &text(cm)?)?,
             turbine: TurbineMap::from_json(tm, &text(tm)?)?,
@@ -525,6 +537,7 @@ impl MapSet for GasMaps {
             exhaust_temperature: SpeedLoadMap::from_json(tx, &text(tx)?, &["K"], 200.0, 2000.0)?,
             max_torque: SpeedCurve::from_json(mt, &text(mt)?, NEWTON_METRE, 1.0, 1e7)?,
             throttle_area: ThrottleAreaTable::from_json(ta, &text(ta)?)?,
+            air_valve: AirValveData::from_json(av, &text(av)?)?,
         })
     }
 }
@@ -543,6 +556,8 @@ pub struct GasInputs {
     pub shut_down: bool,
     /// Electrical power commanded of the turbocharger assist, W.
     pub turbo_assist_power: f64,
+    /// Opening of the compressed-air boost's valve, 0 shut .. 1 open.
+    pub air_assist_command: f64,
 }
 
 /// Everything the plant reports at one state.
@@ -623,6 +638,12 @@ pub struct GasOutputs {
     /// The rotor speed the assist respects (its tip speed limit on the
     /// high-pressure compressor wheel), rad/s.
     pub turbo_assist_speed_limit: f64,
+    /// Air tank pressure, Pa.
+    pub air_tank_pressure: f64,
+    /// Air from the tank into the intake manifold, kg/s.
+    pub air_assist_mass_flow: f64,
+    /// Air the tank has given the intake manifold since the start, kg.
+    pub air_assist_mass_used: f64,
     pub hp_compressor: CompressorFlow,
     pub lp_compressor: CompressorFlow,
     pub hp_turbine: TurbineFlow,
@@ -643,25 +664,30 @@ pub struct GasStateLayout {
     pub x_d: usize,
     /// Boost controller (wastegate) integrator.
     pub x_wg: usize,
+    /// Air in the compressed-air boost's tank, kg, and the air it has given
+    /// the intake manifold, kg (stores: held at their start in steady solves).
+    pub m_tank: usize,
+    pub m_air: usize,
     pub dim: usize,
 }
 
 const STATES_1: StateTable = StateTable {
     names: &[
         "omega_e", "omega_hp", "p1", "p2", "t2", "p3", "t3", "x_i", "x_d", "x_wg", "e_assist",
+        "m_tank", "m_air",
     ],
     nominal: &[
-        100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1, 1.0,
+        100.0, 1000.0, 1e5, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0, 0.1, 1.0, 1.0, 1.0,
     ],
 };
 const STATES_2: StateTable = StateTable {
     names: &[
         "omega_e", "omega_hp", "omega_lp", "p_ci", "t_ci", "p1", "p2", "t2", "p3", "t3", "p4",
-        "t4", "x_i", "x_d", "x_wg", "e_assist",
+        "t4", "x_i", "x_d", "x_wg", "e_assist", "m_tank", "m_air",
     ],
     nominal: &[
         100.0, 1000.0, 1000.0, 1e5, 300.0, 1e5, 1e5, 300.0, 1e5, 300.0, 1e5, 300.0, 0.1, 100.0,
-        0.1, 1.0,
+        0.1, 1.0, 1.0, 1.0,
     ],
 };
 
@@ -681,6 +707,7 @@ pub struct GasPlant {
     governor: ThrottleGovernor,
     fuel_valve: FuelValve,
     wastegate: Wastegate,
+    air_assist: AirAssist,
 }
 
 impl GasPlant {
@@ -701,7 +728,9 @@ impl GasPlant {
                 x_i: 12,
                 x_d: 13,
                 x_wg: 14,
-                dim: 16,
+                m_tank: 16,
+                m_air: 17,
+                dim: 18,
             };
             (layout, STATES_2)
         } else {
@@ -716,7 +745,9 @@ impl GasPlant {
                 x_i: 7,
                 x_d: 8,
                 x_wg: 9,
-                dim: 11,
+                m_tank: 11,
+                m_air: 12,
+                dim: 13,
             };
             (layout, STATES_1)
         };
@@ -737,6 +768,8 @@ impl GasPlant {
             params.boost_controller(),
         )
         .map_err(|m| ParamError::new("wastegate", m))?;
+        let air_assist = AirAssist::new(params.air_tank, &maps.air_valve)
+            .map_err(|m| ParamError::new("air_assist", m))?;
         Ok(GasPlant {
             layout,
             states,
@@ -754,6 +787,7 @@ impl GasPlant {
             governor: params.governor(),
             fuel_valve: params.fuel_valve(),
             wastegate,
+            air_assist,
             params,
             maps,
         })
@@ -804,16 +838,21 @@ impl GasPlant {
             load_torque,
             shut_down: false,
             turbo_assist_power: 0.0,
+            air_assist_command: 0.0,
         }
     }
 
     /// The right-hand side a steady state and its modes are taken of: the
-    /// stores a steady state does not determine (what the assists have
-    /// used) held at zero (`TurboTrain::hold_stores`).
+    /// stores a steady state does not determine held at their start (what
+    /// the assists have used at zero, `TurboTrain::hold_stores`; the air tank
+    /// full).
     pub fn steady_rhs(&self, y: &[f64], inputs: &GasInputs, dy: &mut [f64]) {
         self.rhs(y, inputs, dy);
-        if y.len() >= self.layout.dim && dy.len() >= self.layout.dim {
-            self.core.turbo.hold_stores(&self.layout.turbo, y, dy);
+        let l = &self.layout;
+        if y.len() >= l.dim && dy.len() >= l.dim {
+            self.core.turbo.hold_stores(&l.turbo, y, dy);
+            dy[l.m_tank] = self.air_assist.initial_mass() - y[l.m_tank];
+            dy[l.m_air] = -y[l.m_air];
         }
     }
 
@@ -864,6 +903,9 @@ impl GasPlant {
         let t1 = self.intercooler.temperature;
         let throttle = if inputs.shut_down { 0.0 } else { gov.output };
         let thr = self.throttle.evaluate(throttle, p1, t1, p2, t2);
+        let aa = self
+            .air_assist
+            .evaluate(inputs.air_assist_command, y[l.m_tank], p2, t2);
 
         // --- turbocharging into the intercooler ---
         let c = &self.core;
@@ -902,14 +944,23 @@ impl GasPlant {
             dy[l.p1] = self
                 .intercooler
                 .pressure_rate(tf.hp_compressor.mass_flow, thr.mass_flow);
-            // intake manifold: throttle in at the upstream temperature (eq. 33),
-            // cylinders out (eqs. 18-19); a backward throttle flow leaves it
-            let (m_in, m_out) = if thr.mass_flow >= 0.0 {
+            // intake manifold: throttle in at the upstream temperature (eq. 33)
+            // and the air assist at the tank's, mixed; cylinders out (eqs.
+            // 18-19); a backward throttle flow leaves it
+            let (m_thr, m_out) = if thr.mass_flow >= 0.0 {
                 (thr.mass_flow, air)
             } else {
                 (0.0, air - thr.mass_flow)
             };
-            let (dp2, dt2) = self.intake_manifold.derivatives(p2, t2, m_in, t1, m_out);
+            let m_in = m_thr + aa.mass_flow;
+            let t_in = if m_in > 0.0 {
+                (m_thr * t1 + aa.mass_flow * self.air_assist.tank.temperature) / m_in
+            } else {
+                t1
+            };
+            let (dp2, dt2) = self.intake_manifold.derivatives(p2, t2, m_in, t_in, m_out);
+            dy[l.m_tank] = -aa.mass_flow;
+            dy[l.m_air] = aa.mass_flow;
             dy[l.p2] = dp2;
             dy[l.t2] = dt2;
             // exhaust manifold: cylinders in, turbine and wastegate out (a
@@ -972,6 +1023,9 @@ impl GasPlant {
             turbo_assist_shaft_power: tf.assist.shaft_power,
             turbo_assist_energy: y[l.turbo.assist_energy],
             turbo_assist_speed_limit: c.turbo.assist.speed_limit,
+            air_tank_pressure: aa.tank_pressure,
+            air_assist_mass_flow: aa.mass_flow,
+            air_assist_mass_used: y[l.m_air],
             hp_compressor: tf.hp_compressor,
             lp_compressor: tf.lp_compressor,
             hp_turbine: tf.hp_turbine,
@@ -1005,6 +1059,7 @@ impl GasPlant {
         y[l.x_i] = 0.5;
         y[l.x_d] = w;
         y[l.x_wg] = 0.3;
+        y[l.m_tank] = self.air_assist.initial_mass();
         c.turbo.guess(p1, p3, t_exh, &l.turbo, &mut y);
         y
     }
@@ -1160,7 +1215,15 @@ impl GasPlant {
     pub fn wide_open_point(&self, omega: f64) -> Option<(Vec<f64>, GasOutputs)> {
         let l = self.layout;
         let n = l.dim;
-        let fixed = [l.omega_e, l.x_i, l.x_d, l.x_wg, l.turbo.assist_energy];
+        let fixed = [
+            l.omega_e,
+            l.x_i,
+            l.x_d,
+            l.x_wg,
+            l.turbo.assist_energy,
+            l.m_tank,
+            l.m_air,
+        ];
         let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
         let inputs = self.inputs(omega, 0.0);
         let full0 = self.initial_guess(&self.inputs(omega, self.max_torque(omega)));

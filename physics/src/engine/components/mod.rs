@@ -9,6 +9,7 @@
 //! clamped interpolation, so the right-hand sides built from these components
 //! never panic and never extrapolate.
 
+pub mod air_assist;
 pub mod ambient;
 pub mod combustion;
 pub mod compressor;

@@ -127,7 +127,33 @@ pub struct Throttle {
     pub gas: GasProperties,
 }
 
+/// Open-area fraction against position of a valve whose area is linear in
+/// its opening (a poppet's curtain area pi D lift up to lift = D / 4).
+const LINEAR_AREA: &str = r#"{"kind":"throttle_area","position":{"values":[0,1]},
+    "area_fraction":{"unit":"1","values":[0,1]}}"#;
+
 impl Throttle {
+    /// A valve of bore `diameter` (m) with a linear area and discharge
+    /// coefficient `discharge_coefficient` passing `gas`: the wastegate and
+    /// the air assist's valve.
+    pub fn linear_valve(
+        diameter: f64,
+        discharge_coefficient: f64,
+        gas: GasProperties,
+    ) -> Result<Throttle, String> {
+        let area = ThrottleAreaTable::from_json("linear valve area (built in)", LINEAR_AREA)
+            .map_err(|e| e.to_string())?;
+        let valve = Throttle {
+            area,
+            max_area: std::f64::consts::PI / 4.0 * diameter * diameter,
+            discharge_coefficient,
+            laminar_ratio: 0.999,
+            gas,
+        };
+        valve.validate()?;
+        Ok(valve)
+    }
+
     /// Critical pressure ratio B_cr = (2 / (gamma + 1))^(gamma / (gamma - 1))
     /// (eq. 29).
     #[inline]

@@ -8,8 +8,7 @@
 //!   the turbine(s). It is the throttle's orifice (`components::throttle`,
 //!   eqs. 29-32: choked, subsonic and laminar regimes, constant discharge
 //!   coefficient) with exhaust-gas properties and an open area linear in the
-//!   position (a poppet valve's curtain area pi D lift is linear in the lift
-//!   up to lift = D / 4, where it reaches the bore area pi D^2 / 4).
+//!   position (`Throttle::linear_valve`).
 //! - Controller: a PI on the throttle pressure ratio r = p_2 / p_1 (intake
 //!   manifold over compressor outlet), output the valve position saturated to
 //!   [0, 1] (0 closed .. 1 wide open), with the shared [`Pid`]'s clamping
@@ -25,12 +24,7 @@
 
 use super::gas::GasProperties;
 use super::governor::{GovernorGains, Pid, PidOutput};
-use super::throttle::{Throttle, ThrottleAreaTable, ThrottleFlow};
-
-/// Open-area fraction of the valve against position: linear from 0 (shut,
-/// no leakage) to 1 (bore area).
-const LINEAR_AREA: &str = r#"{"kind":"throttle_area","position":{"values":[0,1]},
-    "area_fraction":{"unit":"1","values":[0,1]}}"#;
+use super::throttle::{Throttle, ThrottleFlow};
 
 /// The boost controller: PI on the throttle pressure ratio p_2 / p_1.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,16 +135,8 @@ impl Wastegate {
         gas: GasProperties,
         controller: BoostController,
     ) -> Result<Self, String> {
-        let area = ThrottleAreaTable::from_json("wastegate area (built in)", LINEAR_AREA)
-            .map_err(|e| e.to_string())?;
-        let valve = Throttle {
-            area,
-            max_area: std::f64::consts::PI / 4.0 * diameter * diameter,
-            discharge_coefficient,
-            laminar_ratio: 0.999,
-            gas,
-        };
-        valve.validate().map_err(|m| format!("wastegate: {m}"))?;
+        let valve = Throttle::linear_valve(diameter, discharge_coefficient, gas)
+            .map_err(|m| format!("wastegate: {m}"))?;
         controller.validate()?;
         Ok(Wastegate { valve, controller })
     }

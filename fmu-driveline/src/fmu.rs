@@ -44,6 +44,12 @@ pub const DISCHARGE_PRESSURE: RealVar = RealVar(1);
 pub const SUCTION_PRESSURE: RealVar = RealVar(2);
 pub const IMPELLER_TORQUE: RealVar = RealVar(3);
 pub const PUMP_SPEED: RealVar = RealVar(5);
+/// The first value reference after the parameters.
+const R0: u32 = P0 + 17;
+pub const RELIEF_COMMAND: RealVar = RealVar(R0);
+pub const RELIEF_FLOW_RATE: RealVar = RealVar(R0 + 1);
+pub const WELL_FLOW_RATE: RealVar = RealVar(R0 + 2);
+pub const DISCHARGE_HEADER_PRESSURE: RealVar = RealVar(R0 + 3);
 /// `gear_ratio[1]`; gear g is `RealVar(GEAR_RATIO_1.0 + g - 1)`.
 const GEAR_RATIO_1: RealVar = RealVar(14);
 /// The first parameter after the gear ratios.
@@ -65,11 +71,15 @@ const GEAR_NOTE: &str = "transmission ratio (input / output speed); the disserta
 
 type Row = Declared<DrivelineParams, DrivelineOutputs>;
 
+/// The inputs the discharge header's pressure and flows follow at once (and
+/// with it the chamber pressures and the pump torque).
+const HEADER_INPUTS: &[&str] = &["discharge_pressure", "suction_pressure", "relief_command"];
+
 /// Every variable of the FMU, once.
 const TABLE: &[Row] = &[
     Row::adapter(Var::real(ENGINE_SPEED, "engine_speed", "impeller (engine crankshaft) speed imposed by the engine")
         .input().unit(RAD_PER_S).display("rpm").start(1800.0 / RPM_PER_RAD_S).range(0.0, 1000.0)),
-    Row::adapter(Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well); default 3000 psi; below suction_pressure a step is an fmi2Error")
+    Row::adapter(Var::real(DISCHARGE_PRESSURE, "discharge_pressure", "pump outlet pressure, gauge (constant-pressure sink: the well, behind the discharge header's check valve); default 3000 psi; below suction_pressure a step is an fmi2Error")
         .input().unit(PASCAL).display("psi").start(3000.0 * PSI).range(0.0, 3e8)),
     Row::adapter(Var::real(SUCTION_PRESSURE, "suction_pressure", "pump inlet pressure, gauge (boost from the blender); default 60 psi [E: frac suction manifolds run 50-100 psi]")
         .input().unit(PASCAL).display("psi").start(60.0 * PSI).range(-1e5, 1e8)),
@@ -86,13 +96,13 @@ const TABLE: &[Row] = &[
     Row::output(Var::real(RealVar(8), "torque_ratio", "torque converter torque ratio R_t (lagged, eq. 34; 1 when locked)")
         .unit(DIMENSIONLESS), |o| finite(o.torque_ratio)),
     Row::output(Var::real(RealVar(9), "pump_torque", "torque the cylinders take from the pump crankshaft (eq. 47 summed; the ripple of Figure 4-12)")
-        .unit(NEWTON_METRE).display("lbf.ft"), |o| finite(o.pump_torque)),
+        .unit(NEWTON_METRE).display("lbf.ft").depends_on(HEADER_INPUTS), |o| finite(o.pump_torque)),
     Row::output(Var::real(RealVar(10), "chamber_pressure_1", "pressure in the chamber of cylinder 1, gauge (the pulsation of Figure 4-10)")
-        .unit(PASCAL).display("psi"), |o| finite(o.chamber_pressure[0])),
+        .unit(PASCAL).display("psi").depends_on(HEADER_INPUTS), |o| finite(o.chamber_pressure[0])),
     Row::output(Var::real(RealVar(11), "output_shaft_speed", "transmission output shaft speed (reduction gear box input)")
         .unit(RAD_PER_S).display("rpm"), |o| finite(o.output_shaft_speed)),
-    Row::output(Var::real(RealVar(12), "hydraulic_power", "(discharge - suction pressure) x net discharge")
-        .unit(WATT).display("hp").depends_on(&["discharge_pressure", "suction_pressure"]), |o| finite(o.hydraulic_power)),
+    Row::output(Var::real(RealVar(12), "hydraulic_power", "hydraulic power the pump delivers: (discharge header - suction pressure) x net discharge; with the relief shut the header is at discharge_pressure")
+        .unit(WATT).display("hp").depends_on(HEADER_INPUTS), |o| finite(o.hydraulic_power)),
     Row::output(Var::real(RealVar(13), "impeller_power", "impeller torque x engine speed: the power the driveline takes from the engine")
         .unit(WATT).display("hp").depends_on(&["engine_speed"]), |o| finite(o.impeller_torque * o.impeller_speed)),
     Row::param(gear_ratio(1, "gear_ratio[1]", 3.75, GEAR_NOTE), |p, x| p.gear_ratio[0] = x),
@@ -137,6 +147,14 @@ const TABLE: &[Row] = &[
         .fixed().unit(SECOND).start(0.5).range(0.0, 100.0), |p, x| p.engage_delay = x),
     Row::param(Var::real(RealVar(P0 + 16), "relock_delay", "time from a gear command to the relocked clutch; 1 s (section 4.3); not shorter than engage_delay")
         .fixed().unit(SECOND).start(1.0).range(0.0, 100.0), |p, x| p.relock_delay = x),
+    Row::adapter(Var::real(RELIEF_COMMAND, "relief_command", "opening of the discharge relief (bleed-off) valve from the discharge header back to the suction, 0 shut .. 1 fully open (flow area relief_command x the bore area of relief_valve.json): opened, the pump's load falls, e.g. during a gear shift; 0 is the pump without the relief")
+        .input().unit(DIMENSIONLESS).start(0.0).range(0.0, 1.0)),
+    Row::output(Var::real(RELIEF_FLOW_RATE, "relief_flow_rate", "flow through the relief valve back to the suction; pump_flow_rate = well_flow_rate + relief_flow_rate")
+        .unit(METRE3_PER_S).display("gal/min").depends_on(HEADER_INPUTS), |o| finite(o.relief_flow_rate)),
+    Row::output(Var::real(WELL_FLOW_RATE, "well_flow_rate", "flow from the discharge header through its check valve to the well (discharge_pressure); pump_flow_rate with the relief shut")
+        .unit(METRE3_PER_S).display("gal/min").depends_on(HEADER_INPUTS), |o| finite(o.well_flow_rate)),
+    Row::output(Var::real(DISCHARGE_HEADER_PRESSURE, "discharge_header_pressure", "pressure of the discharge header the cylinders discharge into, gauge: discharge_pressure while the well takes flow (always with the relief shut); below it when the open relief takes all of the pump's flow")
+        .unit(PASCAL).display("psi").depends_on(HEADER_INPUTS), |o| finite(o.header_pressure)),
     Row::adapter(Var::integer(GEAR_COMMAND, "gear_command", "commanded gear 1..8: a change unlocks the converter, engages the new ratio after engage_delay and relocks after relock_delay; the value at initialization is the start gear")
         .input().start(3.0).range(1.0, 8.0)),
     Row::output(Var::integer(GEAR, "gear", "engaged gear").range(1.0, 8.0).start(3.0)
@@ -157,11 +175,25 @@ static INFO: ModelInfo = ModelInfo {
 from Table 4-1, impeller torque (omega/K)<sup>2</sup>, turbine inertia; locked: torque ratio 1 and the first-order slip of eq. 40), an \
 eight-speed transmission with a torsional spring and damper (eqs. 41-43, Table 4-2), the output shaft, a rigid reduction gear box and a \
 crank-driven quintuplex plunger pump (five cylinders 72 degrees apart, eqs. 44-48) whose chambers are compressible (bulk_modulus) and open \
-through inlet and outlet check valves to the constant suction and discharge pressures (the inputs). A sealed chamber's pressure is the \
+through inlet and outlet check valves to the constant suction pressure and to the discharge header, which feeds the constant discharge \
+pressure (the inputs) and the relief valve (below). A sealed chamber's pressure is the \
 chamber equation dp = -E dV/V solved from where it sealed; an open one follows its valve's pressure drop at the displaced flow (the \
 quasi-static limit: the valve transients last microseconds). The valves open at their cracking pressures and shut where the plunger \
 reverses; the integrator (Tsitouras 5(4), explicit, with error control) stops at each such event, 20 per crank revolution. The pump pulsation \
 and the torque ripple of Figure 4-12 are resolved, not averaged.</p>\n\
+<h2>Discharge relief</h2>\n<p>An addition to the dissertation's pump, which discharges straight into the well: the discharge valves \
+discharge into a header of no volume, at <code>discharge_header_pressure</code> p<sub>h</sub>, joined to the well (<code>discharge_pressure</code> \
+p<sub>d</sub>) by an ideal check valve and to the suction by the relief (bleed-off) valve, an orifice of area <code>relief_command</code> x \
+the bore area (3 in, <code>relief_valve.json</code>) with the pump valves' law Q<sub>r</sub> = C<sub>d</sub> A \
+sqrt(2 (p<sub>h</sub> - p<sub>s</sub>) / rho). An open chamber passes all it displaces, so the pump flow does not depend on p<sub>h</sub> \
+and the header's balance pump_flow_rate = well_flow_rate + relief_flow_rate is solved in closed form: while the relief at p<sub>d</sub> passes \
+less than the pump, p<sub>h</sub> = p<sub>d</sub> and the well takes the rest; otherwise the check valve shuts and p<sub>h</sub> falls to where \
+the relief takes all of the pump flow. The chamber pressures, and with them the pump torque and the engine's load, follow p<sub>h</sub>: \
+open the relief during a gear shift to unload the pump. With <code>relief_command</code> 0 (the default) the model is the pump without \
+the relief, bit for bit. The area is linear in the command, and a 3 in valve is large against one pump: at 12000 psi it would pass \
+1.3 m3/s fully open, 80 times the pump's 16 L/s in 4th at 1800 rpm, so p<sub>h</sub> falls below p<sub>d</sub> in the flow's troughs from \
+a command of about 0.01, the relief takes all of the flow from about 0.015, and fully open p<sub>h</sub> is about 2 psi above the suction \
+(pump torque 0.4 % of its value shut). Values outside [0, 1] are refused.</p>\n\
 <h2>Shift logic</h2>\n<p>The value of <code>gear_command</code> at initialization is the start gear. A change of <code>gear_command</code> \
 (seen at the start of a communication step) opens the lock-up clutch at once, engages the new ratio engage_delay (0.5 s) later and closes \
 the clutch relock_delay (1 s) after the command (section 4.3 timings). The FMU stops its integrator at these instants and restarts it \
@@ -170,10 +202,11 @@ there, so they are exact on any communication step. A pump that stalls while the
 periodic orbit (speeds, twist and torque ratio repeat from one cylinder period to the next); the outputs at the start are those of the \
 periodic state, so with held inputs the means stay put (the pulsation continues). An unlocked start whose pump load exceeds the \
 converter's stall torque is refused with a message.</p>\n\
-<h2>Equipment data (resources)</h2>\n<p>Two JSON files in <code>resources/</code>, read at instantiation, hold what is not a \
+<h2>Equipment data (resources)</h2>\n<p>Three JSON files in <code>resources/</code>, read at instantiation, hold what is not a \
 parameter: <code>torque_converter.json</code>, the converter's characteristic (speed ratio, torque ratio R<sub>t</sub>*, capacity factor K \
-in rpm/sqrt(lbf.ft); Table 4-1 and its sources), and <code>pump_valves.json</code>, the check valves' flow area, discharge coefficient and \
-opening bands and the fluid density, each value with its unit (psi, bar or Pa; m2 or in2) and source. To model another torque converter, \
+in rpm/sqrt(lbf.ft); Table 4-1 and its sources), <code>pump_valves.json</code>, the check valves' flow area, discharge coefficient and \
+opening bands and the fluid density, and <code>relief_valve.json</code>, the relief valve's bore (m) and discharge coefficient, each value \
+with its unit (psi, bar or Pa; m2 or in2) and source. To model another torque converter, \
 unzip the FMU, replace the three lists of <code>torque_converter.json</code> with the data sheet's curves (speed ratios from 0, strictly \
 increasing, below 1; torque ratios in (0.05, 10); K &gt; 0 in rpm/sqrt(lbf.ft), impeller torque in lbf.ft = (impeller rpm / K)<sup>2</sup>; \
 the FMU appends R = 1 with no torque), and zip it again; the turbine inertia and time constants stay parameters. A missing, truncated or \
@@ -207,6 +240,7 @@ fn inputs_from(values: &Values, shift: ShiftState) -> DrivelineInputs {
         engine_speed: values.real(ENGINE_SPEED),
         suction_pressure: values.real(SUCTION_PRESSURE),
         discharge_pressure: values.real(DISCHARGE_PRESSURE),
+        relief_command: values.real(RELIEF_COMMAND),
         shift,
     }
 }
@@ -221,6 +255,9 @@ pub struct FracDriveline {
     equipment: Equipment,
     integrator: Option<Integrator<DrivelineOde>>,
     shift: ShiftState,
+    /// The relief command the integrator last ran with: a new one restarts
+    /// it (the right-hand side jumps with the header pressure).
+    relief: f64,
 }
 
 impl FracDriveline {
@@ -308,6 +345,7 @@ impl Model for FracDriveline {
                 i64::from(start.integer(GEAR_COMMAND)),
                 start.boolean(START_LOCKED),
             ),
+            relief: start.real(RELIEF_COMMAND),
         })
     }
 
@@ -322,6 +360,7 @@ impl Model for FracDriveline {
         let (y0, chambers) = plant.initial_state(&inputs).map_err(|e| e.to_string())?;
         self.integrator = Some(Self::integrator_for(plant, inputs, chambers, time, &y0)?);
         self.shift = shift;
+        self.relief = inputs.relief_command;
         self.write_current_outputs(values);
         log.event(&format!(
             "steady start in gear {} ({}) at {:.1} rpm, {:.0} psi discharge: impeller torque {:.1} N.m",
@@ -362,7 +401,10 @@ impl Model for FracDriveline {
         let logic = *int.system().plant().shift_logic();
         let command = i64::from(values.integer(GEAR_COMMAND));
         let shifted = self.shift.command(&logic, time, command);
-        int.system().set_inputs(inputs_from(values, self.shift));
+        let inputs = inputs_from(values, self.shift);
+        let relieved = inputs.relief_command != self.relief;
+        self.relief = inputs.relief_command;
+        int.system().set_inputs(inputs);
         if shifted {
             log.event(&format!(
                 "gear command {} -> {} at t = {time} s: clutch open, new ratio at {} s, relock at {} s",
@@ -371,7 +413,9 @@ impl Model for FracDriveline {
                 time + logic.engage_delay,
                 time + logic.relock_delay
             ));
-            // the clutch opens now: the right-hand side jumps
+        }
+        if shifted || relieved {
+            // the clutch opens now, or the header pressure moved: the right-hand side jumps
             restart(int)?;
         }
         if let Err(e) = advance(int, end, |_, _, _| {}) {
@@ -403,6 +447,7 @@ impl Model for FracDriveline {
         save_shift(&self.shift, &mut w);
         w.flag(self.integrator.is_some());
         if let Some(int) = &self.integrator {
+            w.real(self.relief);
             for c in &int.system().chambers() {
                 c.save(&mut w);
             }
@@ -418,6 +463,10 @@ impl Model for FracDriveline {
             self.integrator = None;
             self.shift = shift;
             return Ok(());
+        }
+        let relief = r.real()?;
+        if !(0.0..=1.0).contains(&relief) {
+            return Err(r.corrupt(format!("relief command {relief} is not in [0, 1]")));
         }
         let mut chambers = [Chamber::default(); CYLINDERS];
         for c in &mut chambers {
@@ -447,6 +496,7 @@ impl Model for FracDriveline {
             }
         }
         self.shift = shift;
+        self.relief = relief;
         Ok(())
     }
 }
@@ -513,6 +563,35 @@ mod tests {
         assert_eq!(i.do_step(0.1, 0.1), Status::Error);
     }
 
+    #[test]
+    fn relief_command_outside_zero_to_one_is_refused_and_open_it_unloads_the_pump() {
+        let mut i = running(4, 12000.0);
+        assert_eq!(i.do_step(0.0, 0.1), Status::Ok);
+        for bad in [1.5, -0.1, f64::NAN, f64::INFINITY] {
+            assert_eq!(
+                i.set(VarType::Real, &[RELIEF_COMMAND.0], &[bad]),
+                Status::Error,
+                "{bad}"
+            );
+        }
+        let loaded = get(&mut i, VarType::Real, IMPELLER_TORQUE.0);
+        assert_eq!(
+            get(&mut i, VarType::Real, DISCHARGE_HEADER_PRESSURE.0),
+            12000.0 * PSI
+        );
+        assert_eq!(
+            i.set(VarType::Real, &[RELIEF_COMMAND.0], &[1.0]),
+            Status::Ok
+        );
+        assert_eq!(i.do_step(0.1, 0.5), Status::Ok);
+        let q = get(&mut i, VarType::Real, RealVar(6).0);
+        assert!(get(&mut i, VarType::Real, DISCHARGE_HEADER_PRESSURE.0) < 70.0 * PSI);
+        assert_eq!(get(&mut i, VarType::Real, WELL_FLOW_RATE.0), 0.0);
+        assert_eq!(get(&mut i, VarType::Real, RELIEF_FLOW_RATE.0), q);
+        let unloaded = get(&mut i, VarType::Real, IMPELLER_TORQUE.0);
+        assert!(unloaded.abs() < 0.05 * loaded, "{unloaded} vs {loaded}");
+    }
+
     /// Gear and lock around a shift commanded at 0.3 s, with communication
     /// steps of 0.7 s (events fall inside steps) and 0.05 s: the same
     /// trajectory at the common points.
@@ -565,6 +644,35 @@ mod tests {
             (0..8)
                 .map(|k| {
                     assert_eq!(i.do_step(0.3 + 0.2 * k as f64, 0.2), Status::Ok);
+                    get(i, VarType::Real, IMPELLER_TORQUE.0).to_bits()
+                })
+                .collect::<Vec<_>>()
+        };
+        let a = run(&mut i);
+        let s2 = i.deserialize_fmu_state(&bytes).unwrap();
+        assert_eq!(i.set_fmu_state(&s2), Status::Ok);
+        let b = run(&mut i);
+        assert_eq!(a, b);
+    }
+
+    /// The relief command the integrator last ran with is part of the state:
+    /// a run restored to a snapshot restarts its integrator at the same
+    /// relief changes as the run it was taken from.
+    #[test]
+    fn state_round_trip_through_relief_changes_is_bit_for_bit() {
+        let mut i = running(4, 12000.0);
+        i.do_step(0.0, 0.2);
+        i.set(VarType::Real, &[RELIEF_COMMAND.0], &[1.0]);
+        i.do_step(0.2, 0.1);
+        let s = i.get_fmu_state().unwrap();
+        let bytes = i.serialize_fmu_state(&s).unwrap();
+        let run = |i: &mut Instance<FracDriveline>| {
+            [0.0, 0.0, 1.0, 0.5, 0.0, 1.0, 0.0, 0.0]
+                .iter()
+                .enumerate()
+                .map(|(k, u)| {
+                    assert_eq!(i.set(VarType::Real, &[RELIEF_COMMAND.0], &[*u]), Status::Ok);
+                    assert_eq!(i.do_step(0.3 + 0.05 * k as f64, 0.05), Status::Ok);
                     get(i, VarType::Real, IMPELLER_TORQUE.0).to_bits()
                 })
                 .collect::<Vec<_>>()

@@ -3,7 +3,7 @@
 //! The engine speed drives a locking torque converter, an eight-speed
 //! transmission, the output shaft and a reduction gear box into a crank-driven
 //! quintuplex plunger pump between a constant suction and a constant discharge
-//! pressure. `spool_physics::driveline` is the physics; [`fmu::FracDriveline`]
+//! pressure, with a discharge relief valve back to the suction. `spool_physics::driveline` is the physics; [`fmu::FracDriveline`]
 //! is its FMI 2.0 co-simulation wrapper.
 
 pub mod fmu;

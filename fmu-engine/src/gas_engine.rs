@@ -194,6 +194,12 @@ and displacement: the same rules with the displacement's ratio r for what goes w
 the wheels from the chapter 5 match at the rating (eqs. 56-65, compressor at P_idx 0.75) times the default's calibrated wheels over its own match; \
 it is checked at its rating (power within 3 %, both wheels inside their maps). At the default's speed and mean effective pressure it is engine_size 1.</p>\n\
 <p>Turbocharger assist (section 4.4, Figure 4-19; an addition): an electric machine on the high-pressure rotor through a one-way clutch. It draws <code>turbo_assist_power</code> up to <code>turbo_assist_rating</code> and gives the rotor <code>turbo_assist_efficiency</code> of it, never braking the rotor and fading to nothing over the last 2 % below the rotor speed where the compressor tip reaches <code>turbo_assist_tip_speed_limit</code> (<code>turbo_assist_speed_limit</code>); <code>turbo_assist_energy</code> is the electrical energy used. Idle (0, the default) it changes nothing. A change of the command restarts the solver at the step.</p>\n\
+<p>Compressed-air boost (section 4.4, Figures 4-20 and 4-21; an addition): <code>air_assist_command</code> opens a valve \
+(<code>gas_air_assist_valve.json</code>) from an isothermal tank (<code>air_tank_volume</code>, <code>air_tank_initial_pressure</code>, \
+<code>air_tank_temperature</code>) into the intake manifold, through the throttle's orifice law and a non-return valve. The fuel valve meters \
+on the cylinders' air, so the extra air is fuelled at the commanded air-fuel ratio and the governor loses authority while it flows: a \
+controller opens it only while the throttle cannot give more. <code>air_tank_pressure</code>, <code>air_assist_mass_flow</code> and \
+<code>air_assist_mass_used</code> report it; an emptied tank stops by itself.</p>\n\
 <p>A stall (speed below stall_speed) latches <code>stalled</code>, shuts the gas off and closes the throttle; the turbocharger rotor then runs down against its bearings (turbo_rundown_time) and the manifolds empty back through the compressor to ambient; shaft_mode 1 drives the engine by shaft_speed (see DieselEngine).</p>",
     variables: &VARIABLES,
     resources: &GasMaps::FILES,

@@ -250,6 +250,12 @@ const ROTOR: Component = Component {
             Eq(&[17]),
         ),
         Equation(
+            "high-pressure rotor: τ<sub>T</sub> + τ<sub>A</sub> / N<sub>TC</sub> in place of τ<sub>T</sub>, τ<sub>A</sub> = η<sub>A</sub> min(P<sub>cmd</sub>, P<sub>A,max</sub>) f / max(ω<sub>TC</sub>, 0.1 ω<sub>max</sub>) ≥ 0, f = clamp((ω<sub>max</sub> − ω<sub>TC</sub>) / (0.02 ω<sub>max</sub>), 0, 1), ω<sub>max</sub> = v<sub>tip</sub> / (D<sub>C</sub>/2); dE<sub>A</sub>/dt = τ<sub>A</sub> ω<sub>TC</sub> / η<sub>A</sub>",
+            Addition(
+                "the turbocharger assist of section 4.4 (Figure 4-19): an electric machine through a one-way clutch, never above the rotor's speed limit",
+            ),
+        ),
+        Equation(
             "τ<sub>b</sub> = I<sub>TC</sub> ω<sub>TC</sub> / T<sub>rd</sub>",
             Addition(
                 "bearing friction: the turbine map's efficiency counts it while the turbine drives the rotor (eq. 17 unchanged there); what the turbine's torque does not cover brakes the rotor, which then runs down once the gas stops",
@@ -263,6 +269,11 @@ const ROTOR: Component = Component {
             "T<sub>rd</sub>",
             "coast-down time constant with no gas flow, s (<code>turbo_rundown_time</code>)",
         ),
+        (
+            "P<sub>cmd</sub>, P<sub>A,max</sub>, η<sub>A</sub>, v<sub>tip</sub>",
+            "assist command, rating, efficiency and tip-speed limit (<code>turbo_assist_power</code>, <code>turbo_assist_rating</code>, <code>turbo_assist_efficiency</code>, <code>turbo_assist_tip_speed_limit</code>)",
+        ),
+        ("E<sub>A</sub>", "electrical energy used, J (<code>turbo_assist_energy</code>)"),
     ],
 };
 
@@ -491,8 +502,10 @@ const WASTEGATE: Component = Component {
             Addition("the dissertation does not say how the boost is limited"),
         ),
         Equation(
-            "x<sub>wg</sub> = the PID above with e = r<sub>set</sub> − p<sub>2</sub> / p<sub>1</sub>, K<sub>D</sub> = 0, u<sub>lo</sub> = 0, u<sub>hi</sub> = 1",
-            Addition("PI on the throttle pressure ratio"),
+            "x<sub>wg</sub> = the PID above with e = r<sub>set</sub> − p<sub>2</sub> / p<sub>1</sub> − k<sub>o</sub> max(0, u<sub>thr</sub> − 1), K<sub>D</sub> = 0, u<sub>lo</sub> = 0, u<sub>hi</sub> = 1",
+            Addition(
+                "PI on the throttle pressure ratio; k<sub>o</sub> (<code>boost_override_gain</code>, 0 by default) makes it split range with the throttle governor, whose demand u<sub>thr</sub> beyond wide open then closes the valve",
+            ),
         ),
     ],
     symbols: &[
@@ -518,6 +531,12 @@ const GAS_VOLUMES: Component = Component {
             Text("section 3.1, Appendix II section 9.2"),
         ),
         Equation(
+            "air assist into the intake manifold: ṁ<sub>aa</sub> = the throttle's orifice (eqs. 29-32) from the tank (p<sub>t</sub> = m<sub>t</sub> R T<sub>t</sub> / V<sub>t</sub>, T<sub>t</sub>) to (p<sub>2</sub>, T<sub>2</sub>), A = A<sub>aa</sub> x<sub>aa</sub>, ṁ<sub>aa</sub> ≥ 0; dm<sub>t</sub>/dt = −ṁ<sub>aa</sub>; it joins ṁ<sub>in</sub>, mixed at T<sub>t</sub>",
+            Addition(
+                "the compressed-air boost of section 4.4 (Figures 4-20, 4-21): an isothermal tank behind a non-return valve; the fuel valve meters on ṁ<sub>a</sub>, so the air is fuelled",
+            ),
+        ),
+        Equation(
             "exhaust manifold: adiabatic, ṁ<sub>in</sub> = ṁ<sub>exh</sub> at T<sub>exh</sub>, ṁ<sub>out</sub> = ṁ<sub>T,HP</sub> + ṁ<sub>wg</sub> (a backward ṁ<sub>wg</sub> enters at the ambient temperature)",
             Addition("the wastegate outflow"),
         ),
@@ -526,7 +545,13 @@ const GAS_VOLUMES: Component = Component {
             Text("Table 2-4"),
         ),
     ],
-    symbols: &[("ṁ<sub>thr</sub>", "throttle mass flow, kg/s")],
+    symbols: &[
+        ("ṁ<sub>thr</sub>", "throttle mass flow, kg/s"),
+        (
+            "x<sub>aa</sub>, V<sub>t</sub>, T<sub>t</sub>",
+            "air valve command, tank volume and temperature (<code>air_assist_command</code>, <code>air_tank_volume</code>, <code>air_tank_temperature</code>); A<sub>aa</sub> from <code>gas_air_assist_valve.json</code>",
+        ),
+    ],
 };
 
 const TRANSFER_FUNCTION_GOVERNOR: Component = Component {
@@ -733,7 +758,7 @@ const CHAMBERS: Component = Component {
             Addition("the chamber equation solved in closed form from where it sealed"),
         ),
         Equation(
-            "discharging: p = p<sub>d</sub> + Δp<sub>out</sub>(−dV/dt); filling: p = p<sub>s</sub> − Δp<sub>in</sub>(dV/dt)",
+            "discharging: p = p<sub>h</sub> + Δp<sub>out</sub>(−dV/dt); filling: p = p<sub>s</sub> − Δp<sub>in</sub>(dV/dt)",
             Addition(
                 "the quasi-static limit with a valve open (the valve transients last microseconds)",
             ),
@@ -746,8 +771,8 @@ const CHAMBERS: Component = Component {
             "pressure and volume where the chamber sealed",
         ),
         (
-            "p<sub>s</sub>, p<sub>d</sub>",
-            "suction and discharge pressure, Pa gauge",
+            "p<sub>s</sub>, p<sub>h</sub>",
+            "suction and discharge header pressure, Pa gauge",
         ),
         (
             "Q<sub>in</sub>, Q<sub>out</sub>",
@@ -764,7 +789,7 @@ const VALVES: Component = Component {
             Text("section 4.1.4, the hydraulic check valve"),
         ),
         Equation(
-            "a sealed chamber's outlet opens at p &gt; p<sub>d</sub> + p<sub>crack,out</sub>, its inlet at p &lt; p<sub>s</sub> − p<sub>crack,in</sub>; an open valve shuts where dV/dt changes sign",
+            "a sealed chamber's outlet opens at p &gt; p<sub>h</sub> + p<sub>crack,out</sub>, its inlet at p &lt; p<sub>s</sub> − p<sub>crack,in</sub>; an open valve shuts where dV/dt changes sign",
             Addition("valve events where the integrator stops; shut valves are tight"),
         ),
     ],
@@ -781,6 +806,43 @@ const VALVES: Component = Component {
         (
             "p<sub>crack</sub>, p<sub>band</sub>",
             "cracking pressure and opening band, Pa",
+        ),
+    ],
+};
+
+const DISCHARGE_HEADER: Component = Component {
+    title: "Discharge header and relief valve",
+    equations: &[
+        Equation(
+            "Q<sub>pump</sub> = Σ<sub>i</sub> Q<sub>out,i</sub> = Q<sub>well</sub> + Q<sub>r</sub>, Q<sub>well</sub> ≥ 0, Q<sub>well</sub> = 0 unless p<sub>h</sub> = p<sub>d</sub>",
+            Addition(
+                "the dissertation's pump discharges straight into p<sub>d</sub>: here into a header of no volume, joined to the well by an ideal check valve and to the suction by a relief (bleed-off) valve that unloads the pump, e.g. during a gear shift",
+            ),
+        ),
+        Equation(
+            "Q<sub>r</sub> = C<sub>d,r</sub> u A<sub>r</sub> √(2 (p<sub>h</sub> − p<sub>s</sub>) / ρ), A<sub>r</sub> = π b<sub>r</sub><sup>2</sup> / 4",
+            Addition("the check valves' orifice law, with the area the command opens"),
+        ),
+        Equation(
+            "Q<sub>r</sub>(p<sub>d</sub>) ≤ Q<sub>pump</sub>: p<sub>h</sub> = p<sub>d</sub>, Q<sub>well</sub> = Q<sub>pump</sub> − Q<sub>r</sub>(p<sub>d</sub>); otherwise Q<sub>well</sub> = 0, p<sub>h</sub> = p<sub>s</sub> + ρ/2 (Q<sub>pump</sub> / (C<sub>d,r</sub> u A<sub>r</sub>))<sup>2</sup>",
+            Addition(
+                "the balance in closed form: an open chamber passes its displaced flow whatever p<sub>h</sub>, so Q<sub>pump</sub> is known before p<sub>h</sub>; u = 0 gives p<sub>h</sub> = p<sub>d</sub> exactly",
+            ),
+        ),
+    ],
+    symbols: &[
+        (
+            "p<sub>h</sub>, p<sub>d</sub>",
+            "discharge_header_pressure and discharge_pressure (the well), Pa gauge",
+        ),
+        ("u", "relief_command, 0 (shut) .. 1 (fully open)"),
+        (
+            "Q<sub>pump</sub>, Q<sub>well</sub>, Q<sub>r</sub>",
+            "pump_flow_rate, well_flow_rate, relief_flow_rate, m<sup>3</sup>/s",
+        ),
+        (
+            "b<sub>r</sub>, C<sub>d,r</sub>",
+            "relief valve bore (m) and discharge coefficient (1), <code>relief_valve.json</code>; ρ from <code>pump_valves.json</code>",
         ),
     ],
 };
@@ -942,6 +1004,7 @@ pub fn components(identifier: &str) -> Option<Vec<&'static Component>> {
             &PUMP,
             &CHAMBERS,
             &VALVES,
+            &DISCHARGE_HEADER,
         ],
         "FracManifold" => vec![&DISCHARGE_VOLUME, &WELL],
         "Trivial" => vec![&TRIVIAL],

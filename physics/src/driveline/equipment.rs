@@ -1,7 +1,8 @@
 //! The driveline's equipment data sets, each one JSON resource read at
 //! instantiation: the torque converter's characteristic
-//! (`torque_converter.json`) and the pump's valves and fluid
-//! (`pump_valves.json`). A user puts in another converter or other valves by
+//! (`torque_converter.json`), the pump's valves and fluid
+//! (`pump_valves.json`) and the discharge relief valve
+//! (`relief_valve.json`). A user puts in another converter or other valves by
 //! replacing a file; every number carries its unit, and a missing, truncated
 //! or inconsistent file is an error that names it.
 //!
@@ -14,7 +15,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 use spool_numerics::json::{Quantity, check_kind, load_json, parse_json};
-use spool_units::{DIMENSIONLESS, KILOGRAM_PER_METRE3, METRE2, PASCAL};
+use spool_units::{DIMENSIONLESS, KILOGRAM_PER_METRE3, METRE, METRE2, PASCAL};
 
 use crate::driveline::components::torque_converter::TorqueConverter;
 
@@ -46,6 +47,13 @@ struct ValvesFile {
     fluid_density: Quantity,
 }
 
+#[derive(Debug, Deserialize)]
+struct ReliefFile {
+    kind: String,
+    bore: Quantity,
+    discharge_coefficient: Quantity,
+}
+
 /// The converter's characteristic against the speed ratio (Table 4-1's
 /// columns): see `torque_converter.json`.
 #[derive(Debug, Clone, PartialEq)]
@@ -70,27 +78,38 @@ pub struct PumpValves {
     pub fluid_density: f64,
 }
 
+/// The discharge relief valve, SI: see `relief_valve.json`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReliefValveData {
+    /// Bore, m: the flow area fully open is pi bore^2 / 4.
+    pub bore: f64,
+    pub discharge_coefficient: f64,
+}
+
 /// Every equipment data set of the driveline.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Equipment {
     pub converter: ConverterCurves,
     pub valves: PumpValves,
+    pub relief: ReliefValveData,
 }
 
 const CONVERTER_FILE: &str = "torque_converter.json";
 const VALVES_FILE: &str = "pump_valves.json";
+const RELIEF_FILE: &str = "relief_valve.json";
 /// The unit capacity factors are read in.
 const CAPACITY_FACTOR_UNIT: &str = "rpm/sqrt(lbf.ft)";
 
 impl Equipment {
     /// The files under `resources/`, for packaging.
-    pub const FILES: [&'static str; 2] = [CONVERTER_FILE, VALVES_FILE];
+    pub const FILES: [&'static str; 3] = [CONVERTER_FILE, VALVES_FILE, RELIEF_FILE];
 
-    /// Reads and checks both files in `dir`.
+    /// Reads and checks every file in `dir`.
     pub fn from_dir(dir: &Path) -> Result<Equipment, String> {
         Equipment::from_files(
             load_json(dir, CONVERTER_FILE)?,
             load_json(dir, VALVES_FILE)?,
+            load_json(dir, RELIEF_FILE)?,
         )
     }
 
@@ -108,16 +127,21 @@ impl Equipment {
                     include_str!("../../../fmu-driveline/resources/pump_valves.json"),
                     VALVES_FILE,
                 )?,
+                parse_json(
+                    include_str!("../../../fmu-driveline/resources/relief_valve.json"),
+                    RELIEF_FILE,
+                )?,
             ))
         })
-        .and_then(|(c, v)| Equipment::from_files(c, v));
+        .and_then(|(c, v, r)| Equipment::from_files(c, v, r));
         // The shipped files are checked by this crate's tests.
         parsed.unwrap_or_else(|e| panic!("the shipped equipment data is invalid: {e}"))
     }
 
-    fn from_files(c: ConverterFile, v: ValvesFile) -> Result<Equipment, String> {
+    fn from_files(c: ConverterFile, v: ValvesFile, r: ReliefFile) -> Result<Equipment, String> {
         check_kind(CONVERTER_FILE, &c.kind, "torque_converter")?;
         check_kind(VALVES_FILE, &v.kind, "pump_valves")?;
+        check_kind(RELIEF_FILE, &r.kind, "relief_valve")?;
         let bad = |file: &str, e: String| format!("resource {file}: {e}");
         let curve = |name: &str, c: &Curve, unit: &str| {
             if c.unit == unit {
@@ -158,7 +182,20 @@ impl Equipment {
             outlet_opening_band: si("outlet_opening_band", &v.outlet_opening_band, PASCAL)?,
             fluid_density: si("fluid_density", &v.fluid_density, KILOGRAM_PER_METRE3)?,
         };
-        Ok(Equipment { converter, valves })
+        let relief_si = |name: &str, q: &Quantity, unit| q.positive_si(RELIEF_FILE, name, unit);
+        let relief = ReliefValveData {
+            bore: relief_si("bore", &r.bore, METRE)?,
+            discharge_coefficient: relief_si(
+                "discharge_coefficient",
+                &r.discharge_coefficient,
+                DIMENSIONLESS,
+            )?,
+        };
+        Ok(Equipment {
+            converter,
+            valves,
+            relief,
+        })
     }
 }
 
@@ -217,6 +254,30 @@ mod tests {
         .unwrap();
         let e = Equipment::from_dir(&d).unwrap_err();
         assert!(e.contains(VALVES_FILE) && e.contains("lb/gal"), "{e}");
+        fs::remove_dir_all(d).unwrap();
+    }
+
+    #[test]
+    fn the_relief_valve_file_is_read_and_checked() {
+        let r = Equipment::shipped().relief;
+        assert!((r.bore - 3.0 * spool_units::M_PER_INCH).abs() < 1e-12);
+        assert_eq!(r.discharge_coefficient, 0.7);
+        let d = folder("relief");
+        fs::remove_file(d.join(RELIEF_FILE)).unwrap();
+        let e = Equipment::from_dir(&d).unwrap_err();
+        assert!(e.contains(RELIEF_FILE), "{e}");
+        let text =
+            fs::read_to_string(crate::driveline::shipped_data_dir().join(RELIEF_FILE)).unwrap();
+        for bad in [
+            text[..text.len() / 2].to_string(),
+            text.replace("\"value\": 0.0762", "\"value\": -0.0762"),
+            text.replace("\"unit\": \"m\"", "\"unit\": \"psi\""),
+            text.replace("relief_valve\"", "pump_valves\""),
+        ] {
+            fs::write(d.join(RELIEF_FILE), bad).unwrap();
+            let e = Equipment::from_dir(&d).unwrap_err();
+            assert!(e.contains(RELIEF_FILE), "{e}");
+        }
         fs::remove_dir_all(d).unwrap();
     }
 }

@@ -2,8 +2,9 @@
 //! Figures 4-1 and 4-13 to 4-15): the engine speed drives a locking torque
 //! converter, an eight-speed transmission, the output shaft and a reduction
 //! gear box into a crank-driven quintuplex plunger pump between a constant
-//! suction and a constant discharge pressure. `plant` wires the components;
-//! `equipment` reads the converter and valve data sets.
+//! suction and a constant discharge pressure, with a discharge relief valve
+//! back to the suction (an addition). `plant` wires the components;
+//! `equipment` reads the converter, valve and relief valve data sets.
 
 pub mod components;
 pub mod equipment;

@@ -7,7 +7,11 @@
 //! gear ratio from the shift logic) -> output shaft inertia -> rigid reduction
 //! gear box (6.353:1) -> pump crankshaft and its inertia -> five cylinders 72
 //! degrees apart (eqs. 44-48, compressible chambers, check valves)
-//! between a constant suction and a constant discharge pressure (inputs).
+//! between a constant suction pressure and a discharge header, which feeds
+//! the constant discharge pressure (the well; both pressures are inputs)
+//! through a check valve and returns to the suction through the relief
+//! valve the input `relief_command` opens (`components::discharge_header`:
+//! with the relief shut the header is at the discharge pressure exactly).
 //!
 //! State vector (`DrivelinePlant::state_names`):
 //!
@@ -31,7 +35,9 @@
 //! The chamber pressures are not states: each chamber is sealed, filling or
 //! discharging ([`Chambers`], see `components::pump_cylinder`), sealed its
 //! pressure is the chamber equation solved in closed form from where it
-//! sealed, open it follows the valve law. The modes switch at the zero
+//! sealed, open it follows the valve law (discharging, from the header
+//! pressure, solved first, in closed form, from the discharging chambers'
+//! flows; not at all with the relief shut). The modes switch at the zero
 //! crossings of [`DrivelinePlant::events`], where [`advance`] stops the
 //! integrator and restarts it.
 //!
@@ -42,6 +48,7 @@
 //! its integrator there ([`DrivelinePlant::next_event_after`]) and resets it.
 
 use crate::driveline::components::check_valve::CheckValve;
+use crate::driveline::components::discharge_header::{HeaderFlow, ReliefValve};
 use crate::driveline::components::pump_cylinder::{
     Chamber, ChamberMode, CylinderFlow, PumpCylinder,
 };
@@ -185,6 +192,12 @@ pub struct DrivelineParams {
     pub valve_leakage_area: f64,
     /// Valve discharge coefficient.
     pub valve_discharge_coefficient: f64,
+    /// Bore of the discharge relief valve, m (flow area pi bore^2 / 4 fully
+    /// open). Default: `relief_valve.json`, as is its discharge
+    /// coefficient.
+    pub relief_bore: f64,
+    /// Discharge coefficient of the relief valve.
+    pub relief_discharge_coefficient: f64,
     /// Laminar-turbulent transition pressure of the valve orifices, Pa.
     /// Default 1000 [numerical].
     pub valve_transition_pressure: f64,
@@ -235,6 +248,8 @@ impl DrivelineParams {
             valve_area: v.flow_area,
             valve_leakage_area: 1.0e-8,
             valve_discharge_coefficient: v.discharge_coefficient,
+            relief_bore: eq.relief.bore,
+            relief_discharge_coefficient: eq.relief.discharge_coefficient,
             valve_transition_pressure: 1000.0,
             start_locked: true,
             engage_delay: 0.5,
@@ -293,6 +308,14 @@ impl DrivelineParams {
         Ok(c)
     }
 
+    fn relief(&self) -> Result<ReliefValve, String> {
+        ReliefValve::new(
+            self.relief_bore,
+            self.relief_discharge_coefficient,
+            self.fluid_density,
+        )
+    }
+
     /// Check every parameter; the message names the parameter and its range.
     pub fn validate(&self) -> Result<(), ParamError> {
         let err = |message: String| ParamError { message };
@@ -315,6 +338,7 @@ impl DrivelineParams {
             }
         }
         self.cylinder().map_err(err)?;
+        self.relief().map_err(err)?;
         self.transmission().validate().map_err(err)?;
         self.logic().validate().map_err(err)?;
         self.converter().map(|_| ()).map_err(err)
@@ -354,8 +378,11 @@ pub struct DrivelineInputs {
     pub engine_speed: f64,
     /// Pump suction pressure, Pa gauge.
     pub suction_pressure: f64,
-    /// Pump discharge pressure, Pa gauge.
+    /// Pressure downstream of the discharge header's check valve (the
+    /// well), Pa gauge.
     pub discharge_pressure: f64,
+    /// Relief valve opening, 0 (shut) .. 1 (fully open).
+    pub relief_command: f64,
     /// Gear commands so far (gear and lock as functions of time).
     pub shift: ShiftState,
 }
@@ -402,10 +429,19 @@ pub struct DrivelineOutputs {
     pub pump_torque_at_input: f64,
     /// Pump shaft power, W (pump torque times pump speed).
     pub pump_power: f64,
-    /// Hydraulic power (discharge - suction pressure) x net discharge, W.
+    /// Hydraulic power the pump delivers, (header - suction pressure) x net
+    /// discharge, W (with the relief shut the header is at the discharge
+    /// pressure).
     pub hydraulic_power: f64,
-    /// Net discharge flow, m^3/s (sum of the discharge valve flows).
+    /// Net discharge flow, m^3/s (sum of the discharge valve flows):
+    /// `well_flow_rate` + `relief_flow_rate`.
     pub pump_flow_rate: f64,
+    /// Discharge header pressure, Pa gauge.
+    pub header_pressure: f64,
+    /// Flow from the header to the well, m^3/s.
+    pub well_flow_rate: f64,
+    /// Flow through the relief valve back to the suction, m^3/s.
+    pub relief_flow_rate: f64,
     /// Suction flow, m^3/s (sum of the suction valve flows).
     pub suction_flow_rate: f64,
     /// Chamber pressures, Pa gauge.
@@ -472,6 +508,7 @@ pub struct DrivelinePlant {
     converter: TorqueConverter,
     transmission: Transmission,
     cylinder: PumpCylinder,
+    relief: ReliefValve,
     logic: ShiftLogic,
     /// Output shaft inertia plus the pump's reflected through the reduction.
     reflected_inertia: f64,
@@ -497,6 +534,7 @@ impl DrivelinePlant {
             cylinder: params
                 .cylinder()
                 .map_err(|message| ParamError { message })?,
+            relief: params.relief().map_err(|message| ParamError { message })?,
             logic: params.logic(),
             reflected_inertia: params.output_shaft_inertia
                 + params.pump_inertia / (params.reduction_ratio * params.reduction_ratio),
@@ -524,6 +562,10 @@ impl DrivelinePlant {
 
     pub fn cylinder(&self) -> &PumpCylinder {
         &self.cylinder
+    }
+
+    pub fn relief_valve(&self) -> &ReliefValve {
+        &self.relief
     }
 
     pub fn shift_logic(&self) -> &ShiftLogic {
@@ -556,7 +598,7 @@ impl DrivelinePlant {
     }
 
     /// Inputs at an engine speed, commanded gear and pressures, with no gear
-    /// command yet and the clutch as `start_locked` says.
+    /// command yet, the clutch as `start_locked` says and the relief shut.
     pub fn inputs(
         &self,
         engine_speed: f64,
@@ -568,6 +610,7 @@ impl DrivelinePlant {
             engine_speed,
             suction_pressure,
             discharge_pressure,
+            relief_command: 0.0,
             shift: ShiftState::new(gear, self.params.start_locked),
         }
     }
@@ -648,9 +691,10 @@ impl DrivelinePlant {
             return;
         }
         let s = self.pump_state(y, inputs);
+        let p_h = self.header_pressure(&s, chambers);
         for (i, c) in chambers.iter().enumerate() {
             let (ci, si) = s.angles[i];
-            let e = self.cylinder.events(ci, si, s.w_p, c, s.p_s, s.p_d);
+            let e = self.cylinder.events(ci, si, s.w_p, c, s.p_s, p_h);
             g[2 * i] = e[0];
             g[2 * i + 1] = e[1];
         }
@@ -669,28 +713,61 @@ impl DrivelinePlant {
             return;
         }
         let s = self.pump_state(y, inputs);
-        let f = self.cylinder_at(&s, i, &chambers[i]);
+        let p_h = self.header_pressure(&s, chambers);
+        let f = self.cylinder_at(&s, i, &chambers[i], p_h);
         chambers[i] = self
             .cylinder
-            .switch(&chambers[i], index % 2, &f, s.p_s, s.p_d);
+            .switch(&chambers[i], index % 2, &f, s.p_s, p_h);
     }
 
     /// Make the chambers consistent with the state (at a start, or after the
-    /// manifold pressures changed between steps): see
-    /// `PumpCylinder::settle`. Returns whether anything changed.
+    /// manifold pressures or the relief changed between steps): see
+    /// `PumpCylinder::settle`, one chamber after the other, the header
+    /// pressure solved again after each change (a chamber that opens adds
+    /// its flow to the header). Returns whether anything changed.
     pub fn settle(&self, y: &[f64], inputs: &DrivelineInputs, chambers: &mut Chambers) -> bool {
         if y.len() < DIM {
             return false;
         }
         let s = self.pump_state(y, inputs);
+        let mut p_h = self.header_pressure(&s, chambers);
         let mut changed = false;
-        for (i, c) in chambers.iter_mut().enumerate() {
+        for i in 0..CYLINDERS {
             let (ci, si) = s.angles[i];
-            let next = self.cylinder.settle(ci, si, s.w_p, c, s.p_s, s.p_d);
-            changed |= next != *c;
-            *c = next;
+            let next = self
+                .cylinder
+                .settle(ci, si, s.w_p, &chambers[i], s.p_s, p_h);
+            if next != chambers[i] {
+                changed = true;
+                chambers[i] = next;
+                p_h = self.header_pressure(&s, chambers);
+            }
         }
         changed
+    }
+
+    /// The discharge header's pressure at a state: with the relief shut the
+    /// discharge pressure, nothing computed (the model without the relief,
+    /// at its cost); open, [`Self::header`]'s.
+    #[inline]
+    fn header_pressure(&self, s: &PumpState, chambers: &Chambers) -> f64 {
+        if s.relief > 0.0 {
+            self.header(s, chambers).pressure
+        } else {
+            s.p_d
+        }
+    }
+
+    /// The discharge header at a state (`components::discharge_header`),
+    /// solved from the discharging chambers' flows: their sum is the pump
+    /// flow of the outputs, bit for bit (the same terms in the same order).
+    fn header(&self, s: &PumpState, chambers: &Chambers) -> HeaderFlow {
+        let mut q = 0.0;
+        for (i, c) in chambers.iter().enumerate() {
+            let (ci, si) = s.angles[i];
+            q += self.cylinder.discharge_flow(ci, si, s.w_p, c);
+        }
+        self.relief.header(s.relief, q, s.p_s, s.p_d)
     }
 
     /// Where the cylinders are at a state, and the manifold pressures.
@@ -712,13 +789,14 @@ impl DrivelinePlant {
             w_p: y[OMEGA_OUTPUT].clamp(-W_CEIL, W_CEIL) / self.params.reduction_ratio,
             p_s: finite_or_zero(inputs.suction_pressure).clamp(-P_CEIL, P_CEIL),
             p_d: finite_or_zero(inputs.discharge_pressure).clamp(-P_CEIL, P_CEIL),
+            relief: finite_or_zero(inputs.relief_command).clamp(0.0, 1.0),
         }
     }
 
-    /// Cylinder i with its chamber.
-    fn cylinder_at(&self, s: &PumpState, i: usize, chamber: &Chamber) -> CylinderFlow {
+    /// Cylinder i with its chamber, discharging into the header at `p_h`.
+    fn cylinder_at(&self, s: &PumpState, i: usize, chamber: &Chamber, p_h: f64) -> CylinderFlow {
         let (ci, si) = s.angles[i];
-        self.cylinder.evaluate(ci, si, s.w_p, chamber, s.p_s, s.p_d)
+        self.cylinder.evaluate(ci, si, s.w_p, chamber, s.p_s, p_h)
     }
 
     /// What the right-hand side and the outputs share: shift state,
@@ -759,10 +837,11 @@ impl DrivelinePlant {
     ) {
         let d = self.drivetrain(t, y, inputs);
         let s = self.pump_state(y, inputs);
+        let p_h = self.header_pressure(&s, chambers);
         let mut crank_torque = 0.0;
         for (i, c) in chambers.iter().enumerate() {
             let (ci, si) = s.angles[i];
-            crank_torque -= self.cylinder.torque(ci, si, s.w_p, c, s.p_s, s.p_d);
+            crank_torque -= self.cylinder.torque(ci, si, s.w_p, c, s.p_s, p_h);
         }
         dy[OMEGA_TURBINE] = d.conv.turbine_acceleration;
         dy[TORQUE_RATIO] = d.conv.torque_ratio_rate;
@@ -785,7 +864,9 @@ impl DrivelinePlant {
     ) -> DrivelineOutputs {
         let d = self.drivetrain(t, y, inputs);
         let s = self.pump_state(y, inputs);
-        let (p_s, p_d, w_p) = (s.p_s, s.p_d, s.w_p);
+        let header = (s.relief > 0.0).then(|| self.header(&s, chambers));
+        let p_h = header.map_or(s.p_d, |h| h.pressure);
+        let (p_s, w_p) = (s.p_s, s.w_p);
         let n_red = self.params.reduction_ratio;
         let mut out = DrivelineOutputs {
             impeller_torque: d.conv.impeller_torque,
@@ -806,7 +887,7 @@ impl DrivelinePlant {
         };
         let mut crank_torque = 0.0;
         for (i, c) in chambers.iter().enumerate() {
-            let f = self.cylinder_at(&s, i, c);
+            let f = self.cylinder_at(&s, i, c, p_h);
             crank_torque -= f.torque;
             out.chamber_pressure[i] = f.pressure;
             out.chamber_volume[i] = f.volume;
@@ -819,13 +900,19 @@ impl DrivelinePlant {
         out.pump_torque = crank_torque;
         out.pump_torque_at_input = crank_torque / n_red;
         out.pump_power = crank_torque * w_p;
-        out.hydraulic_power = (p_d - p_s) * out.pump_flow_rate;
+        out.hydraulic_power = (p_h - p_s) * out.pump_flow_rate;
+        let h = header.unwrap_or(HeaderFlow::shut(p_h, out.pump_flow_rate));
+        out.header_pressure = h.pressure;
+        out.well_flow_rate = h.well_flow;
+        out.relief_flow_rate = h.relief_flow;
         out
     }
 
     /// A first guess of the periodic state: speeds from the gear and the
     /// converter's steady slip (unlocked) at the mean pump load
-    /// (p_d - p_s) V_rev / (2 pi) (none with the engine at rest), the transmission twist that carries it,
+    /// (p_h - p_s) V_rev / (2 pi) (none with the engine at rest; p_h the
+    /// header pressure at the pump's displacement flow without slip, p_d
+    /// with the relief shut), the transmission twist that carries it,
     /// crank angle 0, each chamber discharging on its discharge stroke and
     /// filling on its suction stroke.
     pub fn initial_guess(
@@ -838,11 +925,17 @@ impl DrivelinePlant {
         let ratio = self.gear_ratio(gear);
         let w_i = inputs.engine_speed;
         let (p_s, p_d) = (inputs.suction_pressure, inputs.discharge_pressure);
+        let displacement = self.displacement_per_revolution();
+        let flow = displacement * (w_i / (ratio * self.params.reduction_ratio)).abs() / TAU;
+        let p_h = self
+            .relief
+            .header(inputs.relief_command, flow, p_s, p_d)
+            .pressure;
         // an engine at rest pumps nothing: the check valves hold the discharge
         let crank_load = if w_i == 0.0 {
             0.0
         } else {
-            ((p_d - p_s) * self.displacement_per_revolution() / TAU).max(0.0)
+            ((p_h - p_s) * displacement / TAU).max(0.0)
         };
         let tau_in = crank_load / (self.params.reduction_ratio * ratio);
         let (w_t, r_t) = if locked {
@@ -930,6 +1023,13 @@ impl DrivelinePlant {
             p_d,
             (p_s..=3e8).contains(&p_d),
             "suction_pressure to 3e8 Pa gauge",
+        )?;
+        let u = inputs.relief_command;
+        check(
+            "relief_command",
+            u,
+            (0.0..=1.0).contains(&u),
+            "0 (shut) to 1 (fully open)",
         )?;
         let (y0, chambers) = self.initial_guess(inputs)?;
         let settled = DrivelineInputs {
@@ -1039,6 +1139,8 @@ struct PumpState {
     /// Suction and discharge pressures, Pa gauge.
     p_s: f64,
     p_d: f64,
+    /// Relief command, 0 .. 1 (0 for NaN).
+    relief: f64,
 }
 
 fn finite_or_zero(v: f64) -> f64 {
@@ -1192,7 +1294,15 @@ mod tests {
     #[test]
     fn rhs_is_finite_for_wild_states() {
         let p = DrivelinePlant::default_2500hp();
-        let inp = p.inputs(188.0, 3, 4e5, 8.27e7);
+        let shut = p.inputs(188.0, 3, 4e5, 8.27e7);
+        let open = DrivelineInputs {
+            relief_command: 0.3,
+            ..shut
+        };
+        let discharging = [Chamber {
+            mode: ChamberMode::Discharging,
+            ..Chamber::default()
+        }; CYLINDERS];
         let mut dy = [0.0; DIM];
         for y in [
             [0.0; DIM],
@@ -1200,8 +1310,12 @@ mod tests {
             [-1e300; DIM],
             [1.0, 0.0, -5.0, 3.0, 0.0, 0.0],
         ] {
-            p.rhs(0.0, &y, &inp, &[Chamber::default(); CYLINDERS], &mut dy);
-            assert!(dy.iter().all(|v| v.is_finite()), "{y:?} -> {dy:?}");
+            for inp in [shut, open] {
+                for chambers in [[Chamber::default(); CYLINDERS], discharging] {
+                    p.rhs(0.0, &y, &inp, &chambers, &mut dy);
+                    assert!(dy.iter().all(|v| v.is_finite()), "{y:?} -> {dy:?}");
+                }
+            }
         }
     }
 

@@ -14,11 +14,13 @@
 //! from the leakage area at cracking to the full area at cracking +
 //! `opening_band`, with the turbulent law
 //!
-//!   Q = C_d A(dp) sqrt(2 dp / rho).
+//!   Q = C_d A(dp) sqrt(2 dp / rho)
 //!
-//! In sqrt(dp) that flow is a cubic, so its inverse, the pressure drop at a
-//! given flow ([`CheckValve::pressure_drop`], what an open chamber follows),
-//! is a few Newton steps on a polynomial.
+//! (the law of [`super::orifice`]). In sqrt(dp) that flow is a cubic, so its
+//! inverse, the pressure drop at a given flow ([`CheckValve::pressure_drop`],
+//! what an open chamber follows), is a few Newton steps on a polynomial.
+
+use super::orifice::Orifice;
 
 /// One check valve. Pressures in Pa (any common datum), areas in m^2. Built by
 /// [`CheckValve::new`], which checks the ranges and precomputes the constants
@@ -32,8 +34,8 @@ pub struct CheckValve {
     discharge_coefficient: f64,
     density: f64,
     transition_pressure: f64,
-    /// C_d sqrt(2 / rho).
-    gain: f64,
+    /// The orifice law, C_d sqrt(2 / rho).
+    orifice: Orifice,
     band: Band,
 }
 
@@ -94,7 +96,7 @@ impl CheckValve {
             discharge_coefficient,
             density,
             transition_pressure,
-            gain: discharge_coefficient * (2.0 / density).sqrt(),
+            orifice: Orifice::new(discharge_coefficient, density),
             band: Band::EMPTY,
         };
         valve.band = Band::new(&valve);
@@ -145,7 +147,7 @@ impl CheckValve {
         if dp <= self.cracking_pressure {
             let reg = (dp.abs() + self.transition_pressure).sqrt();
             return ValveFlow {
-                flow: self.gain * self.leakage_area * dp / reg,
+                flow: self.orifice.gain() * self.leakage_area * dp / reg,
                 opening: 0.0,
                 area: self.leakage_area,
             };
@@ -153,7 +155,7 @@ impl CheckValve {
         let opening = self.opening(dp);
         let area = self.leakage_area + (self.max_area - self.leakage_area) * opening;
         ValveFlow {
-            flow: self.gain * area * dp.sqrt(),
+            flow: self.orifice.flow(area, dp),
             opening,
             area,
         }
@@ -169,11 +171,11 @@ impl CheckValve {
         let b = &self.band;
         if flow <= b.q_crack {
             // leakage: Q^2 (dp + p_tr) = (g A dp)^2, a quadratic in dp
-            let k = (flow / (self.gain * self.leakage_area)).powi(2);
+            let k = self.orifice.pressure_drop(self.leakage_area, flow);
             return 0.5 * (k + (k * k + 4.0 * k * self.transition_pressure).sqrt());
         }
         if flow >= b.q_full {
-            return (flow / (self.gain * self.max_area)).powi(2);
+            return self.orifice.pressure_drop(self.max_area, flow);
         }
         // in the band, with x = sqrt(dp): x^3 + a x - k Q = 0; x(Q) from the
         // table by cubic Hermite interpolation (C1, within 1e-6 of the exact
@@ -236,7 +238,7 @@ impl Band {
             q_crack: valve.flow(c, 0.0).flow,
             q_full: valve.flow(full, 0.0).flow,
             a: valve.leakage_area * band / da - c,
-            k: band / (valve.gain * da),
+            k: band / (valve.orifice.gain() * da),
             ..Band::EMPTY
         };
         let dq = (b.q_full - b.q_crack) / BAND_INTERVALS as f64;

@@ -9,6 +9,8 @@
 //! the modes at events (`pump_cylinder`).
 
 pub mod check_valve;
+pub mod discharge_header;
+pub mod orifice;
 pub mod pump_cylinder;
 pub mod shift_logic;
 pub mod torque_converter;

@@ -256,6 +256,20 @@ impl PumpCylinder {
         p * k.dvolume_dangle
     }
 
+    /// The discharge valve flow of [`Self::evaluate`] alone, m^3/s: the
+    /// displaced flow while discharging, else none. It needs no manifold
+    /// pressure (an open chamber passes all it displaces), which is what
+    /// lets the discharge header be solved before the chamber pressures
+    /// (`components::discharge_header`).
+    #[inline]
+    pub fn discharge_flow(&self, cos_t: f64, sin_t: f64, omega: f64, chamber: &Chamber) -> f64 {
+        if chamber.mode != ChamberMode::Discharging {
+            return 0.0;
+        }
+        let volume_rate = self.kinematics(cos_t, sin_t).dvolume_dangle * omega; // eq. 46
+        (-volume_rate).max(0.0)
+    }
+
     /// Kinematics, dV/dt and chamber pressure at a crank state.
     #[inline]
     fn chamber_state(

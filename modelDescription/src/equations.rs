@@ -273,7 +273,10 @@ const ROTOR: Component = Component {
             "P<sub>cmd</sub>, P<sub>A,max</sub>, η<sub>A</sub>, v<sub>tip</sub>",
             "assist command, rating, efficiency and tip-speed limit (<code>turbo_assist_power</code>, <code>turbo_assist_rating</code>, <code>turbo_assist_efficiency</code>, <code>turbo_assist_tip_speed_limit</code>)",
         ),
-        ("E<sub>A</sub>", "electrical energy used, J (<code>turbo_assist_energy</code>)"),
+        (
+            "E<sub>A</sub>",
+            "electrical energy used, J (<code>turbo_assist_energy</code>)",
+        ),
     ],
 };
 

@@ -208,6 +208,7 @@ SHORT_RUNS = {
     "genset-load-step": ("--engine", "simplified", "--after-s", "2"),
     "microgrid": ("--engine", "simplified", "--step-at-s", "0.5", "--after-s", "1.5"),
     "frac-shift": ("--engine", "gas", "--stop-s", "35"),
+    "frac-support": ("--support", "relief", "--relief-s", "0.5", "--stop-s", "35"),
     "frac-spread": ("--units", "2", "--step-s", "1", "--stop-s", "3", "--trip-unit", "1", "--trip-s", "2"),
     "engine-series": ("--engines", "800:25", "--steps-pct", "20", "--after-s", "2"),
 }

@@ -118,6 +118,7 @@ SCENARIO_RUNS = {  # scenario: (options, FMUs it needs)
     "genset-load-step": ({"engine": "diesel", "after-s": 2.0}, ("DieselEngine",)),
     "microgrid": ({"engine": "simplified", "step-at-s": 0.5, "after-s": 2.0}, ("SimplifiedDiesel",)),
     "frac-shift": ({"engine": "diesel"}, ("DieselEngine", "FracDriveline")),
+    "frac-support": ({"support": "relief", "relief-s": 0.5, "stop-s": 35.0}, ("GasEngine", "FracDriveline")),
     "engine-series": ({"engines": "800:25", "steps-pct": "20", "after-s": 2.0}, ("DieselEngine",)),
     "frac-spread": ({"units": 2, "step-s": 1.0, "stop-s": 3.0, "trip-unit": 2, "trip-s": 2.0},
                     ("DieselEngine", "FracDriveline", "FracManifold")),

@@ -167,8 +167,12 @@ def start_coupled(eng_fmu, drv_fmu, eng_params, drv_params, speed_setpoint, drv_
 
 def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=None, from_gear=None,
              start_rpm=1600.0, ramp_start_s=5.0, ramp_rate_rpm_s=15.0, stop_s=45.0, suction_psi=60.0,
-             eng_params=None, drv_params=None):
-    """One coupled upshift; returns (trace, info dict, engine Fmu, driveline Fmu)."""
+             eng_params=None, drv_params=None, extra_inputs=None):
+    """One coupled upshift; returns (trace, info dict, engine Fmu, driveline Fmu).
+
+    `extra_inputs(t)`, if given, returns (engine inputs, driveline inputs) set each step on top of the
+    schedule's (a transient support's commands, `spool.scenarios.support`); they are recorded in the trace.
+    """
     eng_fmu = Fmu.open(find_fmu(ENGINE_FMUS[engine], fmu_option))
     drv_fmu = Fmu.open(find_fmu("FracDriveline", fmu_option))
     eng_params = engine_parameters(engine, eng_params)
@@ -183,15 +187,20 @@ def run_frac(engine: str, pressure_psi: float, dt: float = 0.005, fmu_option=Non
     grid = TimeGrid.from_seconds(0.0, stop_s, dt)
     t0 = grid.time(0)
     drv_in = {"gear_command": g0, "discharge_pressure": p_d, "suction_pressure": p_s}
+    extra = extra_inputs or (lambda t: ({}, {}))
+
+    def inputs(t, ys):
+        more_eng, more_drv = extra(t)
+        return [{"speed_setpoint": rpm_to_rads(sched.rpm(t)), **more_eng},
+                {"gear_command": sched.gear(t), "discharge_pressure": p_d, "suction_pressure": p_s, **more_drv}]
+
     eng, drv, links, rounds = start_coupled(eng_fmu, drv_fmu, eng_params, drv_params,
                                             rpm_to_rads(sched.rpm(t0)), drv_in, t0)
     try:
         trace = run_coupled(
-            grid, [eng, drv],
-            lambda t, ys: [{"speed_setpoint": rpm_to_rads(sched.rpm(t))},
-                           {"gear_command": sched.gear(t), "discharge_pressure": p_d, "suction_pressure": p_s}],
-            connections=links,
-            recorded=["speed_setpoint", "load_torque", "gear_command", "discharge_pressure", "suction_pressure"])
+            grid, [eng, drv], inputs, connections=links,
+            recorded=["speed_setpoint", "load_torque", "gear_command", "discharge_pressure", "suction_pressure",
+                      *(name for more in extra(t0) for name in more)])
     finally:
         eng.free()
         drv.free()

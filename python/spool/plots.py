@@ -399,6 +399,72 @@ def frac_figure(case, out_dir: Path):
     return paths
 
 
+#: What each support's panel draws: (trace column, label, factor from SI, y label); a second y label
+#: puts its lines on a twin axis.
+SUPPORT_SIGNALS = {
+    "turbo-assist": ([("turbo_assist_power", "electrical power commanded", 1e-3),
+                      ("turbo_assist_shaft_power", "shaft power into the rotor", 1e-3)], "turbo assist [kW]",
+                     [("turbo_speed", "high-pressure rotor speed (right)", 30 / math.pi / 1000),
+                      ("turbo_assist_speed_limit", "the assist's speed limit (right)", 30 / math.pi / 1000)],
+                     "rotor [krpm]"),
+    "air-assist": ([("air_tank_pressure", "tank pressure (absolute)", 1 / PA_PER_BAR)], "tank [bar]",
+                   [("air_assist_mass_flow", "air into the intake manifold (right)", 1.0)], "air flow [kg/s]"),
+    "relief": ([("relief_flow_rate", "relief flow back to the suction", GPM_PER_M3S),
+                ("well_flow_rate", "flow to the well", GPM_PER_M3S)], "flow [gal/min]", [], ""),
+}
+
+
+def _support_lines(ax, tr, lines, ylabel, first_color=0):
+    for i, (name, label, factor) in enumerate(lines):
+        if name in tr:
+            ax.plot(tr.time, tr[name] * factor, color=f"C{first_color + i}", lw=1.3, label=label)
+    ax.set_ylabel(ylabel)
+
+
+def support_figure(case, path: Path):
+    """`frac-support`: engine speed against its command, the throttle, and the support's own signal
+    (assist power, tank pressure, relief flow), around the shift with the support's on and off marked."""
+    tr, s = case.trace, case.summary
+    signals = SUPPORT_SIGNALS.get(s["support"])
+    fig, axes = plt.subplots(2 + bool(signals), 1, figsize=(10, 8 if signals else 5.5), sharex=True)
+    ax = axes[0]
+    ax.plot(tr.time, rads_to_rpm(tr["speed_setpoint"]), color="0.3", ls="--", lw=1, label="commanded")
+    ax.plot(tr.time, rads_to_rpm(tr["engine_speed"]), color="C0", lw=1.5, label="engine speed")
+    _mark_stall(ax, tr)
+    ax.set_ylabel("engine speed [rpm]")
+    ax.legend(fontsize=8, loc="lower left")
+    size = "" if s["support_size"] is None else f" {s['support_size']:g} {s['support_size_unit']}"
+    ax.set_title(f"{case.fmu.model_identifier} at {s['pressure_psi']:g} psi, gear {s['from_gear']} -> "
+                 f"{s['to_gear']}, support {s['support']}{size}: "
+                 + (f"STALLED at {s['stalled_at_s']:.2f} s" if s["stalled"] else
+                    "upshift completed" if s["completed"] else "pump speed NOT held"), fontsize=10)
+    ax = axes[1]
+    if "throttle_position" in tr:
+        ax.plot(tr.time, 100 * tr["throttle_position"], color="C3", lw=1.3, label="throttle position")
+    ax.plot(tr.time, 100 * tr["load_fraction"], color="C1", lw=1.0, label="load fraction")
+    ax.set_ylabel("throttle, load [%]")
+    ax.legend(fontsize=8, loc="lower left")
+    if signals:  # one legend for both y axes, placed off the curves of both
+        left, left_label, right, right_label = signals
+        _support_lines(axes[2], tr, left, left_label)
+        if right:
+            twin = axes[2].twinx()
+            _support_lines(twin, tr, right, right_label, first_color=len(left))
+            axes[2].legend(handles=axes[2].lines + twin.lines, fontsize=8)
+        else:
+            axes[2].legend(fontsize=8)
+    t0 = min(s["gear_command_s"], s["support_on_s"] or s["gear_command_s"]) - 2.0
+    for ax in axes:
+        for x in (s["gear_command_s"], s["gear_engaged_s"], s["clutch_closed_s"]):
+            ax.axvline(x, color="0.6", lw=0.7, ls=":")
+        if s["support_on_s"] is not None:
+            ax.axvspan(s["support_on_s"], s["support_off_s"], color="C2", alpha=0.1)
+        ax.grid(alpha=0.3)
+    axes[0].set_xlim(t0, tr.time[-1])
+    axes[-1].set_xlabel("time [s] (dotted: gear command, new gear, clutch closed; green: support on)")
+    return _finish(fig, path)
+
+
 def case_figures(case, out_dir: Path) -> list[Path]:
     """Every PNG of one case: speed (or frequency), torque, engine states; a fleet's one figure."""
     out_dir = Path(out_dir)
@@ -830,4 +896,53 @@ def tornado_figure(rows: list[dict], metric: str, rel: float, path: Path, title:
     ax.set_ylabel("parameter (nominal)")
     ax.set_title(title or f"{label} against each parameter at +-{100 * rel:g} %")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return _finish(fig, path)
+
+
+def support_study_figure(panels: list[dict], path: Path, baseline_rpm: float | None = None, title: str = ""):
+    """One column per transient support (`panels`: each a dict of `title`, `xlabel`, `key` (the size in
+    the rows), `rows` (frac-support rows), `used` and `used_label` (the field of what it used and its axis
+    label), `smallest` (the smallest size that completes, or None), `log_x`). Top: the lowest engine speed
+    after the gear command against the size, completed upshifts green, the others red crosses, and the
+    highest (an overspeed); middle: when the support went off and when the engine stalled, which shows why
+    a size fails; bottom: what it used."""
+    fig, axes = plt.subplots(3, len(panels), figsize=(4.6 * len(panels), 9.5), sharex="col", squeeze=False)
+    for col, p in enumerate(panels):
+        rows = sorted((r for r in p["rows"] if not r.get("error")), key=lambda r: _num(r.get(p["key"])))
+        x = np.array([_num(r.get(p["key"])) for r in rows])
+        rpm = np.array([_num(r.get("min_engine_speed_after_shift_rpm")) for r in rows])
+        done = np.array([bool(r.get("completed")) for r in rows], dtype=bool)
+        since = {f: np.array([_num(r.get(f)) - _num(r.get("gear_command_s")) for r in rows])
+                 for f in ("support_off_s", "stalled_at_s")}
+        top, mid, bottom = axes[:, col]
+        top.plot(x, rpm, "-", color="0.5", lw=1)
+        top.plot(x[done], rpm[done], "o", color=CLASS_COLORS["G3"], label="lowest: upshift completed")
+        top.plot(x[~done], rpm[~done], "x", color="red", ms=9, mew=2, label="lowest: stalled or pump speed lost")
+        top.plot(x, [_num(r.get("max_engine_speed_after_shift_rpm")) for r in rows], "^", color="C1", ms=5,
+                 label="highest")
+        top.axhline(_num(rows[0].get("commanded_rpm_after_shift")), color="0.3", ls=":", lw=1,
+                    label="commanded after the cut")
+        if baseline_rpm is not None:
+            top.axhline(baseline_rpm, color="0.3", ls="--", lw=1, label=f"no support ({baseline_rpm:.0f} rpm)")
+        top.set_ylim(-100, 2500)
+        mid.plot(x, since["support_off_s"], "-", color="C2", lw=1.4, label="support goes off")
+        mid.plot(x, since["stalled_at_s"], "x", color="red", ms=9, mew=2, label="engine stalls")
+        mid.set_ylim(bottom=0)
+        bottom.plot(x, [_num(r.get(p["used"])) for r in rows], "o-", color="C0", lw=1.2)
+        for ax in (top, mid, bottom):
+            if p["smallest"] is not None:
+                ax.axvline(p["smallest"], color=CLASS_COLORS["G3"], lw=1.2,
+                           label=f"smallest that completes: {p['smallest']:.3g}" if ax is top else None)
+            ax.grid(alpha=0.3)
+        if p.get("log_x"):
+            bottom.set_xscale("log")
+        top.set_title(p["title"] + ("" if p["smallest"] is not None else ": none completes"), fontsize=10)
+        top.set_ylabel("engine speed after the gear command [rpm]", fontsize=8)
+        top.legend(fontsize=7)
+        mid.set_ylabel("time from the gear command [s]", fontsize=8)
+        mid.legend(fontsize=7)
+        bottom.set_ylabel(p["used_label"], fontsize=8)
+        bottom.set_xlabel(p["xlabel"], fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=11)
     return _finish(fig, path)

@@ -4,7 +4,8 @@ dissertation's case, in one registry.
 `base` holds what every scenario is made of; each kind of scenario is a module
 (`engine`: dynamometer ramps and the genset load step; `microgrid`: the
 engine under an ANDES machine; `frac`: the engine driving the frac
-driveline; `spread`: many pump units on one manifold). Results are written by `spool.results`.
+driveline; `support`: its upshift with a transient support; `spread`: many
+pump units on one manifold). Results are written by `spool.results`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from .frac import FracShift
 from .microgrid import Microgrid
 from .series import EngineSeries
 from .spread import FracSpread
+from .support import FracSupport
 
 __all__ = ["SCENARIOS", "Case", "ConstantPowerLoad", "LoadRamp", "Option", "Result", "Scenario", "max_torque_at",
            "parse_params", "parse_value", "read_start_values", "reference_text", "run_scenario", "step_profile"]
@@ -34,6 +36,7 @@ SCENARIOS: dict[str, Scenario] = {
         GensetLoadStep(),
         Microgrid(),
         FracShift(),
+        FracSupport(),
         EngineSeries(),
         FracSpread(),
     )

@@ -1,5 +1,5 @@
 """`spool run frac-support`: the gas engine's 12000 psi upshift (dissertation section 4.3) with a transient
-support of section 4.4, and the study `make demo` runs over their sizes (`spool.demo.run_support_study`).
+support of section 4.4, and the study `make demo` runs over their sizes (`spool.support_study.run_support_study`).
 
 * With no support the run is frac-shift's: the same stall at the same time, the same trace.
 * A support at the size the study (README) reports completes the upshift; the relief at the largest
@@ -18,7 +18,7 @@ import pytest
 from exercise import DIST
 import test_plots
 from test_cli import spool
-from spool.demo import SUPPORT_SERIES, completing, refined_points, support_verdict
+from spool.support_study import SUPPORT_SERIES, completing, refined_points, support_verdict
 from spool.frac import CLUTCH_CLOSED_S, GEAR_COMMAND_S
 from spool.plots import support_study_figure
 from spool.scenarios import SCENARIOS, run_scenario

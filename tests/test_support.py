@@ -61,6 +61,10 @@ def frac_shift():
     return run_scenario("frac-shift", {"engine": "gas", "pressure-psi": 12000.0, "fmu": str(DIST)})
 
 
+#: When frac-shift's gas engine stalled at 12000 psi before the supports were added (c60773a), s.
+STALLED_BEFORE_SUPPORTS_S = 34.435
+
+
 def test_without_support_the_gas_engine_stalls_as_frac_shift_does(unsupported, frac_shift):
     s, ref = unsupported.summary, frac_shift.summary
     assert s["stalled"] and not s["completed"]
@@ -72,6 +76,10 @@ def test_without_support_the_gas_engine_stalls_as_frac_shift_does(unsupported, f
     np.testing.assert_array_equal(mine.data, theirs.data)
     assert s["stalled_at_s"] == float(theirs.time[np.argmax(theirs["stalled"] > 0.5)])
     assert s["support_size"] is None and s["relief_volume_gal"] == 0.0
+    # as before the supports existed (c60773a: stalled at 34.435 s, 100.35 gal not pumped): within one
+    # 5 ms step and 0.1 %, what the idle supports' one more solver state moves
+    assert abs(s["stalled_at_s"] - STALLED_BEFORE_SUPPORTS_S) <= 0.0051
+    assert s["volume_not_pumped_gal"] == pytest.approx(100.34864872525063, rel=1e-3)
 
 
 def available(kind: str) -> bool:

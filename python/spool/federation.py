@@ -480,14 +480,26 @@ class _Processes:
 
     def check(self) -> None:
         """Raise if a process failed or the run is late."""
-        for proc, names, log in self.running:
-            code = proc.poll()
-            if code:
-                raise FederationError(f"the process of federates {names} exited with status {code}: "
-                                      f"{_last_line(log)} (log: {log})")
+        if any(proc.poll() for proc, _, _ in self.running):
+            raise FederationError(self._failure())
         if time.monotonic() > self.deadline:
             raise FederationError(f"the federation did not finish within timeout_s = {self.timeout_s:g} s"
                                   + self.late_hint)
+
+    def _failure(self, grace_s: float = 2.0) -> str:
+        """What failed: told of a failure, the other processes end within `grace_s`, and the one whose
+        federate failed says why (a process told of it may die first, of HELICS's own complaint that
+        its federate was interrupted, e.g. "Core has already moved to operating state")."""
+        end = time.monotonic() + grace_s
+        for proc, _, _ in self.running:
+            try:
+                proc.wait(max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        failed = [(names, proc.returncode, _last_line(log), log) for proc, names, log in self.running
+                  if proc.returncode]
+        names, code, line, log = next((f for f in failed if _FAILED_FEDERATE.match(f[2])), failed[0])
+        return f"the process of federates {names} exited with status {code}: {line} (log: {log})"
 
     def watch(self, thread: threading.Thread) -> None:
         """Until `thread` and the processes end, checking the processes (and taking Ctrl-C)."""
@@ -505,6 +517,10 @@ class _Processes:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+#: A federate process's last line when its own federate failed (`_failed`'s message).
+_FAILED_FEDERATE = re.compile(r"federate \S+ (failed|cannot)")
 
 
 def _last_line(log: Path) -> str:

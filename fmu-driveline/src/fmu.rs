@@ -638,21 +638,28 @@ mod tests {
         i.do_step(0.0, 0.2);
         i.set(VarType::Integer, &[GEAR_COMMAND.0], &[4.0]);
         i.do_step(0.2, 0.1);
-        let s = i.get_fmu_state().unwrap();
-        let bytes = i.serialize_fmu_state(&s).unwrap();
-        let run = |i: &mut Instance<FracDriveline>| {
+        replays_bit_for_bit(&mut i, |i| {
             (0..8)
                 .map(|k| {
                     assert_eq!(i.do_step(0.3 + 0.2 * k as f64, 0.2), Status::Ok);
                     get(i, VarType::Real, IMPELLER_TORQUE.0).to_bits()
                 })
-                .collect::<Vec<_>>()
-        };
-        let a = run(&mut i);
+                .collect()
+        });
+    }
+
+    /// Runs `run` from the state now, restores a serialized snapshot of that
+    /// state and runs it again: the two runs must agree bit for bit.
+    fn replays_bit_for_bit(
+        i: &mut Instance<FracDriveline>,
+        run: impl Fn(&mut Instance<FracDriveline>) -> Vec<u64>,
+    ) {
+        let s = i.get_fmu_state().unwrap();
+        let bytes = i.serialize_fmu_state(&s).unwrap();
+        let a = run(i);
         let s2 = i.deserialize_fmu_state(&bytes).unwrap();
         assert_eq!(i.set_fmu_state(&s2), Status::Ok);
-        let b = run(&mut i);
-        assert_eq!(a, b);
+        assert_eq!(a, run(i));
     }
 
     /// The relief command the integrator last ran with is part of the state:
@@ -664,9 +671,7 @@ mod tests {
         i.do_step(0.0, 0.2);
         i.set(VarType::Real, &[RELIEF_COMMAND.0], &[1.0]);
         i.do_step(0.2, 0.1);
-        let s = i.get_fmu_state().unwrap();
-        let bytes = i.serialize_fmu_state(&s).unwrap();
-        let run = |i: &mut Instance<FracDriveline>| {
+        replays_bit_for_bit(&mut i, |i| {
             [0.0, 0.0, 1.0, 0.5, 0.0, 1.0, 0.0, 0.0]
                 .iter()
                 .enumerate()
@@ -675,13 +680,8 @@ mod tests {
                     assert_eq!(i.do_step(0.3 + 0.05 * k as f64, 0.05), Status::Ok);
                     get(i, VarType::Real, IMPELLER_TORQUE.0).to_bits()
                 })
-                .collect::<Vec<_>>()
-        };
-        let a = run(&mut i);
-        let s2 = i.deserialize_fmu_state(&bytes).unwrap();
-        assert_eq!(i.set_fmu_state(&s2), Status::Ok);
-        let b = run(&mut i);
-        assert_eq!(a, b);
+                .collect()
+        });
     }
 
     #[test]

@@ -49,14 +49,17 @@ def assert_same(helics, reference, specs):
         np.testing.assert_array_equal(helics[name], reference[name], err_msg=name)
 
 
-@pytest.mark.parametrize("per_process", [1, 2])
-def test_toys_on_helics_equal_in_process_bit_for_bit(tmp_path, per_process):
+@pytest.mark.parametrize("per_process, core", [(1, "tcp_ss"), (2, "zmq")])
+def test_toys_on_helics_equal_in_process_bit_for_bit(tmp_path, per_process, core):
     specs = toy_specs()
     reference = run_in_process(GRID, specs)
-    trace = run_helics(GRID, specs, workdir=tmp_path, federates_per_process=per_process)
+    trace = run_helics(GRID, specs, workdir=tmp_path, federates_per_process=per_process, core=core)
     assert_same(trace, reference, specs)
     assert trace.units["a1.y"] == "m" and trace.units["a1.steps"] is None
     assert len(list(tmp_path.glob("federates-*.log"))) == math.ceil(3 / per_process)
+    # dealt in turn: a and c together, b alone (two to a process at most)
+    processes = json.loads((tmp_path / "federation.json").read_text())["processes"]
+    assert processes == ([["a"], ["b"], ["c"]] if per_process == 1 else [["a", "c"], ["b"]])
 
     # Jacobi: b steps from a1.y and c.steps at the start of each step (c.steps is an integer)
     b, a1, k = trace["b.y"], trace["a1.y"], trace["c.steps"]
@@ -125,7 +128,11 @@ def test_a_failing_federate_ends_the_run_promptly_naming_it(tmp_path):
     with pytest.raises(FederationError, match=r"federate b failed at t = 0\.5 s: .*b gave up") as e:
         run_helics(GRID, specs, workdir=tmp_path, federates_per_process=2, timeout_s=60)
     assert time.monotonic() - start < 15  # startup, then at once: no hang until the timeout
-    assert e.value.trace.time[-1] <= 0.5 and e.value.trace.time[-1] >= 0.4  # the rows before it
+    # the rows before it, as in process (each process writes those it has as it ends)
+    partial, reference = e.value.trace, in_process.value.trace
+    assert partial.time[-1] == reference.time[-1] == 0.5
+    for name in partial.names:
+        np.testing.assert_array_equal(partial[name], reference[name], err_msg=name)
     assert "federate b failed at t = 0.5 s" in (tmp_path / "federates-0.log").read_text()
 
 
@@ -145,7 +152,7 @@ def test_a_build_error_names_the_federate_in_process_and_on_helics(tmp_path):
 def test_an_external_federate_that_never_comes_times_out_with_the_command_printed(tmp_path, capsys):
     start = time.monotonic()
     with pytest.raises(FederationError, match="did not finish within timeout_s = 3 s"):
-        run_helics(GRID, toy_specs(), workdir=tmp_path, external=["c"], timeout_s=3)
+        run_helics(GRID, toy_specs(), workdir=tmp_path, external=[["c"]], timeout_s=3)
     assert time.monotonic() - start < 10
     err = capsys.readouterr().err
     assert "python -m spool federate --spec federation.json --broker tcp://" in err and "--names c" in err
@@ -207,3 +214,26 @@ def test_federate_command_refuses_a_name_not_in_the_federation(tmp_path):
     Federation(GRID, toy_specs()).write(spec)
     run = spool("federate", "--spec", spec, "--broker", "tcp://127.0.0.1:1", "--names", "a,x")
     assert run.returncode == 1 and "the federation has a, b, c (not x)" in run.stderr
+
+
+def test_federate_command_runs_one_process_of_the_federation_file(tmp_path):
+    """A process publishes its federates' outputs as one vector, so the file fixes which run together."""
+    from spool.federation import Federation
+    spec = tmp_path / "federation.json"
+    Federation(GRID, toy_specs(), processes=[["a", "b"], ["c"]]).write(spec)
+    run = spool("federate", "--spec", spec, "--broker", "tcp://127.0.0.1:1", "--names", "a")
+    assert run.returncode == 1 and "the processes of this federation run a,b | c: give one of those" in run.stderr
+    with pytest.raises(ValueError, match="give every federate to exactly one process"):
+        Federation(GRID, toy_specs(), processes=[["a", "b"]])
+
+
+def test_a_process_vector_must_fit_a_message_of_its_core():
+    """tcp_ss carries about 8 kB a message here: a process publishing more is refused before it runs."""
+    from spool.federation import Federation
+    wide = [FederateSpec("a", "federation_toys:lag", published=[f"y{i}" for i in range(800)])]
+    with pytest.raises(ValueError, match="a process publishes 800 outputs, more than a message of the tcp_ss core"):
+        Federation(GRID, wide, "tcp_ss")
+    assert Federation(GRID, wide, "zmq").record_every == 163  # 1 MiB to a block: 131072 doubles, 163 rows of 800
+    # the blocks an external process sends the recorder are cut to fit: 750 doubles, 7 rows of 100
+    narrow = [FederateSpec("a", "federation_toys:lag", published=[f"y{i}" for i in range(100)])]
+    assert Federation(GRID, narrow, "tcp_ss").record_every == 7

@@ -141,38 +141,42 @@ def test_in_process_and_helics_runs_agree():
 
 
 def test_units_started_elsewhere_with_spool_federate_join_the_run(tmp_path):
-    """A user on several machines: a broker, the command running all but two units, and `spool
-    federate` in another process (another machine's part) running those two from the federation's
-    file. The run is the in-process one, to the digits trace.csv keeps."""
+    """A user on three machines: a broker (tcp_ss, with the --maxsize the README gives), the command
+    running all but two units, and `spool federate` in two other processes (the other machines'
+    parts) running one each from the federation's file: their rows come to the recorder over
+    HELICS. The run is the in-process one, to the digits trace.csv keeps."""
     options = dict(units=4, engine="diesel", pressure_psi=3000.0, rate_bbl_min=40.0, step_s=0.0, stop_s=1.0)
     with socket.socket() as s:
         s.bind(("", 0))
         port = s.getsockname()[1]
-    broker = subprocess.Popen([str(Path(sys.executable).with_name("helics_broker")), "-f", "7", "-t", "zmq",
-                               "--port", str(port), "--loglevel=no_print"])
+    broker = subprocess.Popen([str(Path(sys.executable).with_name("helics_broker")), "-f", "7", "-t", "tcp_ss",
+                               "--maxsize=65536", "--port", str(port), "--loglevel=no_print"])
     address = f"tcp://127.0.0.1:{port}"
     spec = tmp_path / "federation.json"
     spool = [str(Path(sys.executable).with_name("spool"))]
     run = subprocess.Popen(spool + ["run", "frac-spread", "--units", "4", "--rate-bbl-min", "40", "--step-s", "0",
                                     "--stop-s", "1", "--fmu", str(DIST), "--helics", "--broker", address,
-                                    "--external", "unit3,unit4", "--helics-dir", str(tmp_path), "--no-plots",
+                                    "--external", "unit3+unit4", "--helics-dir", str(tmp_path),
+                                    "--no-plots",
                                     "--out", str(tmp_path / "out")],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    other = None
+    others = None
     try:
         deadline = time.monotonic() + 60
         while not spec.is_file() and time.monotonic() < deadline:
             time.sleep(0.1)
-        other = subprocess.run(spool + ["federate", "--spec", str(spec), "--broker", address, "--names", "unit3,unit4"],
-                               capture_output=True, text=True, timeout=120)
+        others = [subprocess.Popen(spool + ["federate", "--spec", str(spec), "--broker", address, "--names", name],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                  for name in ("unit3", "unit4")]
+        ended = [p.communicate(timeout=120) for p in others]
         out, err = run.communicate(timeout=120)
     finally:
-        for p in (run, broker):
+        for p in (run, broker, *(others or [])):
             p.kill()
             p.wait()
-    assert other.returncode == 0, other.stderr
+    assert [p.returncode for p in others] == [0, 0], [e for _, e in ended]
     assert run.returncode == 0, err
-    assert "spool federate" in out + err and "unit3,unit4" in out + err
+    assert "--names unit3\n" in err and "--names unit4\n" in err
     from spool.cosim import Trace
 
     federated = Trace.read_csv(tmp_path / "out" / "trace.csv")

@@ -231,6 +231,8 @@ def fleet_table(dist: Path):
 #: (start-up, the federate processes and the coupled start, cancels out).
 SPREAD_UNITS = (1, 4, 8, 16)
 SPREAD_SIM_S = (1.0, 5.0)
+#: Runs of each, the fastest taken: a start-up slowed by the machine would otherwise swing the difference.
+SPREAD_REPEATS = 3
 #: In-process cost per unit and simulated second at the most units, against at 4: "no worse than linear".
 SPREAD_LINEAR_SLACK = 1.25
 
@@ -240,18 +242,19 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
     second at 1, 4, 8 and 16 units: in one process, and on HELICS with every federate in one process
     and in two; and HELICS's overhead per communication step and federate (the one-process HELICS
     run against the in-process one). Each figure is the difference of a 5 s and a 1 s run over 4 s,
-    so start-up is not in it. Targets: the in-process cost per unit at 16 units within 1.25 x that at
+    so start-up is not in it, each run the fastest of SPREAD_REPEATS. Targets: the in-process cost per unit at 16 units within 1.25 x that at
     4 (linear), and two processes faster than one from 8 units on. Runs on `cores` (the table needs
     both of a two-core machine)."""
     from .scenarios import run_scenario
 
     def per_sim_s(n, **helics):
-        walls = []
+        runs = []
         for stop in SPREAD_SIM_S:
             opts = {"units": n, "engine": "diesel", "pressure-psi": 12000.0, "step-s": 0.0, "stop-s": stop,
                     "fmu": str(dist), **helics}
-            walls.append(run_scenario("frac-spread", opts).summary)
-        return (walls[1]["wall_s"] - walls[0]["wall_s"]) / (SPREAD_SIM_S[1] - SPREAD_SIM_S[0]), walls[1]
+            runs.append(min((run_scenario("frac-spread", opts).summary for _ in range(SPREAD_REPEATS)),
+                            key=lambda s: s["wall_s"]))
+        return (runs[1]["wall_s"] - runs[0]["wall_s"]) / (SPREAD_SIM_S[1] - SPREAD_SIM_S[0]), runs[1]
 
     mask = os.sched_getaffinity(0)
     os.sched_setaffinity(0, cores)
@@ -270,7 +273,8 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
     linear = per_unit[SPREAD_UNITS[-1]] <= SPREAD_LINEAR_SLACK * per_unit[4]
     parallel = all(two < one for n, _, one, two, _ in rows if n >= 8)
     print(f"frac-spread, diesel units at 12000 psi, 5 ms steps, {len(cores)} cores: wall s per simulated s "
-          "(a 5 s run less a 1 s run, over 4 s); HELICS overhead per step and federate:")
+          f"(a 5 s run less a 1 s run, over 4 s, each the fastest of {SPREAD_REPEATS}); HELICS (its default "
+          "core) overhead per step and federate:")
     print(f"{'units':>6}{'in-process':>12}{'per unit':>10}{'HELICS 1 proc':>15}{'HELICS 2 proc':>15}{'overhead':>11}")
     for n, local, one, two, overhead in rows:
         print(f"{n:>6}{local:>11.3f}s{per_unit[n]:>9.3f}s{one:>14.3f}s{two:>14.3f}s{overhead:>9.0f}us")

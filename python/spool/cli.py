@@ -126,7 +126,12 @@ def build_parser() -> argparse.ArgumentParser:
     fed.add_argument("--spec", type=Path, required=True, metavar="FILE",
                      help="the federation.json run_helics wrote (copied to this machine)")
     fed.add_argument("--broker", required=True, metavar="ADDRESS", help="the broker's address, e.g. tcp://10.0.0.5:23500")
-    fed.add_argument("--names", required=True, metavar="NAME,...", help="the federates to run here, comma-separated")
+    fed.add_argument("--names", required=True, metavar="NAME,...",
+                     help="the federates to run here, comma-separated: one of the processes federation.json lists "
+                          "(its federates share one HELICS federate and publish one vector)")
+    fed.add_argument("--rows", type=Path, default=None, metavar="FILE",
+                     help="write this process's rows of the trace to FILE as it ends (run_helics gives it to the "
+                          "processes it starts); without it they go to the recorder over HELICS")
     return parser
 
 
@@ -168,7 +173,7 @@ def main(argv=None) -> int:
     options = {k: v for k, v in vars(args).items() if k not in _META}
     try:
         if args.command == "federate":
-            return federate_command(args.spec, args.broker, args.names)
+            return federate_command(args.spec, args.broker, args.names, args.rows)
         if args.command == "turbo":
             return run_turbo(args)
         if args.command == "demo":

@@ -19,12 +19,21 @@ published in initializing mode are stamped -1e6 s (``FederateState`` ``initialTi
 on entering executing mode (granted 0); a start_after_others group publishes its start there,
 at 0, seen at t_1 (the grid starts at 0 or later). Values travel as doubles; a target's `set`
 converts them to its variable's type, as in process.
+
+A federate process is one HELICS federate (`_Process`): between its groups values go directly,
+as in `run_in_process`, and it publishes the outputs of all of them as one vector of doubles (in
+the order of `Federation.processes`, each spec's `published`). A step is then one time request
+and one message to each subscriber per process: HELICS's per-federate and per-message costs (a
+thread for each asynchronous time request, messages through the broker for each grant and each
+value) were three to four times the FMUs' own work. For the same reason no federate records the
+run step by step: each process keeps its rows and hands them on once (`_Recording`).
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import math
 import os
 import re
 import socket
@@ -32,27 +41,42 @@ import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Mapping, Protocol, Sequence
+from typing import Callable, Mapping, Protocol, Sequence
 
 import helics as h
+import numpy as np
 
-from .cosim import Connection, Participant, ParticipantError, Recorder, TimeGrid, Trace, _Inputs, run_coupled
+from .cosim import Connection, Participant, ParticipantError, TimeGrid, Trace, _Inputs, run_coupled
 
 #: The name of the federate that records a HELICS run (no spec may take it).
 RECORDER = "spool-recorder"
 #: The HELICS core types a federation runs on: networked, so that federates may be on other machines.
-CORES = ("zmq", "zmq_ss", "tcp", "tcp_ss")
+CORES = ("tcp_ss", "tcp", "zmq", "zmq_ss")
+#: tcp_ss by default: one socket to the broker, and the fastest of them here (`make bench`: only on
+#: it did two processes of 8 units each beat one process of 16, three runs in three).
+DEFAULT_CORE = "tcp_ss"
+#: The tcp cores refuse a message above their ``--maxsize`` ("lost comms"; 4096 bytes by default):
+#: their cores and brokers get this.
+TCP_MAXSIZE = 65536
+#: The largest message each core carries here (HELICS 3.6.1, measured): tcp_ss about 8 kB whatever
+#: its --maxsize, zmq any. A process's vector must fit; blocks of rows to the recorder are cut to fit.
+_MESSAGE_BYTES = {"zmq": 1 << 20, "zmq_ss": 1 << 20, "tcp": TCP_MAXSIZE - 4096, "tcp_ss": 6000}
+#: At most this many rows of the trace to a message to the recorder (a failed run keeps the rows
+#: up to its last message).
+RECORD_EVERY = 200
 DEFAULT_TIMEOUT_S = 600.0
 #: What HELICS prints: errors in a federate process (to its log), nothing in the launcher, whose
 #: exceptions carry HELICS's messages.
 _FEDERATE_LOG, _LAUNCHER_LOG = "error", "no_print"
 _LOG_LEVELS = {"error": h.HELICS_LOG_LEVEL_ERROR, "no_print": h.HELICS_LOG_LEVEL_NO_PRINT}
-#: Each step reads and publishes through HELICS's C functions: pyhelics' checked wrappers cost
-#: 2.5 us (get) and 5.5 us (publish) a call, against 0.3 and 1.2. An error there (the federation
-#: has failed) is reported by the time request that follows.
-_PUBLISH, _GET, _NO_ERROR = h.capi.lib.helicsPublicationPublishDouble, h.capi.lib.helicsInputGetDouble, h.capi.ffi.NULL
+#: Each step reads and publishes through HELICS's C functions into buffers made once: pyhelics'
+#: wrappers check every call and make a list of every vector. An error there (the federation has
+#: failed) is reported by the time request that follows.
+_PUBLISH, _GET, _NO_ERROR = h.capi.lib.helicsPublicationPublishVector, h.capi.lib.helicsInputGetVector, h.capi.ffi.NULL
+_ffi = h.capi.ffi
 
 
 class FederationError(ParticipantError, RuntimeError):
@@ -108,9 +132,9 @@ def check_specs(specs: Sequence[FederateSpec]) -> None:
     owner: dict[str, str] = {}
     for spec in specs:
         _check_types(spec)
-        if not spec.name or re.search(r"[/,\s]", spec.name) or spec.name == RECORDER:
-            raise ValueError(f"federate name {spec.name!r}: give a non-empty name without '/', ',' or spaces "
-                             f"(and not {RECORDER!r})")
+        if not spec.name or re.search(r"[/,+\s]", spec.name) or spec.name == RECORDER:
+            raise ValueError(f"federate name {spec.name!r}: give a non-empty name without '/', ',', '+' or "
+                             f"spaces (and not {RECORDER!r})")
         if spec.name in by_name:
             raise ValueError(f"two federates are named {spec.name!r}: names must be unique")
         by_name[spec.name] = spec
@@ -156,15 +180,63 @@ def _check_types(spec: FederateSpec) -> None:
 
 @dataclass(frozen=True)
 class Federation:
-    """What every federate process reads from ``federation.json``: the grid, the core, the specs."""
+    """What every federate process reads from ``federation.json``: the grid, the core, the specs,
+    and the federates each process runs (by default each its own)."""
 
     grid: TimeGrid
     specs: list[FederateSpec]
-    core: str = "zmq"
+    core: str = DEFAULT_CORE
+    processes: list[list[str]] = field(default_factory=list)
+    #: rows of the trace to a message to the recorder (default: as many as fit the core's messages)
+    record_every: int = 0
+
+    def __post_init__(self):
+        if not self.processes:
+            object.__setattr__(self, "processes", [[s.name] for s in self.specs])
+        names = [n for p in self.processes for n in p]
+        if sorted(names) != sorted(s.name for s in self.specs) or not all(self.processes):
+            raise ValueError(f"processes {self.processes}: give every federate to exactly one process")
+        if self.core not in CORES:
+            raise ValueError(f"core {self.core!r}: give one of {', '.join(CORES)}")
+        widest = max(len(p) for p in self.process_outputs())
+        fits = _MESSAGE_BYTES[self.core] // 8  # doubles to a message
+        if widest > fits:
+            raise ValueError(f"a process publishes {widest} outputs, more than a message of the {self.core} core "
+                             "carries: give fewer federates to a process, or the zmq core")
+        if self.record_every < 1:
+            object.__setattr__(self, "record_every", max(1, min(RECORD_EVERY, fits // max(widest, 1))))
 
     def write(self, path: Path) -> None:
-        path.write_text(json.dumps({"grid": asdict(self.grid), "core": self.core,
+        path.write_text(json.dumps({"grid": asdict(self.grid), "core": self.core, "processes": self.processes,
+                                    "record_every": self.record_every,
                                     "federates": [asdict(s) for s in self.specs]}, indent=1))
+
+    def process_outputs(self) -> list[list[str]]:
+        """Each process's published outputs, in the order of its vector."""
+        published = {s.name: s.published for s in self.specs}
+        return [[o for n in p for o in published[n]] for p in self.processes]
+
+    def boundaries(self) -> list[int]:
+        """The steps after which every process sends the recorder its rows since the last."""
+        return sorted({*range(self.record_every, self.grid.steps + 1, self.record_every), self.grid.steps})
+
+    def core_options(self) -> str:
+        """What every core and the broker need: the tcp cores their message size."""
+        return f" --maxsize={TCP_MAXSIZE}" if self.core.startswith("tcp") else ""
+
+    def layout(self) -> dict[str, tuple[str, int]]:
+        """Each published output's place: the process vector it is in (named by the process's first
+        federate) and its index there."""
+        return {o: (p[0], i) for p, outputs in zip(self.processes, self.process_outputs())
+                for i, o in enumerate(outputs)}
+
+    def process(self, names: Sequence[str]) -> list[str]:
+        """The process that runs the federates `names` (its order); a ValueError if none does."""
+        found = [p for p in self.processes if sorted(p) == sorted(names)]
+        if not found:
+            raise ValueError(f"--names {','.join(names)}: the processes of this federation run "
+                             f"{' | '.join(','.join(p) for p in self.processes)}: give one of those")
+        return found[0]
 
     @classmethod
     def read(cls, path: Path) -> "Federation":
@@ -179,7 +251,7 @@ class Federation:
         try:
             grid = TimeGrid(**data["grid"])
             specs = [FederateSpec(**s) for s in data["federates"]]
-            federation = cls(grid, specs, data["core"])
+            federation = cls(grid, specs, data["core"], data["processes"], data["record_every"])
         except (KeyError, TypeError, ValueError) as e:
             raise ValueError(f"--spec {path}: not a federation file written by spool.federation.run_helics "
                              f"({type(e).__name__}: {e})") from None
@@ -271,34 +343,99 @@ def run_in_process(grid: TimeGrid, specs: Sequence[FederateSpec], recorded: Sequ
 # HELICS: the federates
 # --------------------------------------------------------------------------
 
+def _outputs_key(process: str) -> str:
+    return f"{process}/outputs"
+
+
+def _units_key(process: str) -> str:
+    return f"{process}/units"
+
+
+def _rows_key(process: str) -> str:
+    return f"{process}/rows"
+
+
 class _Subscribed:
-    """Values that come over HELICS as a participant that only has outputs: the source of a
-    federate's inputs, and the columns the recorder records."""
+    """Outputs of other processes that come over HELICS, as a participant that only has outputs:
+    the source of a process's inputs. Each process they come from is one subscription to its vector."""
 
     name = "the federation"
 
-    def __init__(self, fed, keys: Sequence[str], names: Sequence[str] | None = None):
+    def __init__(self, fed, federation: Federation, outputs: Sequence[str]):
         self.warnings: list = []
         self.log: list = []
         self.display_units: dict = {}
-        self.output_names = list(names if names is not None else keys)
-        self._subs = [h.helicsFederateRegisterSubscription(fed, k, "") for k in keys]
-        self._read = list(zip(self.output_names, [s.handle for s in self._subs]))
-
-    @property
-    def units(self) -> dict[str, str | None]:
-        """The publishers' units (known once the federation is initializing)."""
-        return {n: h.helicsInputGetInjectionUnits(s) or None for n, s in zip(self.output_names, self._subs)}
+        self.output_names = list(outputs)
+        layout = federation.layout()
+        sizes = Counter(process for process, _ in layout.values())
+        self.processes = list(dict.fromkeys(layout[o][0] for o in outputs))
+        self._vectors = [(h.helicsFederateRegisterSubscription(fed, _outputs_key(p), "").handle,
+                          _ffi.new("double[]", sizes[p])) for p in self.processes]
+        self._size = _ffi.new("int *")
+        self._picks = [(self.processes.index(layout[o][0]), layout[o][1]) for o in outputs]
 
     def outputs(self) -> dict[str, float]:
-        return {n: _GET(s, _NO_ERROR) for n, s in self._read}
+        vectors = [self._read(sub, values) for sub, values in self._vectors]
+        return {n: vectors[v][i] for n, (v, i) in zip(self.output_names, self._picks)}
+
+    def _read(self, sub, values) -> list[float]:
+        _GET(sub, values, len(values), self._size, _NO_ERROR)
+        return _ffi.unpack(values, len(values))
+
+
+class _Columns:
+    """The trace of a HELICS run, put together from each process's rows: those of the processes
+    run_helics started from the file each writes as it ends (`_write_rows`), those of the others
+    (`remote`, on other machines) from the blocks they send the recorder (`Federation.boundaries`),
+    with the units they published."""
+
+    def __init__(self, fed, federation: Federation, remote: Sequence[int]):
+        layout = federation.layout()
+        self.keys = [p[0] for p in federation.processes]
+        self.grid = federation.grid
+        self.output_names = [o for s in federation.specs for o in s.published]
+        self.widths = [len(p) for p in federation.process_outputs()]
+        offsets = np.cumsum([0, *self.widths])
+        self._order = [offsets[self.keys.index(layout[o][0])] + layout[o][1] for o in self.output_names]
+        self._remote = {i: (h.helicsFederateRegisterSubscription(fed, _rows_key(self.keys[i]), ""),
+                            h.helicsFederateRegisterSubscription(fed, _units_key(self.keys[i]), "")) for i in remote}
+        self._blocks: dict[int, list[np.ndarray]] = {i: [] for i in remote}
+
+    def receive(self, rows: int) -> None:
+        """The blocks of `rows` rows the remote processes sent last."""
+        for i, (sub, _) in self._remote.items():
+            self._blocks[i].append(np.asarray(h.helicsInputGetVector(sub), dtype=float).reshape(rows, self.widths[i]))
+
+    def trace(self, workdir: Path) -> Trace | None:
+        """The rows every process has, in the columns' order; None if one has none."""
+        parts = []
+        for i, key in enumerate(self.keys):
+            if i in self._remote:
+                blocks = self._blocks[i]
+                rows = np.vstack(blocks) if blocks else np.empty((0, self.widths[i]))
+                units = json.loads(h.helicsInputGetString(self._remote[i][1])) if blocks else []
+            else:
+                found = _read_rows(_rows_file(workdir, key))
+                if found is None:
+                    return None
+                rows, units = found
+            parts.append((rows, units))
+        n = min(len(rows) for rows, _ in parts)
+        units = [u for _, us in parts for u in us]
+        data = np.hstack([rows[:n] for rows, _ in parts])[:, self._order]
+        return Trace(["time", *self.output_names], np.column_stack([[self.grid.time(k) for k in range(n)], data]),
+                     {"time": "s", **{o: units[i] for o, i in zip(self.output_names, self._order)}})
+
+
+def _rows_file(workdir: Path, process: str) -> Path:
+    return workdir / f"rows-{process}.npz"
 
 
 def _value_federate(name: str, federation: Federation, broker: str, log: str = _FEDERATE_LOG):
     grid = federation.grid
     info = h.helicsCreateFederateInfo()
     h.helicsFederateInfoSetCoreTypeFromString(info, federation.core)
-    h.helicsFederateInfoSetCoreInitString(info, f"--broker={broker} --loglevel={log}")
+    h.helicsFederateInfoSetCoreInitString(info, f"--broker={broker} --loglevel={log}" + federation.core_options())
     h.helicsFederateInfoSetIntegerProperty(info, h.HELICS_PROPERTY_INT_LOG_LEVEL, _LOG_LEVELS[log])
     h.helicsFederateInfoSetTimeProperty(info, h.HELICS_PROPERTY_TIME_PERIOD, grid.step)
     h.helicsFederateInfoSetTimeProperty(info, h.HELICS_PROPERTY_TIME_OFFSET, (grid.start_ns % grid.step_ns) / 1e9)
@@ -310,17 +447,15 @@ def _value_federate(name: str, federation: Federation, broker: str, log: str = _
 
 
 class _Federate:
-    """One spec's group as a HELICS value federate: build, start, step, publish."""
+    """One spec's group in a federate process: build, start, step."""
 
-    def __init__(self, spec: FederateSpec, federation: Federation, broker: str):
-        self.spec = spec
-        self.grid = federation.grid
-        self.fed = _value_federate(spec.name, federation, broker)
-        self.received = _Subscribed(self.fed, list(dict.fromkeys(spec.inputs.values())))
+    def __init__(self, spec: FederateSpec, grid: TimeGrid, fed):
+        self.spec, self.grid, self.fed = spec, grid, fed
         self.group: Group | None = None
+        self.plan: list[tuple[int, str]] | None = None  # its outputs: (participant, name); set once started
 
     def fail(self, what: str, e: Exception) -> FederationError:
-        """End the whole federation (a HELICS global error) with what failed here."""
+        """End the whole federation (a HELICS global error, through the process's `fed`) with what failed here."""
         error = _failed(self.spec.name, what, e)
         _end_federation(self.fed, str(error))
         return error
@@ -331,58 +466,181 @@ class _Federate:
         except Exception as e:
             raise self.fail("failed to build", e) from e
         parts = self.group.participants
-        self.pubs = [h.helicsFederateRegisterGlobalPublication(
-            self.fed, f"{self.spec.name}/{o}", h.HELICS_DATA_TYPE_DOUBLE,
-            next((p.units[o] for p in parts if o in p.units), None) or "") for o in self.spec.published]
+        self.units = [next((p.units[o] for p in parts if o in p.units), None) for o in self.spec.published]
 
-    def start(self) -> None:
-        """Start the group (from the received start values if it starts late) and publish its start."""
-        spec, group = self.spec, self.group
+    def start(self, inputs: Mapping[str, float]) -> None:
+        """Start the group; `inputs` are its inputs' start values if it starts late."""
         try:
-            received = self.received.outputs()
-            group.start({i: received[s] for i, s in spec.inputs.items()} if spec.start_after_others else {})
-            wired = _Wired(spec, group)
+            self.group.start(inputs)
+            self.wired = _Wired(self.spec, self.group)
         except Exception as e:
             raise self.fail("failed to start", e) from e
-        self.participants = list(group.participants)
-        self.sources = [*self.participants, self.received]
-        self.feed = _Inputs([*group.connections, *(Connection(self.received, s, wired.targets[i], i)
-                                                   for i, s in spec.inputs.items())])
+        self.participants = list(self.group.participants)
         index = {id(p): k for k, p in enumerate(self.participants)}
-        self.plan = [(index[id(wired.sources[o])], o, pub.handle) for o, pub in zip(spec.published, self.pubs)]
+        self.plan = [(index[id(self.wired.sources[o])], o) for o in self.spec.published]
         self.ys = [p.outputs() for p in self.participants]
-        self.publish()
+
+    def connect(self, source: Callable[[str, str], Participant]) -> None:
+        """Its inputs from `source(federate, output)`, the participant that has that output here."""
+        self.inputs = _Inputs([*self.group.connections, *(Connection(source(f, o), o, self.wired.targets[i], i)
+                                                          for i, (f, o) in self.spec.sources().items())])
+
+    def feed(self, sources: Sequence[Participant], outputs: Sequence[Mapping], k: int) -> None:
+        """Set its inputs from the `outputs` of `sources` at t_k."""
+        try:
+            self.inputs.feed(sources, outputs, self.grid.time(k))
+        except Exception as e:
+            raise self.fail(f"failed at t = {self.grid.time(k):.6g} s", e) from e
 
     def step(self, k: int) -> None:
-        """Granted t_{k+1}: inputs from the outputs at t_k, every participant t_k -> t_{k+1}, publish."""
+        """Every participant t_k -> t_{k+1}."""
         t = self.grid.time(k)
-        dt = self.grid.time(k + 1) - t
         try:
-            self.feed.feed(self.sources, [*self.ys, self.received.outputs()], t)
             for p in self.participants:
-                p.do_step(t, dt)
+                p.do_step(t, self.grid.time(k + 1) - t)
             self.ys = [p.outputs() for p in self.participants]
         except Exception as e:
             raise self.fail(f"failed at t = {t:.6g} s", e) from e
-        self.publish()
 
-    def publish(self) -> None:
-        ys = self.ys
-        for k, name, pub in self.plan:
-            _PUBLISH(pub, float(ys[k][name]), _NO_ERROR)
+    def values(self) -> list[float]:
+        """Its published outputs now; NaN before it has started (no one reads them: a late start
+        reads early ones only, the recorder the values at 0)."""
+        if self.plan is None:
+            return [math.nan] * len(self.spec.published)
+        return [float(self.ys[k][name]) for k, name in self.plan]
 
-    def close(self, ok: bool) -> None:
+    def free(self) -> None:
         if self.group is not None:
             self.group.free()
-        _leave(self.fed, ok)
+
+
+class _Process:
+    """The federates of one process as one HELICS federate. Each federate joins HELICS under its
+    name (a broker expects one per spec, however they are spread over processes), but the first
+    carries the interfaces and the time of all, and the others leave on entering executing mode."""
+
+    def __init__(self, federation: Federation, names: Sequence[str], rows_file: Path | None = None):
+        self.federation, self.grid = federation, federation.grid
+        known = {s.name: s for s in federation.specs}
+        self.specs = [known[n] for n in names]
+        self.joined: list = []  # the HELICS federates, until they leave
+        self.members: list[_Federate] = []
+        #: where its rows go as it ends (a process run_helics started); without one it sends them
+        #: to the recorder in blocks, over HELICS
+        self.rows_file = rows_file
+        self.recorded = 0  # rows 0 .. recorded - 1 are complete
+
+    def join(self, broker: str) -> None:
+        """Join the federation and build the groups."""
+        for spec in self.specs:
+            self.joined.append(_value_federate(spec.name, self.federation, broker))
+        self.fed = self.joined[0]
+        key = self.specs[0].name
+        self.here = {s.name for s in self.specs}
+        remote = [o for s in self.specs for f, o in s.sources().values() if f not in self.here]
+        self.received = _Subscribed(self.fed, self.federation, list(dict.fromkeys(remote)))
+        self.pub = h.helicsFederateRegisterGlobalPublication(self.fed, _outputs_key(key), h.HELICS_DATA_TYPE_VECTOR)
+        width = sum(len(s.published) for s in self.specs)
+        self.buffer = _ffi.new("double[]", width)
+        self.rows = np.full((self.grid.steps + 1, width), np.nan)  # row k: the published outputs at t_k
+        self.blocks: dict[int, int] = {}  # last row -> first row of each block it sends the recorder
+        if self.rows_file is None:
+            self.units_pub = h.helicsFederateRegisterGlobalPublication(self.fed, _units_key(key),
+                                                                       h.HELICS_DATA_TYPE_STRING)
+            self.rows_pub = h.helicsFederateRegisterGlobalPublication(self.fed, _rows_key(key),
+                                                                      h.HELICS_DATA_TYPE_VECTOR)
+            ends = self.federation.boundaries()
+            self.blocks = dict(zip(ends, [0, *(b + 1 for b in ends[:-1])]))
+        for spec in self.specs:
+            self.members.append(_Federate(spec, self.grid, self.fed))
+            self.members[-1].build()
+        self.by_name = {m.spec.name: m for m in self.members}
+
+    def start(self) -> None:
+        """In initializing mode the groups that start first, and the units; on entering executing
+        mode the others, from their sources' start outputs; then every group's inputs connected."""
+        _together(self.joined, h.helicsFederateEnterInitializingModeAsync, h.helicsFederateEnterInitializingModeComplete)
+        if self.rows_file is None:
+            h.helicsPublicationPublishString(self.units_pub, json.dumps(self.units()))
+        late = [m for m in self.members if m.spec.start_after_others]
+        for m in self.members:
+            if m not in late:
+                m.start({})
+        self.publish(0)
+        _together(self.joined, h.helicsFederateEnterExecutingModeAsync, h.helicsFederateEnterExecutingModeComplete)
+        for fed in self.joined[1:]:
+            _leave(fed, True)
+        del self.joined[1:]
+        if late:
+            received = self.received.outputs()
+            for m in late:
+                m.start({i: self.by_name[f].wired.value(o) if f in self.here else received[o]
+                         for i, (f, o) in m.spec.sources().items()})
+            self.publish(0)
+        for m in self.members:
+            m.connect(self._source)
+        self.sources = [*(p for m in self.members for p in m.participants), self.received]
+
+    def _source(self, federate: str, output: str) -> Participant:
+        return self.by_name[federate].wired.sources[output] if federate in self.here else self.received
+
+    def run(self) -> None:
+        """Granted t_{k+1}: every group fed from the outputs at t_k, then stepped to t_{k+1}."""
+        for k in range(self.grid.steps):
+            h.helicsFederateRequestTime(self.fed, self.grid.time(k + 1))
+            outputs = [*(y for m in self.members for y in m.ys), self.received.outputs()]
+            for m in self.members:
+                m.feed(self.sources, outputs, k)
+            for m in self.members:
+                m.step(k)
+            self.publish(k + 1)
+
+    def units(self) -> list[str | None]:
+        return [u for m in self.members for u in m.units]
+
+    def publish(self, k: int) -> None:
+        """The outputs at t_k to the other processes, into row k, and at a boundary the rows since
+        the last to the recorder (a row's outputs, row after row)."""
+        values = [v for m in self.members for v in m.values()]
+        self.buffer[0:len(values)] = values
+        _PUBLISH(self.pub.handle, self.buffer, len(values), _NO_ERROR)
+        self.rows[k] = values
+        self.recorded = k + 1
+        if k in self.blocks:
+            block = np.ascontiguousarray(self.rows[self.blocks[k]:k + 1]).ravel()
+            _PUBLISH(self.rows_pub.handle, _ffi.from_buffer("double[]", block), len(block), _NO_ERROR)
+
+    def close(self, ok: bool) -> None:
+        """Free the groups, write the rows (those recorded if the run failed), leave HELICS."""
+        for m in self.members:
+            m.free()
+        if self.rows_file is not None and self.recorded:
+            _write_rows(self.rows_file, self.rows[:self.recorded], self.units())
+        for fed in self.joined:
+            _leave(fed, ok)
+
+
+def _write_rows(path: Path, rows: np.ndarray, units: Sequence[str | None]) -> None:
+    """A process's rows and units, whole or not at all (the launcher reads the file once the process has ended)."""
+    part = path.with_suffix(".part")
+    with open(part, "wb") as f:
+        np.savez(f, rows=rows, units=np.array(json.dumps(list(units))))
+    part.replace(path)
+
+
+def _read_rows(path: Path) -> tuple[np.ndarray, list[str | None]] | None:
+    if not path.is_file():
+        return None
+    with np.load(path) as z:
+        return z["rows"], json.loads(str(z["units"]))
 
 
 def _together(feds, start, complete) -> None:
     """One blocking HELICS step for every federate of this process: all asked, then all completed."""
-    for f in feds:
-        start(f.fed)
-    for f in feds:
-        complete(f.fed)
+    for fed in feds:
+        start(fed)
+    for fed in feds:
+        complete(fed)
 
 
 def _helics_message(e: h.HelicsException) -> str:
@@ -390,50 +648,32 @@ def _helics_message(e: h.HelicsException) -> str:
     return re.sub(r"^\[-?\d+\]\s*", "", str(e))
 
 
-def run_federates(federation: Federation, names: Sequence[str], broker: str) -> None:
-    """Run the federates `names` of `federation` in this process, connected to `broker`.
+def run_federates(federation: Federation, names: Sequence[str], broker: str, rows_file: Path | None = None) -> None:
+    """Run the federates `names` of `federation` in this process (`_Process`), connected to `broker`;
+    its rows of the trace go to `rows_file`, or without one to the recorder over HELICS.
 
-    No threads: each HELICS call that waits is made for all of them, then completed for all.
     Raises FederationError (after ending the federation) when one of them, or another, fails.
     """
-    known = {s.name: s for s in federation.specs}
+    known = [s.name for s in federation.specs]
     unknown = [n for n in names if n not in known]
     if unknown or not names:
         raise ValueError(f"--names {','.join(names)}: the federation has {', '.join(known)}"
                          + (f" (not {', '.join(unknown)})" if unknown else ""))
-    feds: list[_Federate] = []
+    process = _Process(federation, federation.process(names), rows_file)
     ok = False
     try:
-        for name in names:
-            feds.append(_Federate(known[name], federation, broker))
-        for f in feds:
-            f.build()
-        _together(feds, h.helicsFederateEnterInitializingModeAsync, h.helicsFederateEnterInitializingModeComplete)
-        for f in feds:
-            if not f.spec.start_after_others:
-                f.start()
-        _together(feds, h.helicsFederateEnterExecutingModeAsync, h.helicsFederateEnterExecutingModeComplete)
-        for f in feds:
-            if f.spec.start_after_others:
-                f.start()
-        grid, request, complete = federation.grid, h.helicsFederateRequestTimeAsync, h.helicsFederateRequestTimeComplete
-        for k in range(grid.steps):
-            t_next = grid.time(k + 1)
-            for f in feds:
-                request(f.fed, t_next)
-            for f in feds:
-                complete(f.fed)
-                f.step(k)
+        process.join(broker)
+        process.start()
+        process.run()
         ok = True
     except h.HelicsException as e:
         raise FederationError(_helics_message(e)) from None
     except BaseException as e:
-        if feds and not isinstance(e, FederationError):  # Ctrl-C here: end the others too
-            _end_federation(feds[0].fed, f"federates {','.join(names)} stopped: {e!r}")
+        if process.joined and not isinstance(e, FederationError):  # Ctrl-C here: end the others too
+            _end_federation(process.joined[0], f"federates {','.join(names)} stopped: {e!r}")
         raise
     finally:
-        for f in feds:
-            f.close(ok)
+        process.close(ok)
 
 
 def _end_federation(fed, message: str) -> None:
@@ -453,9 +693,9 @@ def _leave(fed, ok: bool) -> None:
     h.helicsFederateFree(fed)
 
 
-def federate_command(spec: Path, broker: str, names: str) -> int:
+def federate_command(spec: Path, broker: str, names: str, rows: Path | None = None) -> int:
     """`spool federate`: some federates of a federation, in this process."""
-    run_federates(Federation.read(spec), [n.strip() for n in names.split(",") if n.strip()], broker)
+    run_federates(Federation.read(spec), [n.strip() for n in names.split(",") if n.strip()], broker, rows)
     return 0
 
 
@@ -504,7 +744,7 @@ class _Processes:
     def watch(self, thread: threading.Thread) -> None:
         """Until `thread` and the processes end, checking the processes (and taking Ctrl-C)."""
         while thread.is_alive() or any(proc.poll() is None for proc, _, _ in self.running):
-            thread.join(0.05)
+            thread.join(0.05) if thread.is_alive() else time.sleep(0.05)
             self.check()
         self.check()
 
@@ -559,63 +799,76 @@ def _host_address() -> str:
             return socket.gethostname()
 
 
-def _start_broker(core: str, federates: int, cores: int, remote: bool):
-    """A broker in this process for `federates`; returns it, the address for this machine's
-    federates and the address for other machines'."""
-    span = 1 if core.endswith("_ss") else 2 + 2 * cores
+def _start_broker(federation: Federation, remote: bool):
+    """A broker in this process for the federation and its recorder; returns it, the address for
+    this machine's federates and the address for other machines'."""
+    core = federation.core
+    span = 1 if core.endswith("_ss") else 2 + 2 * (len(federation.processes) + 1)
     port = _free_port(span)
-    init = f"-f {federates} --port={port} --portstart={port + 2} --loglevel={_LAUNCHER_LOG}"
+    init = (f"-f {len(federation.specs) + 1} --port={port} --portstart={port + 2} --loglevel={_LAUNCHER_LOG}"
+            + federation.core_options())
     broker = h.helicsCreateBroker(core, "", init + (" --ipv4" if remote else ""))  # --ipv4: on every interface
     local = h.helicsBrokerGetAddress(broker)
     return broker, local, f"tcp://{_host_address()}:{port}" if remote else local
 
 
 def run_helics(grid: TimeGrid, specs: Sequence[FederateSpec], *, broker: str | None = None,
-               federates_per_process: int = 1, external: Sequence[str] = (), workdir: Path, core: str = "zmq",
-               timeout_s: float = DEFAULT_TIMEOUT_S) -> Trace:
+               federates_per_process: int = 1, external: Sequence[Sequence[str]] = (), workdir: Path,
+               core: str = DEFAULT_CORE, timeout_s: float = DEFAULT_TIMEOUT_S) -> Trace:
     """The federation as HELICS federates; the trace equals `run_in_process`'s on its columns.
 
     `broker`: a running broker's address (it must expect len(specs) + 1 federates), else one is
     started here. The specs go to ``workdir/federation.json``; the federates not in `external`
-    run in processes started here, `federates_per_process` to a process; the command for the
-    external ones (run on other machines with a copy of that file) is printed. A recorder
-    federate here records "time" and every published output at each t_k. A failure anywhere,
-    a dead process or `timeout_s` ends the federation: FederationError, with the rows recorded
-    so far in `.trace`.
+    run in processes started here, at most `federates_per_process` to a process and dealt to them
+    in turn (so that the units spread evenly and the processes take equal work); `external` are
+    the groups left to other machines, each one process, and the command for each (run where
+    there is a copy of that file) is printed. The trace has "time" and every published output at
+    each t_k: each process keeps its rows, those started here write them to ``workdir`` as they
+    end, the external ones send them to a recorder federate here in blocks (`_Recording`; a tcp
+    broker started elsewhere needs the ``--maxsize`` that ``Federation.core_options`` gives). A
+    failure anywhere, a dead process or `timeout_s` ends the federation: FederationError, with
+    the rows every process has in `.trace`.
     """
     check_specs(specs)
     names = [s.name for s in specs]
-    if core not in CORES:
-        raise ValueError(f"core {core!r}: give one of {', '.join(CORES)}")
-    if set(external) - set(names):
-        raise ValueError(f"external {', '.join(sorted(set(external) - set(names)))}: not federates of the specs")
+    outside = [n for group in external for n in group]
+    if set(outside) - set(names):
+        raise ValueError(f"external {', '.join(sorted(set(outside) - set(names)))}: not federates of the specs")
+    if len(set(outside)) < len(outside) or not all(external):
+        raise ValueError(f"external {' + '.join(','.join(g) for g in external)}: give each federate to one "
+                         "non-empty group")
     if federates_per_process < 1:
         raise ValueError(f"federates_per_process must be at least 1, got {federates_per_process}")
     if grid.start_ns < 0:
         raise ValueError("HELICS time starts at 0: the grid must start at t >= 0")
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
-    federation = Federation(grid, list(specs), core)
+    local = [n for n in names if n not in outside]
+    count = -(-len(local) // federates_per_process)
+    batches = [local[i::count] for i in range(count)]
+    federation = Federation(grid, list(specs), core, batches + [list(g) for g in external])
     spec_file = (workdir / "federation.json").resolve()
     federation.write(spec_file)
-    local = [n for n in names if n not in external]
-    batches = [local[i:i + federates_per_process] for i in range(0, len(local), federates_per_process)]
 
     own_broker = recording = processes = None
     try:
         if broker is None:
-            own_broker, broker, remote = _start_broker(core, len(specs) + 1, len(batches) + len(external) + 1,
-                                                       bool(external))
+            own_broker, broker, remote = _start_broker(federation, bool(external))
         else:
             remote = broker
         if external:
-            print(f"spool: start the external federates, each machine with a copy of {spec_file}:\n"
-                  f"  python -m spool federate --spec {spec_file.name} --broker {remote} --names {','.join(external)}",
-                  file=sys.stderr, flush=True)
-        recording = _Recording(federation, broker)
-        command = [sys.executable, "-m", "spool", "federate", "--spec", str(spec_file), "--broker", broker, "--names"]
-        processes = _Processes([command + [",".join(b)] for b in batches], workdir, timeout_s,
-                               f" (are the external federates {', '.join(external)} running?)" if external else "")
+            print(f"spool: start the external federates, each line one process, on machines with a copy of "
+                  f"{spec_file}:\n" + "".join(f"  python -m spool federate --spec {spec_file.name} --broker {remote} "
+                                              f"--names {','.join(g)}\n" for g in external),
+                  end="", file=sys.stderr, flush=True)
+        recording = _Recording(federation, broker, range(len(batches), len(federation.processes)), workdir)
+        command = [sys.executable, "-m", "spool", "federate", "--spec", str(spec_file), "--broker", broker]
+        files = [_rows_file(workdir, b[0]) for b in batches]
+        for f in files:
+            f.unlink(missing_ok=True)
+        processes = _Processes([command + ["--rows", str(f), "--names", ",".join(b)] for f, b in zip(files, batches)],
+                               workdir, timeout_s,
+                               f" (are the external federates {', '.join(outside)} running?)" if external else "")
         processes.watch(recording)
         if recording.error is not None:
             raise recording.error
@@ -627,6 +880,8 @@ def run_helics(grid: TimeGrid, specs: Sequence[FederateSpec], *, broker: str | N
             _end_federation(recording.fed, f"{RECORDER}: {str(e) or type(e).__name__}")
             if isinstance(e, FederationError):
                 recording.join(5)  # the global error ends its wait
+                if processes is not None:
+                    processes.stop()  # told of the failure, they write their rows as they end
                 e.trace = recording.trace()
         raise
     finally:
@@ -642,36 +897,39 @@ def run_helics(grid: TimeGrid, specs: Sequence[FederateSpec], *, broker: str | N
 
 class _Recording(threading.Thread):
     """The recorder federate, blocking in HELICS in a thread of its own while the launcher's
-    thread watches the processes and the clock. Row k is read at the grant of t_{k+1}, when
-    the newest values stamped before it are those of t_k."""
+    thread watches the processes and the clock. It subscribes only the rows of the processes on
+    other machines (`remote`): the rows up to a boundary b are read at the grant of t_{b+1}, when
+    the newest block stamped before it is the one each sent at t_b. The processes started here
+    write theirs to files, so that in a run on one machine it waits on no process (a grant each
+    step, or only HELICS forwarding it every process's time requests, cost a third of a 16-unit
+    step's work on two cores)."""
 
-    def __init__(self, federation: Federation, broker: str):
+    def __init__(self, federation: Federation, broker: str, remote: Sequence[int], workdir: Path):
         super().__init__(name=RECORDER, daemon=True)
-        self.grid = federation.grid
+        self.grid, self.workdir = federation.grid, workdir
+        self.boundaries = federation.boundaries()
         self.fed = _value_federate(RECORDER, federation, broker, _LAUNCHER_LOG)
-        specs = federation.specs
-        self.columns = _Subscribed(self.fed, [f"{s.name}/{o}" for s in specs for o in s.published],
-                                   [o for s in specs for o in s.published])
-        self.rows: Recorder | None = None
+        self.columns = _Columns(self.fed, federation, remote)
         self.error: FederationError | None = None
         self.done = False
         self.start()
 
     def run(self) -> None:
-        grid = self.grid
         try:
             h.helicsFederateEnterInitializingMode(self.fed)
             h.helicsFederateEnterExecutingMode(self.fed)
-            self.rows = Recorder(grid.steps + 1, [self.columns], [])
-            for k in range(grid.steps + 1):
-                h.helicsFederateRequestTime(self.fed, grid.time(k + 1))
-                self.rows.record(grid.time(k), {}, [self.columns.outputs()])
+            last = -1
+            for b in self.boundaries:
+                h.helicsFederateRequestTime(self.fed, self.grid.time(b + 1))
+                self.columns.receive(b - last)
+                last = b
             self.done = True
         except h.HelicsException as e:
             self.error = FederationError(_helics_message(e))
 
     def trace(self) -> Trace | None:
-        return self.rows.trace() if self.rows is not None else None
+        """The trace, once the processes have ended."""
+        return self.columns.trace(self.workdir)
 
     def close(self) -> None:
         """Leave the federation once the thread has ended (a global error ends its wait)."""

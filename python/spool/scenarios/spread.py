@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import metrics
 from ..cosim import Fmu, TimeGrid, find_fmu, ENGINE_FMUS
-from ..federation import run_helics, run_in_process
+from ..federation import CORES, DEFAULT_CORE, run_helics, run_in_process
 from ..spread import DEFAULT_START_PCT, DEFAULT_STEP_S, FRICTION_PCT, Spread, plan_spread, unit_prefix
 from ..units import BBL_MIN_PER_M3S, PA_PER_PSI, rads_to_rpm
 from .base import Case, Option, Scenario
@@ -122,9 +122,13 @@ class FracSpread(Scenario):
                "(the rest is its formation pressure)", above=0.0),
         Option("helics", bool, False, "run every unit, the manifold and the controller as HELICS federates"),
         Option("broker", str, None, "HELICS broker address to join (default: start one here); with --helics"),
-        Option("federates-per-process", int, 1, "HELICS federates per process started here", above=0),
-        Option("external", str, None, "federates this command leaves to `spool federate` on other machines, "
-               "comma-separated (e.g. unit5,unit6); it prints their command; with --helics"),
+        Option("federates-per-process", int, 1, "HELICS federates per process started here, at most (dealt to the "
+               "processes in turn, so that they take equal work)", above=0),
+        Option("external", str, None, "federates this command leaves to `spool federate` on other machines: a "
+               "process's federates comma-separated, '+' between processes (e.g. unit5,unit6+unit7,unit8); it "
+               "prints the command of each; with --helics"),
+        Option("core", str, DEFAULT_CORE, "HELICS core type (a --broker must be of the same type); with --helics",
+               CORES),
         Option("helics-dir", str, None, "folder the federation's file (federation.json) is written to (default: a "
                "temporary one); with --external, the other machines run from a copy of it"),
     )
@@ -136,10 +140,10 @@ class FracSpread(Scenario):
 
     def cases(self, opts):
         helics_only = ("broker", "external", "helics_dir")
-        if (any(opts[k] is not None for k in helics_only) or opts["federates_per_process"] != 1) \
-                and not opts["helics"]:
-            raise ValueError("--broker, --federates-per-process, --external and --helics-dir are options of a "
-                             "--helics run")
+        if (any(opts[k] is not None for k in helics_only) or opts["federates_per_process"] != 1
+                or opts["core"] != DEFAULT_CORE) and not opts["helics"]:
+            raise ValueError("--broker, --federates-per-process, --external, --core and --helics-dir are options "
+                             "of a --helics run")
         step = opts["step_s"] if opts["step_s"] > 0 else None
         spread = plan_spread(opts["units"], opts["engine"], opts["pressure_psi"], opts["rate_bbl_min"],
                              start_rate_pct=opts["start_rate_pct"], step_s=step, trip_unit=opts["trip_unit"],
@@ -152,13 +156,15 @@ class FracSpread(Scenario):
               f"{' on HELICS' if opts['helics'] else ''}", file=sys.stderr, flush=True)
         start = time.perf_counter()
         if opts["helics"]:
-            external = [n.strip() for n in (opts["external"] or "").split(",") if n.strip()]
+            external = [[n.strip() for n in group.split(",") if n.strip()]
+                        for group in (opts["external"] or "").split("+") if group.strip()]
             with tempfile.TemporaryDirectory(prefix="spool-helics-") as work:
                 trace = run_helics(grid, spread.specs, broker=opts["broker"],
                                    federates_per_process=opts["federates_per_process"], external=external,
+                                   core=opts["core"],
                                    workdir=Path(opts["helics_dir"] or work))
             mode = {"mode": "helics", "federates": len(spread.specs),
-                    "federates_per_process": opts["federates_per_process"]}
+                    "federates_per_process": opts["federates_per_process"], "core": opts["core"]}
         else:
             trace = run_in_process(grid, spread.specs)
             mode = {"mode": "in-process", "federates": len(spread.specs)}

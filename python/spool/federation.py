@@ -64,8 +64,8 @@ TCP_MAXSIZE = 65536
 #: The largest message each core carries here (HELICS 3.6.1, measured): tcp_ss about 8 kB whatever
 #: its --maxsize, zmq any. A process's vector must fit; blocks of rows to the recorder are cut to fit.
 _MESSAGE_BYTES = {"zmq": 1 << 20, "zmq_ss": 1 << 20, "tcp": TCP_MAXSIZE - 4096, "tcp_ss": 6000}
-#: At most this many rows of the trace to a message to the recorder (a failed run keeps the rows
-#: up to its last message).
+#: At most this many rows of the trace to a block an external process sends the recorder (a failed
+#: run keeps its rows up to its last block).
 RECORD_EVERY = 200
 DEFAULT_TIMEOUT_S = 600.0
 #: What HELICS prints: errors in a federate process (to its log), nothing in the launcher, whose
@@ -407,18 +407,20 @@ class _Columns:
             self._blocks[i].append(np.asarray(h.helicsInputGetVector(sub), dtype=float).reshape(rows, self.widths[i]))
 
     def trace(self, workdir: Path) -> Trace | None:
-        """The rows every process has, in the columns' order; None if one has none."""
+        """The rows every process has, in the columns' order; None if one has none (it failed first)."""
         parts = []
         for i, key in enumerate(self.keys):
             if i in self._remote:
                 blocks = self._blocks[i]
                 rows = np.vstack(blocks) if blocks else np.empty((0, self.widths[i]))
-                units = json.loads(h.helicsInputGetString(self._remote[i][1])) if blocks else []
+                units = json.loads(h.helicsInputGetString(self._remote[i][1])) if blocks else None
             else:
                 found = _read_rows(_rows_file(workdir, key))
                 if found is None:
                     return None
                 rows, units = found
+            if not len(rows):
+                return None
             parts.append((rows, units))
         n = min(len(rows) for rows, _ in parts)
         units = [u for _, us in parts for u in us]
@@ -504,7 +506,7 @@ class _Federate:
 
     def values(self) -> list[float]:
         """Its published outputs now; NaN before it has started (no one reads them: a late start
-        reads early ones only, the recorder the values at 0)."""
+        reads early ones only, and row 0 of the trace is written again once it has started)."""
         if self.plan is None:
             return [math.nan] * len(self.spec.published)
         return [float(self.ys[k][name]) for k, name in self.plan]
@@ -901,8 +903,8 @@ class _Recording(threading.Thread):
     other machines (`remote`): the rows up to a boundary b are read at the grant of t_{b+1}, when
     the newest block stamped before it is the one each sent at t_b. The processes started here
     write theirs to files, so that in a run on one machine it waits on no process (a grant each
-    step, or only HELICS forwarding it every process's time requests, cost a third of a 16-unit
-    step's work on two cores)."""
+    step, or only HELICS forwarding it every process's time requests, cost about 0.4 ms of CPU a
+    5 ms step of 16 units in two processes, a fifth of the FMUs' work)."""
 
     def __init__(self, federation: Federation, broker: str, remote: Sequence[int], workdir: Path):
         super().__init__(name=RECORDER, daemon=True)

@@ -903,7 +903,7 @@ class _Recording(threading.Thread):
     other machines (`remote`): the rows up to a boundary b are read at the grant of t_{b+1}, when
     the newest block stamped before it is the one each sent at t_b. The processes started here
     write theirs to files, so that in a run on one machine it waits on no process (a grant each
-    step, or only HELICS forwarding it every process's time requests, cost about 0.4 ms of CPU a
+    step, or only HELICS forwarding it every process's time requests, cost 0.3-0.4 ms of CPU a
     5 ms step of 16 units in two processes, a fifth of the FMUs' work)."""
 
     def __init__(self, federation: Federation, broker: str, remote: Sequence[int], workdir: Path):

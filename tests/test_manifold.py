@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from exercise import DIST
-from spool.cosim import Fmu, FmuError, Instance, simulate
+from federation_toys import Lag
+from spool.cosim import Connection, Fmu, FmuError, Instance, TimeGrid, run_coupled, simulate
 from spool.units import M3_PER_BBL, PA_PER_PSI
 
 #: m3/s in one bbl/min.
@@ -108,6 +109,24 @@ def test_negative_and_nan_flows_are_refused(manifold, value, says):
             inst.set({"pump_flow[2]": value})
     text = str(e.value)
     assert "pump_flow[2]" in text and says in text and "[0, 1]" in text, text
+
+
+def test_a_nan_flow_from_a_coupled_source_names_the_manifold_its_sources_and_the_fmus_reason(manifold):
+    """A master sets all of a target's inputs in one call: the error of that call names every
+    connection into it and carries the FMU's own explanation."""
+    q = 10.0 * BBL_MIN
+    good, bad = Lag("a", tau=1.0, bias=q, y0=q), Lag("b", tau=1.0, bias=math.nan, y0=q)
+    with Instance(manifold, "manifold") as inst:
+        inst.initialize(parameters={"pump_units": 2}, inputs=flows(2, 10.0))
+        with pytest.raises(FmuError) as e:
+            run_coupled(TimeGrid.from_seconds(0.0, 5 * STEP, STEP), [good, bad, inst], lambda t, ys: [{}, {}, {}],
+                        connections=[Connection(good, "a.y", inst, "pump_flow[1]"),
+                                     Connection(bad, "b.y", inst, "pump_flow[2]")])
+    text = str(e.value)
+    assert text.startswith(f"at t = {STEP:g} s, manifold's inputs from a's a.y as pump_flow[1], b's b.y as "
+                           "pump_flow[2]: "), text
+    assert "pump_flow[2]" in text.split(": ", 1)[1] and "not a finite number" in text, text
+    assert len(e.value.trace.time) == 1  # the row at t_0; the failure came setting t_1's inputs
 
 
 def test_a_flow_on_a_port_not_in_use_is_refused_at_the_exit_and_at_a_step(manifold):

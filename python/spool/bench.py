@@ -24,6 +24,7 @@ Heap allocations inside doStep are counted in Rust, by
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import sys
@@ -230,8 +231,9 @@ def fleet_table(dist: Path):
 #: Units in the spread's scaling table, and the two simulated times whose difference is measured [s]
 #: (start-up, the federate processes and the coupled start, cancels out).
 SPREAD_UNITS = (1, 4, 8, 16)
-SPREAD_SIM_S = (1.0, 5.0)
-#: Runs of each, the fastest taken: a start-up slowed by the machine would otherwise swing the difference.
+SPREAD_SIM_S = (1.0, 9.0)
+#: Rounds of runs at each unit count, each round every way and time once (so that a slow spell of
+#: the machine falls on all three ways alike); the fastest run of each is taken.
 SPREAD_REPEATS = 3
 #: In-process cost per unit and simulated second at the most units, against at 4: "no worse than linear".
 SPREAD_LINEAR_SLACK = 1.25
@@ -241,30 +243,39 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
     """Wall time of `spool run frac-spread` (diesel units at 12000 psi, a steady stage) per simulated
     second at 1, 4, 8 and 16 units: in one process, and on HELICS with every federate in one process
     and in two; and HELICS's overhead per communication step and federate (the one-process HELICS
-    run against the in-process one). Each figure is the difference of a 5 s and a 1 s run over 4 s,
-    so start-up is not in it, each run the fastest of SPREAD_REPEATS. Targets: the in-process cost per unit at 16 units within 1.25 x that at
-    4 (linear), and two processes faster than one from 8 units on. Runs on `cores` (the table needs
-    both of a two-core machine)."""
+    run against the in-process one). Each figure is the difference of a 9 s and a 1 s run over 8 s,
+    so start-up is not in it, each run the fastest of SPREAD_REPEATS rounds. Targets: the in-process
+    cost per unit at 16 units within 1.25 x that at 4 (linear), and two processes faster than one
+    from 8 units on. Runs on `cores` (the table needs both of a two-core machine)."""
     from .scenarios import run_scenario
 
-    def per_sim_s(n, **helics):
-        runs = []
-        for stop in SPREAD_SIM_S:
-            opts = {"units": n, "engine": "diesel", "pressure-psi": 12000.0, "step-s": 0.0, "stop-s": stop,
-                    "fmu": str(dist), **helics}
-            runs.append(min((run_scenario("frac-spread", opts).summary for _ in range(SPREAD_REPEATS)),
-                            key=lambda s: s["wall_s"]))
-        return (runs[1]["wall_s"] - runs[0]["wall_s"]) / (SPREAD_SIM_S[1] - SPREAD_SIM_S[0]), runs[1]
+    def run(n, stop, **helics):
+        opts = {"units": n, "engine": "diesel", "pressure-psi": 12000.0, "step-s": 0.0, "stop-s": stop,
+                "fmu": str(dist), **helics}
+        return run_scenario("frac-spread", opts).summary
+
+    def per_sim_s(n):
+        """(in one process, HELICS in one process, in two) per simulated second; a summary."""
+        first = run(n, SPREAD_SIM_S[0])
+        federates = first["federates"]
+        ways = [{}, {"helics": True, "federates-per-process": federates},
+                {"helics": True, "federates-per-process": -(-federates // 2)}]
+        best = {}
+        for _ in range(SPREAD_REPEATS):
+            for w, helics in enumerate(ways):
+                for stop in SPREAD_SIM_S:
+                    wall = run(n, stop, **helics)["wall_s"]
+                    best[w, stop] = min(best.get((w, stop), math.inf), wall)
+        span = SPREAD_SIM_S[1] - SPREAD_SIM_S[0]
+        return [(best[w, SPREAD_SIM_S[1]] - best[w, SPREAD_SIM_S[0]]) / span for w in range(len(ways))], first
 
     mask = os.sched_getaffinity(0)
     os.sched_setaffinity(0, cores)
     try:
-        per_sim_s(1)  # the FMUs' first extraction
+        run(1, SPREAD_SIM_S[0])  # the FMUs' first extraction
         rows = []
         for n in SPREAD_UNITS:
-            local, s = per_sim_s(n)
-            one, _ = per_sim_s(n, helics=True, **{"federates-per-process": s["federates"]})
-            two, _ = per_sim_s(n, helics=True, **{"federates-per-process": -(-s["federates"] // 2)})
+            (local, one, two), s = per_sim_s(n)
             overhead_us = (one - local) * s["dt_s"] / s["federates"] * 1e6
             rows.append((n, local, one, two, overhead_us))
     finally:
@@ -273,8 +284,8 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
     linear = per_unit[SPREAD_UNITS[-1]] <= SPREAD_LINEAR_SLACK * per_unit[4]
     parallel = all(two < one for n, _, one, two, _ in rows if n >= 8)
     print(f"frac-spread, diesel units at 12000 psi, 5 ms steps, {len(cores)} cores: wall s per simulated s "
-          f"(a 5 s run less a 1 s run, over 4 s, each the fastest of {SPREAD_REPEATS}); HELICS (its default "
-          "core) overhead per step and federate:")
+          f"(a {SPREAD_SIM_S[1]:g} s run less a {SPREAD_SIM_S[0]:g} s run, each the fastest of {SPREAD_REPEATS}); "
+          "HELICS (its default core) overhead per step and federate:")
     print(f"{'units':>6}{'in-process':>12}{'per unit':>10}{'HELICS 1 proc':>15}{'HELICS 2 proc':>15}{'overhead':>11}")
     for n, local, one, two, overhead in rows:
         print(f"{n:>6}{local:>11.3f}s{per_unit[n]:>9.3f}s{one:>14.3f}s{two:>14.3f}s{overhead:>9.0f}us")

@@ -897,11 +897,15 @@ class Recorder:
 
 class _Inputs:
     """What a run sets: the master's inputs and the connections' values; `held` is each input
-    as last set (zero-order hold), which is what the trace records."""
+    as last set (zero-order hold), which is what the trace records. A target's inputs are set in
+    one call a step: a call per connection cost a spread of 8 or 16 units in one process 7-11 %
+    of its run time (`make bench`)."""
 
     def __init__(self, connections: Sequence[Connection]):
-        self.connections = list(connections)
         self.held: dict[str, float] = {}
+        self._from: dict[int, list[Connection]] = {}  # id of a source -> its connections
+        for c in connections:
+            self._from.setdefault(id(c.source), []).append(c)
 
     def set(self, target: Participant, values: Mapping[str, float]):
         if values:
@@ -910,16 +914,18 @@ class _Inputs:
 
     def feed(self, sources: Sequence[Participant], outputs: Sequence[Mapping[str, object]], t: float):
         """Each connection from one of `sources` sets its target's input to that source's output at t."""
+        batches: dict[int, tuple[Participant, dict[str, float]]] = {}
         for source, y in zip(sources, outputs):
-            for c in self.connections:
-                if c.source is source:
-                    value = float(y[c.output])
-                    try:
-                        self.set(c.target, {c.input: value})
-                    except FmuError as e:
-                        e.args = (f"at t = {t:.6g} s {source.name}'s {c.output}, set as {c.target.name}'s "
-                                  f"{c.input}: {e}",)
-                        raise
+            for c in self._from.get(id(source), ()):
+                batches.setdefault(id(c.target), (c.target, {}))[1][c.input] = float(y[c.output])
+        for target, values in batches.values():
+            try:
+                self.set(target, values)
+            except FmuError as e:
+                made = [f"{c.source.name}'s {c.output} as {c.input}" for s in sources
+                        for c in self._from.get(id(s), ()) if c.target is target]
+                e.args = (f"at t = {t:.6g} s, {target.name}'s inputs from {', '.join(made)}: {e}",)
+                raise
 
 
 def run_coupled(grid: TimeGrid, participants: Sequence[Participant], inputs: CoupledInputs, *,

@@ -898,8 +898,8 @@ class Recorder:
 class _Inputs:
     """What a run sets: the master's inputs and the connections' values; `held` is each input
     as last set (zero-order hold), which is what the trace records. A target's inputs are set in
-    one call a step: a call per connection cost a spread of 8 or 16 units in one process 7-11 %
-    of its run time (`make bench`)."""
+    one call a step: a call per connection cost a spread of 8 or 16 units in one process about a
+    tenth of its run time."""
 
     def __init__(self, connections: Sequence[Connection]):
         self.held: dict[str, float] = {}

@@ -36,6 +36,11 @@ RAMP_RATE_NM_S = lbft_to_nm(833.0)
 PUMP_FLOW_M3_S = 40.0 * M3_PER_BBL / 60.0
 
 
+def rated_torque(fmu: Fmu) -> float:
+    """An engine's rated torque [N.m]: its rated_power over its rated_speed, as the FMU declares them."""
+    return float(fmu.variables["rated_power"].start) / float(fmu.variables["rated_speed"].start)
+
+
 def is_engine(fmu: Fmu) -> bool:
     return fmu.has("load_torque") and fmu.has("engine_speed") and fmu.variables["load_torque"].causality == "input"
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exercise import DIST
+from exercise import DIST, rated_torque
 from spool.cosim import Fmu, simulate
 from spool.units import rpm_to_rads
 
@@ -24,7 +24,7 @@ def fmu():
 
 def run(fmu, command=1.0, **parameters):
     """A loaded genset (40 % of rated torque at 1800 rpm) with the valve at `command` from OPEN_S on."""
-    load = 0.4 * float(fmu.variables["rated_power"].start) / float(fmu.variables["rated_speed"].start)
+    load = 0.4 * rated_torque(fmu)
     inputs = lambda t, y: {"speed_setpoint": rpm_to_rads(1800.0), "load_torque": load,  # noqa: E731
                            "air_assist_command": command if t >= OPEN_S - 1e-9 else 0.0}
     return simulate(fmu, STOP_S, 0.005, inputs=inputs, parameters={"shaft_inertia": 100.0, **parameters})

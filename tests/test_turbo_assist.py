@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from exercise import DIST
+from exercise import DIST, rated_torque
 from spool.cosim import Fmu, simulate
 from spool.units import rpm_to_rads
 
@@ -19,8 +19,7 @@ ON_S, OFF_S, STOP_S = 1.0, 3.0, 5.0
 def run(name: str, command_w: float, **parameters) -> tuple:
     fmu = Fmu.open(DIST / f"{name}.fmu")
     setpoint = rpm_to_rads(1800.0)
-    rated_torque = float(fmu.variables["rated_power"].start) / float(fmu.variables["rated_speed"].start)
-    load = LOAD_FRACTION * rated_torque
+    load = LOAD_FRACTION * rated_torque(fmu)
     inputs = lambda t, y: {"speed_setpoint": setpoint, "load_torque": load,  # noqa: E731
                            "turbo_assist_power": command_w if ON_S - 1e-9 <= t < OFF_S - 1e-9 else 0.0}
     trace = simulate(fmu, STOP_S, 0.001, inputs=inputs, parameters={"shaft_inertia": 100.0, **parameters})

@@ -47,7 +47,18 @@ impl std::error::Error for MapError {}
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
     points: Vec<f64>,
+    /// Where [`Axis::locate`] starts: `guide[b]` is the interval holding the
+    /// start of bucket b of `GUIDE_BUCKETS_PER_INTERVAL` x (n - 1) equal
+    /// buckets over the axis. A binary search was a quarter of an engine's
+    /// right-hand side (`make bench`); from the guide the walk is a step or two.
+    guide: Vec<u32>,
+    /// Buckets per unit of the argument.
+    scale: f64,
 }
+
+/// Guide buckets per breakpoint interval: enough that a bucket rarely spans
+/// more than one breakpoint of the uneven map axes.
+const GUIDE_BUCKETS_PER_INTERVAL: usize = 4;
 
 impl Axis {
     /// Build an axis, checking it is finite, strictly increasing and has at
@@ -75,7 +86,23 @@ impl Axis {
                 ));
             }
         }
-        Ok(Axis { points })
+        let buckets = GUIDE_BUCKETS_PER_INTERVAL * (points.len() - 1);
+        let scale = buckets as f64 / (points[points.len() - 1] - points[0]);
+        let guide = (0..buckets)
+            .map(|b| {
+                let start = points[0] + b as f64 / scale;
+                let i = points
+                    .partition_point(|&v| v <= start)
+                    .clamp(1, points.len() - 1)
+                    - 1;
+                u32::try_from(i).unwrap_or(u32::MAX)
+            })
+            .collect();
+        Ok(Axis {
+            points,
+            guide,
+            scale,
+        })
     }
 
     pub fn points(&self) -> &[f64] {
@@ -99,7 +126,9 @@ impl Axis {
     }
 
     /// Interval index `i` and weight `w` in [0, 1] with x = (1 - w) p[i] + w p[i+1],
-    /// x clamped to the axis (NaN maps to the lower edge).
+    /// x clamped to the axis (NaN maps to the lower edge). `i` is the last
+    /// breakpoint at or below x whatever the guide says (it only says where
+    /// to start looking), so rounding in the bucket cannot move it.
     #[inline]
     pub fn locate(&self, x: f64) -> (usize, f64) {
         let p = &self.points;
@@ -110,9 +139,15 @@ impl Axis {
         if x >= p[n - 1] {
             return (n - 2, 1.0);
         }
-        // first index with p[k] > x, k in 1..n-1
-        let k = p.partition_point(|&v| v <= x);
-        let i = k.clamp(1, n - 1) - 1;
+        // `as` saturates, so a bucket past the end is the last one
+        let b = (((x - p[0]) * self.scale) as usize).min(self.guide.len() - 1);
+        let mut i = (self.guide[b] as usize).min(n - 2);
+        while i > 0 && p[i] > x {
+            i -= 1;
+        }
+        while i + 2 < n && p[i + 1] <= x {
+            i += 1;
+        }
         let w = (x - p[i]) / (p[i + 1] - p[i]);
         (i, w.clamp(0.0, 1.0))
     }
@@ -262,6 +297,55 @@ mod tests {
         assert!(Axis::new(vec![0.0, 0.0]).is_err());
         assert!(Axis::new(vec![0.0, 2.0, 1.0]).is_err());
         assert!(Axis::new(vec![0.0, f64::NAN]).is_err());
+    }
+
+    /// The guided walk lands where a binary search over the breakpoints does,
+    /// for every argument: on, between, near and beyond breakpoints of even
+    /// and very uneven axes.
+    #[test]
+    fn locate_agrees_with_a_binary_search() {
+        let searched = |p: &[f64], x: f64| -> (usize, f64) {
+            let n = p.len();
+            if x.is_nan() || x <= p[0] {
+                return (0, 0.0);
+            }
+            if x >= p[n - 1] {
+                return (n - 2, 1.0);
+            }
+            let i = p.partition_point(|&v| v <= x).clamp(1, n - 1) - 1;
+            (i, ((x - p[i]) / (p[i + 1] - p[i])).clamp(0.0, 1.0))
+        };
+        // a fixed, evenly spread sequence in [0, 1) (fractions of k times the golden ratio)
+        let mut k = 0u32;
+        let mut uniform = move || {
+            k += 1;
+            (f64::from(k) * 0.618_033_988_749_894_9).fract()
+        };
+        for case in 0..200 {
+            let n = 2 + case % 40;
+            let mut points = vec![-3.0 + 5.0 * uniform()];
+            for _ in 1..n {
+                // gaps spread over six decades, so buckets hold many breakpoints
+                let gap = 10f64.powf(-4.0 + 6.0 * uniform());
+                points.push(points[points.len() - 1] + gap);
+            }
+            let axis = Axis::new(points.clone()).unwrap();
+            let (lo, hi) = (points[0], points[n - 1]);
+            let mut xs: Vec<f64> = (0..400)
+                .map(|_| lo - 0.1 * (hi - lo) + 1.2 * (hi - lo) * uniform())
+                .collect();
+            for &p in &points {
+                xs.extend([p, p.next_up(), p.next_down()]);
+            }
+            xs.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY]);
+            for x in xs {
+                let (got, want) = (axis.locate(x), searched(&points, x));
+                assert!(
+                    got.0 == want.0 && got.1.to_bits() == want.1.to_bits(),
+                    "axis {points:?} at {x}: {got:?}, binary search {want:?}"
+                );
+            }
+        }
     }
 
     #[test]

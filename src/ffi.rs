@@ -372,8 +372,8 @@ pub unsafe fn set_debug_logging(
 /// FMI 2.0 arguments.
 pub unsafe fn setup_experiment(
     c: fmi2Component,
-    _tolerance_defined: fmi2Boolean,
-    _tolerance: fmi2Real,
+    tolerance_defined: fmi2Boolean,
+    tolerance: fmi2Real,
     start: fmi2Real,
     stop_defined: fmi2Boolean,
     stop: fmi2Real,
@@ -381,7 +381,11 @@ pub unsafe fn setup_experiment(
     // SAFETY: FMI contract for c.
     unsafe {
         guard(c, "fmi2SetupExperiment", |api| {
-            api.setup_experiment(start, (stop_defined != 0).then_some(stop))
+            api.setup_experiment(
+                start,
+                (stop_defined != 0).then_some(stop),
+                (tolerance_defined != 0).then_some(tolerance),
+            )
         })
     }
 }

@@ -9,6 +9,10 @@ use crate::snapshot::Snapshot;
 use crate::state_table::{Call, State, allowed};
 use crate::variables::{SetPhase, Values, VarTable, VarType};
 
+/// The tightest relative tolerance a host may set: below it a step's error
+/// test would ask for more than double precision holds.
+pub const MIN_TOLERANCE: f64 = 1e-12;
+
 /// Tolerance for matching the host's communication point to the FMU's time:
 /// libcosim counts time in integer nanoseconds.
 fn time_tolerance(t: f64) -> f64 {
@@ -22,7 +26,9 @@ pub trait Fmi2Api: Send {
     /// Puts the instance into the error state (after a caught panic).
     fn poison(&mut self, msg: &str);
     fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status;
-    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status;
+    /// `tolerance`: the host's relative tolerance, which the model's solver then uses.
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>, tolerance: Option<f64>)
+    -> Status;
     fn enter_initialization_mode(&mut self) -> Status;
     fn exit_initialization_mode(&mut self) -> Status;
     fn terminate(&mut self) -> Status;
@@ -184,7 +190,12 @@ impl<M: Model> Fmi2Api for Instance<M> {
         }
     }
 
-    fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status {
+    fn setup_experiment(
+        &mut self,
+        start: f64,
+        stop: Option<f64>,
+        tolerance: Option<f64>,
+    ) -> Status {
         if let Err(s) = self.check(Call::SetupExperiment, "fmi2SetupExperiment") {
             return s;
         }
@@ -194,8 +205,18 @@ impl<M: Model> Fmi2Api for Instance<M> {
             ));
             return Status::Error;
         }
+        if let Some(tol) = tolerance
+            && !(MIN_TOLERANCE..1.0).contains(&tol)
+        {
+            self.log.error(&format!(
+                "fmi2SetupExperiment: tolerance {tol} must be a relative tolerance from {MIN_TOLERANCE:e} to below 1 \
+                 (or not defined: the FMU's own)"
+            ));
+            return Status::Error;
+        }
         self.time = start;
         self.stop = stop;
+        self.model.use_tolerance(tolerance);
         Status::Ok
     }
 
@@ -557,7 +578,7 @@ mod tests {
     fn running() -> (Instance<Lag>, Log) {
         let (mut i, log) = lag();
         assert_eq!(i.set(VarType::Real, &[U.0], &[2.0]), Status::Ok);
-        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None, None), Status::Ok);
         assert_eq!(i.enter_initialization_mode(), Status::Ok);
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         (i, log)
@@ -595,7 +616,7 @@ mod tests {
         assert_eq!(i.get(VarType::Real, &[X.0], &mut out), Status::Error);
         assert_eq!(i.exit_initialization_mode(), Status::Error);
         let (mut i, log) = running();
-        assert_eq!(i.setup_experiment(0.0, None), Status::Error);
+        assert_eq!(i.setup_experiment(0.0, None, None), Status::Error);
         assert!(last(&log).contains("fmi2SetupExperiment"));
         assert_eq!(i.terminate(), Status::Ok);
         assert_eq!(i.do_step(0.0, 0.1), Status::Error);
@@ -635,11 +656,40 @@ mod tests {
         );
     }
 
+    /// A host's tolerance outside what a relative tolerance can be is refused
+    /// with the reason; one it may set reaches the solver: the lag's error at
+    /// 1 s grows from the FMU's own 1e-8 to a loose 1e-3, within ten times
+    /// each tolerance.
+    #[test]
+    fn a_host_tolerance_is_checked_and_reaches_the_solver() {
+        for bad in [f64::NAN, f64::INFINITY, 0.0, -1e-4, 1e-13, 1.0] {
+            let (mut i, log) = lag();
+            assert_eq!(i.setup_experiment(0.0, None, Some(bad)), Status::Error);
+            assert!(
+                last(&log).contains("fmi2SetupExperiment: tolerance"),
+                "{bad}: {}",
+                last(&log)
+            );
+        }
+        let error_at_1s = |tolerance: Option<f64>| {
+            let (mut i, _) = lag();
+            assert_eq!(i.setup_experiment(0.0, None, tolerance), Status::Ok);
+            assert_eq!(i.enter_initialization_mode(), Status::Ok);
+            assert_eq!(i.exit_initialization_mode(), Status::Ok);
+            assert_eq!(i.set(VarType::Real, &[U.0], &[5.0]), Status::Ok);
+            assert_eq!(i.do_step(0.0, 1.0), Status::Ok);
+            (x(&mut i) - 5.0 * (1.0 - (-1.0f64).exp())).abs() / 5.0
+        };
+        let (own, loose) = (error_at_1s(None), error_at_1s(Some(1e-3)));
+        assert!(own < 1e-7, "{own}");
+        assert!(loose > 10.0 * own && loose < 1e-2, "{loose} vs {own}");
+    }
+
     #[test]
     fn a_step_that_stops_short_is_discarded_with_the_time_it_reached() {
         let (mut i, log) = lag();
         assert_eq!(i.set(VarType::Integer, &[MAX_STEPS.0], &[40.0]), Status::Ok);
-        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None, None), Status::Ok);
         assert_eq!(i.enter_initialization_mode(), Status::Ok);
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         let saved = i.get_fmu_state().unwrap();
@@ -676,7 +726,7 @@ mod tests {
     #[test]
     fn outputs_in_initialization_mode_are_the_steady_start() {
         let (mut i, _) = lag();
-        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None, None), Status::Ok);
         assert_eq!(i.enter_initialization_mode(), Status::Ok);
         assert_eq!(i.set(VarType::Real, &[U.0, X0.0], &[2.0, 0.5]), Status::Ok);
         assert_eq!(x(&mut i), 2.5);
@@ -793,7 +843,7 @@ mod tests {
     #[test]
     fn stop_time_bounds_the_steps() {
         let (mut i, log) = lag();
-        i.setup_experiment(0.0, Some(1.0));
+        i.setup_experiment(0.0, Some(1.0), None);
         i.enter_initialization_mode();
         i.exit_initialization_mode();
         assert_eq!(i.do_step(0.0, 1.0), Status::Ok);

@@ -86,6 +86,13 @@ pub trait Model: Send + 'static {
     where
         Self: Sized;
 
+    /// The host's relative tolerance from `fmi2SetupExperiment` (checked by
+    /// the kit; None: the host gave none), before the model's solver is
+    /// built: a model with one takes it instead of its own
+    /// (`IntegratorOptions::at_tolerance`). FMI lets a co-simulation FMU
+    /// ignore it, as a model without a solver does.
+    fn use_tolerance(&mut self, _tolerance: Option<f64>) {}
+
     /// Solves for the steady operating point at the current inputs and
     /// parameters (every state, controller integrators included) and writes
     /// the outputs. An infeasible point is an error that says why.

@@ -81,6 +81,7 @@ impl OdeSystem for Eq {
 pub struct Lag {
     held: Arc<Held<(f64, f64)>>,
     int: Option<Integrator<Eq>>,
+    tolerance: Option<f64>,
 }
 
 impl Model for Lag {
@@ -91,7 +92,11 @@ impl Model for Lag {
         Ok(Lag {
             held: Arc::new(Held::new((0.0, 1.0))),
             int: None,
+            tolerance: None,
         })
+    }
+    fn use_tolerance(&mut self, tolerance: Option<f64>) {
+        self.tolerance = tolerance;
     }
     fn initialize(&mut self, t: f64, v: &mut Values, _: &Logger) -> Result<(), String> {
         self.held.set((v.real(U), v.real(TAU)));
@@ -106,7 +111,7 @@ impl Model for Lag {
         };
         let opts = IntegratorOptions {
             max_steps_per_advance: v.integer(MAX_STEPS) as usize,
-            ..IntegratorOptions::new(1e-8, vec![1e-10])
+            ..IntegratorOptions::new(1e-8, vec![1e-10]).at_tolerance(self.tolerance)
         };
         self.int = Some(Integrator::new(eq, t, &[x], opts).map_err(|e| e.to_string())?);
         v.set_real(X, x);

@@ -176,6 +176,17 @@ def case_call_sequence(fmu: Fmu, arg):
     return results
 
 
+def case_tolerance(fmu: Fmu, arg):
+    results = []
+    for tolerance in (math.nan, math.inf, 0.0, -1e-4, 1e-13, 1.0):
+        progress(f"tolerance {tolerance}")
+        inst = Instance(fmu, "probe").instantiate()
+        results.append(attempt(f"tolerance={tolerance}", inst,
+                               lambda: inst.setup_experiment(0.0, tolerance=tolerance)))
+        inst.free()
+    return results
+
+
 def case_communication_point(fmu: Fmu, arg):
     results = []
     for target, t, h in (("ahead", 0.5, STEP), ("behind", 0.0, STEP), ("negative-step", STEP, -STEP),

@@ -95,6 +95,12 @@ def test_illegal_call_sequence(any_fmu):
         assert any("fmi2" in m for m in r["messages"]), f"{r['target']}: message names no function: {r['messages']}"
 
 
+def test_a_tolerance_no_solver_can_keep_is_refused(any_fmu):
+    results = probe("tolerance", any_fmu)
+    problems = refused(results, words=("fmi2SetupExperiment: tolerance",))
+    assert not problems, "\n".join(problems)
+
+
 def test_step_not_at_the_last_communication_point(any_fmu):
     results = {r["target"]: r for r in probe("communication-point", any_fmu)}
     tolerated = results.pop("within-tolerance")

@@ -28,6 +28,21 @@ def assert_clean(trace):
     assert not bad, f"non-finite values in {bad}"
 
 
+def test_the_hosts_tolerance_is_the_solvers(any_fmu):
+    """fmi2SetupExperiment's tolerance replaces the FMU's own relative tolerance (1e-6 in every FMU)
+    and scales its absolute ones: given as 1e-6 it changes nothing, bit for bit; a loose 1e-3 moves
+    the speed (or the first output) through the ramp, by less than 1 % of its magnitude (the gas
+    engine, falling fast at 65 % load, moves most: about 0.5 %)."""
+    inputs = ramp_inputs(any_fmu)
+    name = speed_output(any_fmu)
+    runs = {tol: simulate(any_fmu, 3.0, 0.05, inputs=inputs, tolerance=tol) for tol in (None, 1e-6, 1e-3)}
+    own, same, loose = (runs[t] for t in (None, 1e-6, 1e-3))
+    for n in own.names:
+        assert np.array_equal(own[n], same[n], equal_nan=True), f"{n} changed with the FMU's own tolerance"
+    moved = float(np.max(np.abs(loose[name] - own[name])))
+    assert 0.0 < moved < 1e-2 * float(np.max(np.abs(own[name]))), (name, moved)
+
+
 def test_steady_start(any_fmu):
     """fmpy.simulate_fmu (what a user types first), inputs held at the operating point for 10 s:
     every Real output stays where initialization put it (1e-6 relative); one that counts a flow

@@ -36,7 +36,7 @@ fn measure(gear: i32, psi: f64) -> (f64, f64) {
         i.set(VarType::Integer, &[GEAR_COMMAND.0], &[f64::from(gear)]),
         Status::Ok
     );
-    i.setup_experiment(0.0, None);
+    i.setup_experiment(0.0, None, None);
     i.enter_initialization_mode();
     assert_eq!(i.exit_initialization_mode(), Status::Ok);
     let outputs: Vec<u32> = info
@@ -87,7 +87,7 @@ fn one_run(gear: i32, psi: f64) -> f64 {
     i.set(VarType::Real, &[ENGINE_SPEED.0], &[1800.0 * RPM]);
     i.set(VarType::Real, &[DISCHARGE_PRESSURE.0], &[psi * PSI]);
     i.set(VarType::Integer, &[GEAR_COMMAND.0], &[f64::from(gear)]);
-    i.setup_experiment(0.0, None);
+    i.setup_experiment(0.0, None, None);
     i.enter_initialization_mode();
     assert_eq!(i.exit_initialization_mode(), Status::Ok);
     let t0 = Instant::now();

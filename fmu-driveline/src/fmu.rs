@@ -258,17 +258,20 @@ pub struct FracDriveline {
     /// The relief command the integrator last ran with: a new one restarts
     /// it (the right-hand side jumps with the header pressure).
     relief: f64,
+    /// The host's relative tolerance, if it set one.
+    tolerance: Option<f64>,
 }
 
 impl FracDriveline {
     fn integrator_for(
+        &self,
         plant: DrivelinePlant,
         inputs: DrivelineInputs,
         chambers: Chambers,
         t: f64,
         y: &[f64],
     ) -> Result<Integrator<DrivelineOde>, String> {
-        let opts = fmu_integrator_options(&plant);
+        let opts = fmu_integrator_options(&plant, self.tolerance);
         Integrator::new(DrivelineOde::new(plant, inputs, chambers), t, y, opts)
             .map_err(|e| e.to_string())
     }
@@ -290,17 +293,15 @@ impl FracDriveline {
 /// 100 x tighter, as the engine FMUs run.
 pub const FMU_RTOL: f64 = 1e-6;
 
-/// The integrator options of the FMU (see [`FMU_RTOL`]).
+/// The integrator options of the FMU at the host's relative tolerance, else
+/// at [`FMU_RTOL`].
 pub fn fmu_integrator_options(
     plant: &DrivelinePlant,
+    tolerance: Option<f64>,
 ) -> spool_numerics::integrator::IntegratorOptions {
-    let mut o = plant.integrator_options();
-    let scale = FMU_RTOL / o.rtol;
-    o.rtol = FMU_RTOL;
-    for a in &mut o.atol {
-        *a *= scale;
-    }
-    o
+    plant
+        .integrator_options()
+        .at_tolerance(Some(tolerance.unwrap_or(FMU_RTOL)))
 }
 
 /// Restart the integrator at its own time and state (after a discontinuity).
@@ -346,7 +347,12 @@ impl Model for FracDriveline {
                 start.boolean(START_LOCKED),
             ),
             relief: start.real(RELIEF_COMMAND),
+            tolerance: None,
         })
+    }
+
+    fn use_tolerance(&mut self, tolerance: Option<f64>) {
+        self.tolerance = tolerance;
     }
 
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
@@ -358,7 +364,7 @@ impl Model for FracDriveline {
         let inputs = inputs_from(values, shift);
         let locked = shift.locked_at(plant.shift_logic(), time);
         let (y0, chambers) = plant.initial_state(&inputs).map_err(|e| e.to_string())?;
-        self.integrator = Some(Self::integrator_for(plant, inputs, chambers, time, &y0)?);
+        self.integrator = Some(self.integrator_for(plant, inputs, chambers, time, &y0)?);
         self.shift = shift;
         self.relief = inputs.relief_command;
         self.write_current_outputs(values);
@@ -490,7 +496,7 @@ impl Model for FracDriveline {
             None => {
                 let plant = build_plant(&self.equipment, values)?;
                 let mut int =
-                    Self::integrator_for(plant, inputs, chambers, snap.time(), snap.state())?;
+                    self.integrator_for(plant, inputs, chambers, snap.time(), snap.state())?;
                 int.restore(&snap).map_err(|e| e.to_string())?;
                 self.integrator = Some(int);
             }
@@ -540,7 +546,7 @@ mod tests {
             i.set(VarType::Real, &[DISCHARGE_PRESSURE.0], &[psi * PSI]),
             Status::Ok
         );
-        i.setup_experiment(0.0, None);
+        i.setup_experiment(0.0, None, None);
         i.enter_initialization_mode();
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         i

@@ -25,7 +25,7 @@ fn measure<M: Model>(load_vr: u32, loads: (f64, f64)) -> (f64, f64) {
         .map_err(|(_, e)| e)
         .expect("instantiate");
     assert_eq!(i.set(VarType::Real, &[load_vr], &[loads.0]), Status::Ok);
-    i.setup_experiment(0.0, None);
+    i.setup_experiment(0.0, None, None);
     i.enter_initialization_mode();
     assert_eq!(i.exit_initialization_mode(), Status::Ok);
     let outputs: Vec<u32> = info

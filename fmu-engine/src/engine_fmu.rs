@@ -247,9 +247,11 @@ pub struct EngineFmu<P: EnginePlant> {
     integrator: Option<Integrator<System<P>>>,
     /// A stepping input changed since the last step (seen by a refresh).
     restart: bool,
+    /// The host's relative tolerance, if it set one.
+    tolerance: Option<f64>,
 }
 
-fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
+fn options<P: EnginePlant>(plant: &P, tolerance: Option<f64>) -> IntegratorOptions {
     IntegratorOptions {
         rtol: plant.rtol(),
         atol: plant.atol(),
@@ -257,10 +259,12 @@ fn options<P: EnginePlant>(plant: &P) -> IntegratorOptions {
         max_steps_per_advance: 1_000_000,
         method: Method::Bdf,
     }
+    .at_tolerance(tolerance)
 }
 
 impl<P: EnginePlant> EngineFmu<P> {
     fn new_integrator(
+        &self,
         plant: P,
         held: PortHeld,
         t: f64,
@@ -272,7 +276,7 @@ impl<P: EnginePlant> EngineFmu<P> {
                 plant.dim()
             ));
         }
-        let opts = options(&plant);
+        let opts = options(&plant, self.tolerance);
         let system = System {
             plant,
             held: Held::new(held),
@@ -311,7 +315,12 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             maps: P::load_maps(resources)?,
             integrator: None,
             restart: false,
+            tolerance: None,
         })
+    }
+
+    fn use_tolerance(&mut self, tolerance: Option<f64>) {
+        self.tolerance = tolerance;
     }
 
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
@@ -343,7 +352,7 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
             )
         })?;
         plant.start_history(time, &y);
-        self.integrator = Some(Self::new_integrator(plant, held, time, &y)?);
+        self.integrator = Some(self.new_integrator(plant, held, time, &y)?);
         self.write_outputs(values)?;
         log.event(&format!(
             "steady start at {:.1} rpm, {:.0} N.m",
@@ -447,12 +456,8 @@ impl<P: EnginePlant> Model for EngineFmu<P> {
         r.finish()?;
         match fresh {
             Some(plant) => {
-                self.integrator = Some(Self::new_integrator(
-                    plant,
-                    held,
-                    snap.time(),
-                    snap.state(),
-                )?)
+                self.integrator =
+                    Some(self.new_integrator(plant, held, snap.time(), snap.state())?)
             }
             None => {
                 if let Some(int) = &self.integrator {

@@ -196,6 +196,8 @@ pub struct FracManifold {
     /// The volume and the blend from `resources/manifold.json`.
     plant: ManifoldPlant,
     integrator: Option<Integrator<ManifoldOde>>,
+    /// The host's relative tolerance, if it set one.
+    tolerance: Option<f64>,
 }
 
 impl FracManifold {
@@ -207,7 +209,8 @@ impl FracManifold {
         y: &[f64],
     ) -> Result<Integrator<ManifoldOde>, String> {
         let ode = ManifoldOde::new(self.plant, inputs, start_pressure);
-        Integrator::new(ode, t, y, self.plant.integrator_options()).map_err(|e| e.to_string())
+        let opts = self.plant.integrator_options().at_tolerance(self.tolerance);
+        Integrator::new(ode, t, y, opts).map_err(|e| e.to_string())
     }
 }
 
@@ -221,7 +224,12 @@ impl Model for FracManifold {
         Ok(FracManifold {
             plant: ManifoldPlant::new(&equipment),
             integrator: None,
+            tolerance: None,
         })
+    }
+
+    fn use_tolerance(&mut self, tolerance: Option<f64>) {
+        self.tolerance = tolerance;
     }
 
     fn initialize(&mut self, time: f64, values: &mut Values, log: &Logger) -> Result<(), String> {
@@ -401,7 +409,7 @@ mod tests {
             Status::Ok
         );
         set_flows(&mut i, &vec![bbl_min * BBL_MIN; units]);
-        i.setup_experiment(0.0, None);
+        i.setup_experiment(0.0, None, None);
         i.enter_initialization_mode();
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         i

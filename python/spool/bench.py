@@ -3,9 +3,10 @@ through fmpy on the packaged FMUs, one core, and printed as a table.
 
 * real-time factor: a 60 s load ramp integrated in 1 s communication steps
   (at that step the host's overhead is negligible, so this is the model's own
-  cost); targets: DieselEngine and GasEngine 20 000 x, SimplifiedDiesel
-  10 000 x, FracDriveline 1000 x in every gear 1-8 at 3000 psi and at
-  12000 psi discharge (its own table, converter locked);
+  cost), at the FMU's own tolerance and, beside it, at a host's looser
+  ``LOOSE_TOLERANCE``; targets (at the FMU's own): DieselEngine and GasEngine
+  20 000 x, SimplifiedDiesel 10 000 x, FracDriveline 1000 x in every gear 1-8
+  at 3000 psi and at 12000 psi discharge (its own table, converter locked);
 * cost of one 1 ms doStep plus reading every output, next to the same loop on
   ``dist/bench/Trivial.fmu`` (a do-nothing FMU of the kit) measured in the
   same run: the host's own per-step overhead. Target: the engines' own cost
@@ -46,6 +47,8 @@ RAMPS = {
     "FracDriveline": {"engine_speed": (1700 * 0.10471975511965977, 1900 * 0.10471975511965977)},
 }
 TARGET_RTF = {"FracDriveline": 1000.0, "SimplifiedDiesel": 10_000.0}
+#: A host's looser tolerance (fmi2SetupExperiment), reported beside the FMU's own: what it buys.
+LOOSE_TOLERANCE = 1e-4
 DEFAULT_TARGET_RTF = 20_000.0
 #: Own cost per 1 ms step as a fraction of the host's overhead (SPEC section 7).
 TARGET_OWN_FRACTION = {"FracDriveline": 1.0}
@@ -72,11 +75,12 @@ class Bench:
         self.ramp = RAMPS.get(self.name, {})
         self.start_values = start or {}
 
-    def start(self):
+    def start(self, tolerance: float | None = None):
+        """An initialized instance; `tolerance`: the relative tolerance fmi2SetupExperiment gives."""
         f = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                       modelIdentifier=self.name, instanceName="bench")
         f.instantiate()
-        f.setupExperiment(startTime=0.0)
+        f.setupExperiment(tolerance=tolerance, startTime=0.0)
         for name, (a, _) in self.ramp.items():
             f.setReal([self.vr[name]], [a])
         for name, value in self.start_values.items():
@@ -98,11 +102,11 @@ class Bench:
             vals.append(a + (b - a) * min(t / 60.0, 1.0))
         return vrs, vals
 
-    def realtime_factor(self) -> float:
+    def realtime_factor(self, tolerance: float | None = None) -> float:
         """60 s ramp in 1 s steps; the best of three runs."""
         best = float("inf")
         for _ in range(3):
-            f = self.start()
+            f = self.start(tolerance)
             t0 = time.perf_counter()
             for k in range(60):
                 vrs, vals = self.inputs(float(k))
@@ -311,6 +315,7 @@ def main(argv=None) -> int:
     for path in paths:
         b = Bench(path)
         rtf = b.realtime_factor()
+        loose_rtf = b.realtime_factor(LOOSE_TOLERANCE)
         shape = (len(b.ramp), len(b.outputs))
         step_us = b.step_cost_us(*shape)
         host_us = trivial.step_cost_us(*shape)
@@ -320,7 +325,7 @@ def main(argv=None) -> int:
         own_max = TARGET_OWN_FRACTION.get(b.name, DEFAULT_OWN_FRACTION) * host_us
         row_ok = rtf >= target and own_us < own_max and rss1 - rss0 < 1024
         ok &= row_ok
-        rows.append((b.name, rtf, target, step_us, host_us, own_us, rss1 - rss0, row_ok))
+        rows.append((b.name, rtf, loose_rtf, target, step_us, host_us, own_us, rss1 - rss0, row_ok))
         if "stalled" in b.vr and "load_torque" in b.vr:
             stalled_us = b.step_cost_us(*shape, stalled=True)
             stalled_own = max(stalled_us - host_us, 0.0)
@@ -329,11 +334,12 @@ def main(argv=None) -> int:
             stalls.append((b.name, stalled_own, own_us, stall_ok))
     print("fmpy on one core; 'host' is the same calls on the do-nothing Trivial FMU; "
           "'own' = 1 ms step - host; RSS growth from 10^4 to "
-          f"{a.memory_steps} steps")
-    print(f"{'FMU':<18}{'RTF 60 s/1 s':>14}{'target':>8}{'1 ms step':>12}{'host':>10}"
-          f"{'own':>10}{'RSS growth':>12}  verdict")
-    for name, rtf, target, step_us, host_us, own_us, growth, row_ok in rows:
-        print(f"{name:<18}{rtf:>13.0f}x{target:>7.0f}x{step_us:>10.2f}us{host_us:>8.2f}us"
+          f"{a.memory_steps} steps; the RTF at the FMU's own tolerance (the target's) and at "
+          f"fmi2SetupExperiment tolerance {LOOSE_TOLERANCE:g}")
+    print(f"{'FMU':<18}{'RTF 60 s/1 s':>14}{f'at {LOOSE_TOLERANCE:g}':>10}{'target':>8}{'1 ms step':>12}"
+          f"{'host':>10}{'own':>10}{'RSS growth':>12}  verdict")
+    for name, rtf, loose_rtf, target, step_us, host_us, own_us, growth, row_ok in rows:
+        print(f"{name:<18}{rtf:>13.0f}x{loose_rtf:>9.0f}x{target:>7.0f}x{step_us:>10.2f}us{host_us:>8.2f}us"
               f"{own_us:>8.2f}us{growth:>9.0f} KiB  {'ok' if row_ok else 'MISSED'}")
     print("own cost of a 1 ms step once the engine has stalled, against running:")
     for name, stalled_own, own_us, stall_ok in stalls:

@@ -827,10 +827,12 @@ InputFunction = Callable[[float, Mapping[str, object] | None], Mapping[str, floa
 
 def simulate(fmu: Fmu, stop_time: float, step: float = 0.01, *, inputs: InputFunction | None = None,
              parameters: Mapping[str, object] | None = None, start_time: float = 0.0,
-             instance_name: str | None = None, echo: Callable[[LogMessage], None] | None = None) -> Trace:
+             instance_name: str | None = None, echo: Callable[[LogMessage], None] | None = None,
+             tolerance: float | None = None) -> Trace:
     """Run one FMU from `start_time` to `stop_time` in fixed communication steps.
 
-    `parameters` are set before initialization; `inputs(t, None)` gives the
+    `tolerance`: the relative tolerance `fmi2SetupExperiment` gives the FMU's solver (None: the
+    FMU's own). `parameters` are set before initialization; `inputs(t, None)` gives the
     inputs to initialize with (the FMU settles to its steady state there), then
     `inputs(t_k, outputs_k)` the inputs for each step. The trace records every
     input the function returns and every output of the FMU, whatever the FMU
@@ -845,7 +847,8 @@ def simulate(fmu: Fmu, stop_time: float, step: float = 0.01, *, inputs: InputFun
     recorded = [n for n in fmu.inputs if n in u] + [n for n in u if n not in fmu.inputs]
     inst = Instance(fmu, instance_name or fmu.model_identifier, echo=echo)
     try:
-        inst.initialize(parameters=parameters, inputs=u, start_time=t0, stop_time=grid.time(grid.steps))
+        inst.initialize(parameters=parameters, inputs=u, start_time=t0, stop_time=grid.time(grid.steps),
+                        tolerance=tolerance)
         trace = run_coupled(grid, [inst], lambda t, ys: [inputs(t, ys[0])], recorded=recorded)
         inst.terminate()
     finally:

@@ -44,6 +44,18 @@ impl IntegratorOptions {
             method: Method::Bdf,
         }
     }
+
+    /// These options at a host's relative tolerance (FMI's `fmi2SetupExperiment`), or as they
+    /// are without one. Every absolute tolerance scales with it, so each stays the same
+    /// fraction of its state's scale as the model chose.
+    pub fn at_tolerance(mut self, rtol: Option<f64>) -> Self {
+        if let Some(r) = rtol {
+            let k = r / self.rtol;
+            self.atol.iter_mut().for_each(|a| *a *= k);
+            self.rtol = r;
+        }
+        self
+    }
 }
 
 pub(super) fn validate_options(n: usize, opts: &IntegratorOptions) -> Result<(), IntegratorError> {

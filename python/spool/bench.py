@@ -250,7 +250,9 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
     run against the in-process one). Each figure is the difference of a 9 s and a 1 s run over 8 s,
     so start-up is not in it, each run the fastest of SPREAD_REPEATS rounds. Targets: the in-process
     cost per unit at 16 units within 1.25 x that at 4 (linear), and two processes faster than one
-    from 8 units on. Runs on `cores` (the table needs both of a two-core machine)."""
+    from 8 units on. Printed with it, from the one-unit row: what a step's synchronization costs
+    two processes against one unit's work, hence from how many units they can win. Runs on
+    `cores` (the table needs both of a two-core machine)."""
     from .scenarios import run_scenario
 
     def run(n, stop, **helics):
@@ -282,9 +284,15 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
             (local, one, two), s = per_sim_s(n)
             overhead_us = (one - local) * s["dt_s"] / s["federates"] * 1e6
             rows.append((n, local, one, two, overhead_us))
+            dt_s = s["dt_s"]
     finally:
         os.sched_setaffinity(0, mask)
     per_unit = {n: local / n for n, local, *_ in rows}
+    # Where two processes can start to beat one: they halve the units' work and pay for a
+    # synchronization through the broker each step, which the one-unit spread (next to no work) shows.
+    n1, _, one1, two1, _ = rows[0]
+    sync_us = (two1 - one1) * dt_s * 1e6
+    unit_us = rows[-1][2] / rows[-1][0] * dt_s * 1e6
     linear = per_unit[SPREAD_UNITS[-1]] <= SPREAD_LINEAR_SLACK * per_unit[4]
     parallel = all(two < one for n, _, one, two, _ in rows if n >= 8)
     print(f"frac-spread, diesel units at 12000 psi, 5 ms steps, {len(cores)} cores: wall s per simulated s "
@@ -295,6 +303,10 @@ def spread_table(dist: Path, cores: set[int]) -> bool:
         print(f"{n:>6}{local:>11.3f}s{per_unit[n]:>9.3f}s{one:>14.3f}s{two:>14.3f}s{overhead:>9.0f}us")
     print(f"linear in units in-process (per unit at {SPREAD_UNITS[-1]} <= {SPREAD_LINEAR_SLACK:g} x at 4): "
           f"{'ok' if linear else 'MISSED'}; 2 processes beat 1 from 8 units: {'ok' if parallel else 'MISSED'}")
+    print(f"two processes pay about {sync_us:.0f} us a step more than one to synchronize (HELICS 2 proc less "
+          f"1 proc at {n1} unit) and take half of {unit_us:.0f} us a step per unit off it (1 proc at "
+          f"{rows[-1][0]} units): they can beat one from about {2 * sync_us / unit_us:.0f} units at best, before "
+          "two busy cores slow each other")
     return linear and parallel
 
 

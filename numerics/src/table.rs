@@ -49,8 +49,9 @@ pub struct Axis {
     points: Vec<f64>,
     /// Where [`Axis::locate`] starts: `guide[b]` is the interval holding the
     /// start of bucket b of `GUIDE_BUCKETS_PER_INTERVAL` x (n - 1) equal
-    /// buckets over the axis. A binary search was a quarter of an engine's
-    /// right-hand side (`make bench`); from the guide the walk is a step or two.
+    /// buckets over the axis. A binary search was a third of an engine FMU's
+    /// time (perf, on `make bench`'s ramp); from the guide the walk is a step
+    /// or two.
     guide: Vec<u32>,
     /// Buckets per unit of the argument.
     scale: f64,

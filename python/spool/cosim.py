@@ -920,7 +920,10 @@ class _Inputs:
         batches: dict[int, tuple[Participant, dict[str, float]]] = {}
         for source, y in zip(sources, outputs):
             for c in self._from.get(id(source), ()):
-                batches.setdefault(id(c.target), (c.target, {}))[1][c.input] = float(y[c.output])
+                batch = batches.get(id(c.target))
+                if batch is None:  # not setdefault: its default would be built for every connection
+                    batch = batches[id(c.target)] = (c.target, {})
+                batch[1][c.input] = float(y[c.output])
         for target, values in batches.values():
             try:
                 self.set(target, values)

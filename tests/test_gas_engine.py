@@ -28,7 +28,7 @@ BAND_PCT = 0.25
 #: Steps that stall the engine: the constant-power load's torque rises as the speed falls faster
 #: than the turbocharger spools up (the throttle is wide open within 0.25 s). Listed so the test
 #: says which ones, and fails when one of them starts surviving (then it must settle too).
-STALLS = {(1, 0, 50), (0, 20, 60), (1, 20, 60)}
+STALLS = {(0, 0, 50), (1, 0, 50), (0, 20, 60), (1, 20, 60)}
 STEPS = [(size, a, b) for size in RATED_KW for a, b in ((0, 40), (0, 50), (20, 60))]
 
 

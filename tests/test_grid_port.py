@@ -44,9 +44,10 @@ def mode1_speed(engine, dt):
 
 
 def test_mode1_follows_mode0_and_converges_with_the_step(engine):
-    """Max speed difference below 1 % of the dip per 10 ms of step, and smaller at 10 ms than at 20 ms."""
+    """Max speed difference below 1 % of the dip per 10 ms of step, and smaller at 5 ms than at 20 ms (the
+    largest difference moves along the recovery with the step, so one halving need not shrink it)."""
     errors = {}
-    for dt in (0.02, 0.01):
+    for dt in (0.02, 0.005):
         t0, w0 = mode0_speed(engine, dt)
         t1, w1 = mode1_speed(engine, dt)
         assert np.array_equal(t0, t1)
@@ -56,7 +57,7 @@ def test_mode1_follows_mode0_and_converges_with_the_step(engine):
         assert errors[dt] < dip * dt / 1.0, (
             f"{engine.model_identifier} dt {dt}: mode 1 differs from mode 0 by {errors[dt]:.4g} rad/s "
             f"(dip {dip:.3g} rad/s)")
-    assert errors[0.01] < 0.75 * errors[0.02], errors
+    assert errors[0.005] < 0.75 * errors[0.02], errors
 
 
 def test_mode1_steady_start_holds_the_trimmed_torque(engine):

@@ -166,6 +166,8 @@ const TABLE: &[Row] = &[
     Row::output(port::mass_flow_output(RealVar(56), "air_assist_mass_flow", "air from the tank into the intake manifold (never back: a non-return valve)"), |o| o.air_assist_mass_flow),
     Row::output(Var::real(RealVar(57), "air_assist_mass_used", "air the tank has given the intake manifold since the start")
         .output().unit(KILOGRAM), |o| o.air_assist_mass_used),
+    Row::param(factor(RealVar(58), "wastegate_diameter_factor", "multiplies the engine size's wastegate bore (a calibrated estimate; engine_size 1 scales it with the square root of the power)"),
+        |p, x| p.wastegate_diameter *= x),
     Row::adapter(port::stalled()),
     Row::output(Var::boolean(BoolVar(1), "throttle_wide_open", "the throttle is saturated wide open now").output(), |o| f64::from(u8::from(o.throttle_wide_open))),
 ];

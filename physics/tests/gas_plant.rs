@@ -315,11 +315,14 @@ fn rhs_is_finite_for_any_finite_state() {
 // ------------------------------------------------------ closed-loop stability
 
 /// The governor, the wastegate controller and the turbocharger make one
-/// closed loop: linearized at every steady point from 35 to 95 % load (the
-/// wastegate in control), both engine sizes, 1800 and 1900 rpm, on a genset
-/// shaft (J 100 kg m^2), every mode decays. With the PI governor of the
-/// dissertation's "guess" (kd 0) the least-damped pair grew at up to
-/// 0.25 1/s, and a genset hunted by about 1 % with a period of 4-7 s.
+/// closed loop: linearized at every steady point from 35 to 95 % load, both
+/// engine sizes, 1800 and 1900 rpm, on a genset shaft (J 100 kg m^2), every
+/// mode decays. With the PI governor of the dissertation's "guess" (kd 0) the
+/// least-damped pair grew at up to 0.25 1/s, and a genset hunted by about 1 %
+/// with a period of 4-7 s. Where the wastegate is saturated wide open its
+/// integrator is frozen (clamping anti-windup: its rate is zero at and near
+/// the point), which adds an eigenvalue of exactly 0 and nothing else; the
+/// modes are then those of the other states, the integrator held.
 #[test]
 fn the_closed_loop_is_stable_at_every_loaded_steady_point() {
     for (name, base) in [
@@ -334,27 +337,59 @@ fn the_closed_loop_is_stable_at_every_loaded_steady_point() {
             GasMaps::shipped().unwrap(),
         )
         .unwrap();
+        let x_wg = p.state_names().iter().position(|&n| n == "x_wg").unwrap();
         let mut worst = (f64::NEG_INFINITY, 0.0, 0.0, 0.0);
+        let mut saturated = 0;
         for rpm in [1800.0, 1900.0] {
             for k in 7..=19 {
                 let load = 0.05 * k as f64;
                 let inp = p.inputs(rpm * RPM, load * p.max_torque(rpm * RPM));
                 let y = p.steady_state(&inp).unwrap();
-                let (re, im) =
-                    least_damped_mode(|y, dy| p.steady_rhs(y, &inp, dy), &y, p.state_nominal());
+                let wide_open = p.outputs(&y, &inp).wastegate_position >= 1.0 - 1e-6;
+                let held: &[usize] = if wide_open { &[x_wg] } else { &[] };
+                saturated += usize::from(wide_open);
+                let (re, im) = modes_with_held(&p, &inp, &y, held);
                 if re > worst.0 {
                     worst = (re, im, rpm, load);
                 }
             }
         }
         let (re, im, rpm, load) = worst;
-        println!("{name}: least-damped mode {re:.3} +- {im:.2}i 1/s at {rpm} rpm, {load:.2} load");
+        println!(
+            "{name}: least-damped mode {re:.3} +- {im:.2}i 1/s at {rpm} rpm, {load:.2} load \
+             ({saturated} of 26 points with the wastegate wide open)"
+        );
         assert!(
             re < -0.05,
             "{name}: the mode {re:.3} +- {im:.2}i 1/s at {rpm} rpm, {:.0} % load decays too slowly or grows",
             100.0 * load
         );
     }
+}
+
+/// The least-damped mode at steady state `y` of the states other than
+/// `held`, which keep their values (the Jacobian without their rows and
+/// columns).
+fn modes_with_held(p: &GasPlant, inp: &GasInputs, y: &[f64], held: &[usize]) -> (f64, f64) {
+    let free: Vec<usize> = (0..y.len()).filter(|i| !held.contains(i)).collect();
+    let nominal = p.state_nominal();
+    let scale: Vec<f64> = free.iter().map(|&i| nominal[i]).collect();
+    let z0: Vec<f64> = free.iter().map(|&i| y[i]).collect();
+    let mut full = y.to_vec();
+    let mut dfull = vec![0.0; y.len()];
+    least_damped_mode(
+        |z, dz| {
+            for (k, &i) in free.iter().enumerate() {
+                full[i] = z[k];
+            }
+            p.steady_rhs(&full, inp, &mut dfull);
+            for (k, &i) in free.iter().enumerate() {
+                dz[k] = dfull[i];
+            }
+        },
+        &z0,
+        &scale,
+    )
 }
 
 // ------------------------------------------------------ transients (3.2)

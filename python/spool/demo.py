@@ -80,7 +80,8 @@ DEMO_SWEEPS = (
 #: GasEngine's parameters that were calibrated or estimated (issue 14): how its outcomes rest on them.
 GAS_CALIBRATED = ("governor_kp", "governor_ki", "governor_kd", "governor_derivative_filter", "throttle_pressure_reserve",
                   "boost_kp", "boost_ki",
-                  "throttle_diameter_factor", "rotor_inertia_factor", "manifold_volume_factor")
+                  "throttle_diameter_factor", "rotor_inertia_factor", "manifold_volume_factor",
+                  "wastegate_diameter_factor")
 
 #: (output folder, scenario, options, parameters, metric, relative perturbation, FMUs it needs)
 DEMO_SENSITIVITIES = (

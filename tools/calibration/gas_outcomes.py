@@ -1,8 +1,8 @@
 """Can one GasEngine calibration give the dissertation's four gas outcomes at once?
 
-Samples the controller gains, the throttle pressure reserve and the rotor
-inertia (the parameters that were calibrated or estimated) at random over wide
-ranges, runs each set on the four cases of SPEC section 5 items 4 and 5 and of
+Samples the controller gains, the throttle pressure reserve, the rotor inertia
+and the wastegate bore (the parameters that were calibrated or estimated) at
+random over wide ranges, runs each set on the four cases of SPEC section 5 items 4 and 5 and of
 section 4.3's text, and counts the sets that meet each outcome and all of them:
 
 - ramp A (`gas-ramp`, 15 -> 40 %): recovers, minimum within 40 rpm of 1711 rpm;
@@ -35,8 +35,9 @@ RANGES = {
     "boost_kp": (0.3, 16.0),
     "boost_ki": (0.3, 16.0),
     "rotor_inertia_factor": (0.6, 3.2),
-    "governor_kp": (0.05, 0.25),
+    "governor_kp": (0.05, 0.6),
     "governor_kd": (0.02, 0.12),
+    "wastegate_diameter_factor": (0.7, 1.3),
 }
 #: The four cases: name -> (scenario, options).
 CASES = {

@@ -145,8 +145,13 @@ pub struct GasParams {
     /// is reached with the throttle just below wide open (0.158 m did so with
     /// the earlier turbine map, whose throttling at low expansion ratio faded
     /// over the same expansion ratio at every rotor speed). Rotor inertia
-    /// 3e-3 kg m^2 [Cal, ramp A of section 3.2]: the r^5 scaling of the modeling notes from 2e-4 kg m^2 at 40 mm gives
-    /// 2.3e-3 at the 63 mm compressor radius, more with the 79 mm turbine.
+    /// 4.5e-3 kg m^2 [E, Cal]: the r^5 scaling of the modeling notes from
+    /// 2e-4 kg m^2 at 40 mm gives 2.3e-3 for the compressor wheel alone (63 mm
+    /// radius); the denser turbine wheel (75 mm radius) and the shaft add about as
+    /// much again (the notes' corrected estimate). Calibrated within that band
+    /// with the wastegate bore and the governor on sections 3.2 and 4.3: with
+    /// the governor gain the 3000 psi upshift needs, 3e-3 made ramp A dip only
+    /// to 1771 rpm (the dissertation: 1711 rpm), 4.5e-3 to 1734 rpm.
     pub single: TurboStageParams,
     /// High-pressure stage (two stages) [E]: hand estimate for about half the
     /// pressure ratio per stage (not matched by eqs. 56-65, not calibrated).
@@ -166,14 +171,22 @@ pub struct GasParams {
     /// Laminar limit B_lam of the orifice pressure ratio. Default 0.999 (the
     /// Simscape pneumatic orifice default, the dissertation's [36]).
     pub throttle_laminar_ratio: f64,
-    /// Throttle PID proportional gain, 1 per rad/s. Default 0.1 [Cal]: with
-    /// `governor_ki`, `governor_kd` and the boost controller on ramp A of
-    /// section 3.2 (15 -> 40 % at 833 lb-ft/s, 1800 rpm: minimum 1733 rpm
-    /// against the dissertation's 1711 rpm) and on the closed loop's
-    /// stability. The dissertation's gains are "a guess" and not printed.
+    /// Throttle PID proportional gain, 1 per rad/s. Default 0.3 [Cal]: with
+    /// `governor_ki`, `governor_kd`, the wastegate bore and the rotor inertia
+    /// on ramp A of section 3.2 (15 -> 40 % at 833 lb-ft/s, 1800 rpm: minimum
+    /// 1734 rpm against the dissertation's 1711 rpm), on the 3000 psi upshift
+    /// of section 4.3 (0.1 left the engine just over 1 % below its command
+    /// for 8 s after a 5 % dip: the governor did not take the new gear's load
+    /// back quickly enough) and on the closed loop's stability. The dissertation's
+    /// gains are "a guess" and not printed.
     pub governor_kp: f64,
-    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.02 [Cal],
-    /// with `governor_kp`.
+    /// Throttle PID integral gain, 1 per rad/s per s. Default 0.04 [Cal],
+    /// with `governor_kp`. With the derivative on the measured speed, a
+    /// closed-loop pole sits near -k_i / k_p: the last tenths of a percent of
+    /// a speed error fade with a time constant k_p / k_i (7.5 s; 15 s at
+    /// 0.02, which left a drooped genset 0.04 % off its speed 38 s after a
+    /// step). Higher still brings the 3000 psi upshift back later (0.06:
+    /// 4.2 s, 0.08: 4.4 s, against 3.9 s).
     pub governor_ki: f64,
     /// Throttle PID derivative gain on the measured speed, 1 per rad/s^2.
     /// Default 0.05 [Cal]. A PI throttle governor (kd 0, the dissertation's
@@ -230,25 +243,25 @@ pub struct GasParams {
     /// displacement at the same BMEP, see `GasParams::frac_2500hp`). Default 1.
     pub max_torque_scale: f64,
     /// Wastegate (turbine bypass, `components::wastegate`) equivalent bore
-    /// diameter, all parallel turbochargers together, m. Default 0.06 [Cal]: sized so the
-    /// boost controller holds its setpoint from about 20 % load up to rated at
-    /// 1800 rpm (92 % open at 40 %, 5 % open at rated); below about 20 % the
-    /// engine is throttled below ambient and the valve is wide open, which is
-    /// physical (the compressor cannot deliver less than ambient). Rough
-    /// check: 0.44 kg/s bypassed at 40 % load, nearly choked from 1.5 bar and
-    /// 760 K, needs C_D A of about 2e-3 m^2 (eq. 30).
+    /// diameter, all parallel turbochargers together, m. Default 0.048 [Cal,
+    /// section 3.2 ramp B and the 3000 psi upshift of section 4.3]: the boost
+    /// controller holds its setpoint from about 50 % load to rated at 1800 rpm
+    /// (98 % open at 50 %, 30 % at 95 %); below that the valve is wide open
+    /// and the throttle drops more than the 4 % margin, which is the part-load
+    /// boost reserve a load step draws on. Both outcomes hang on that
+    /// reserve, on either side of it: with a bore 4 % smaller ramp B recovers,
+    /// 2 % larger and the 3000 psi upshift is back within 1 % only 5.0 s after
+    /// the gear command (the diesel: 1.2 s; the bound 4.2 s). The former 0.06 m (wide open
+    /// only below 30 %) left the upshift a 29 % dip.
     pub wastegate_diameter: f64,
     /// Wastegate discharge coefficient. Default 0.8 (poppet valves 0.7-0.9)
     /// [E]; only C_D A matters, the calibration is `wastegate_diameter`.
     pub wastegate_discharge_coefficient: f64,
     /// Boost controller setpoint r_set of the throttle pressure ratio
-    /// p2 / p1. Default 0.96 [Cal, ramp B of section 3.2]:
-    /// the compressor outlet held 4 % above the intake manifold, the small
-    /// throttle pressure drop of wastegated lean-burn gensets (2-5 %) [E]. The
-    /// ramp-B stall depends on it: at 0.95 (5 % reserve) ramp B still dips
-    /// to about 780 rpm but recovers; at 0.96 it stalls. Above 0.96 the
-    /// throttle and boost loops oscillate at 40 % load (a 3 % drop leaves the
-    /// throttle little authority).
+    /// p2 / p1. Default 0.96 [E]: the compressor outlet held 4 % above the
+    /// intake manifold, the small throttle pressure drop of wastegated
+    /// lean-burn gensets (2-5 %). Ramp B of section 3.2 stalls from 0.95 to
+    /// 0.97 (its wastegate is wide open at 40 % load) and recovers at 0.94.
     pub boost_pressure_ratio_setpoint: f64,
     /// Boost controller proportional gain, wastegate position per unit
     /// pressure ratio. Default 5 [Cal, with `boost_ki` on both
@@ -259,18 +272,17 @@ pub struct GasParams {
     /// exceed the margin 1 - r_set, so the valve closes at no more than
     /// k_i (1 - r_set) = 0.2 per s: a boost controller slower than the speed
     /// governor, as such loops are tuned so they do not fight the throttle.
-    /// With 4x faster gains ramp B recovers (minimum about 1500 rpm).
+    /// With 4x faster gains ramp B recovers (minimum 1677 rpm).
     pub boost_ki: f64,
     /// Split-range override k_o (`BoostController::override_gain`): the
     /// throttle governor's demand beyond wide open, u - 1, enters the boost
     /// controller's error as -k_o (u - 1), so a demand the wide-open
     /// throttle cannot meet closes the wastegate (engine controllers
     /// sequence throttle and boost so). Default 0 (no override) [Cal, SPEC
-    /// section 5 item 4]: at 0.5 the 3000 psi upshift of section 4.3 dips
-    /// 1.3 % and is back within 1 % 3.7 s after the engagement, but ramp B
-    /// then recovers (from k_o 0.05 on) and so does the 12000 psi upshift,
-    /// both of which must stall. Steady states do not depend on it (their
-    /// throttle demand is at most 1).
+    /// section 5 items 4 and 5]: from k_o 0.05 on ramp B (lowest 1597 rpm)
+    /// and the 12000 psi upshift of section 4.3 (1423 rpm) recover, both of
+    /// which must stall. Steady states do not depend on it (their throttle
+    /// demand is at most 1).
     pub boost_override_gain: f64,
 }
 
@@ -318,7 +330,7 @@ impl GasParams {
             compressor_diameter: 0.1269,
             turbine_diameter: 0.149,
             parallel: 2.0,
-            inertia: 3.0e-3,
+            inertia: 4.5e-3,
         },
         hp: TurboStageParams {
             compressor_diameter: 0.11,
@@ -335,8 +347,8 @@ impl GasParams {
         throttle_diameter: 0.14,
         throttle_discharge_coefficient: 0.7,
         throttle_laminar_ratio: 0.999,
-        governor_kp: 0.1,
-        governor_ki: 0.02,
+        governor_kp: 0.3,
+        governor_ki: 0.04,
         governor_kd: 0.05,
         derivative_filter: 5.0,
         friction: LinearFriction {
@@ -354,7 +366,7 @@ impl GasParams {
         rated_speed: 1800.0 * RPM,
         stall_speed: 600.0 * RPM,
         max_torque_scale: 1.0,
-        wastegate_diameter: 0.06,
+        wastegate_diameter: 0.048,
         wastegate_discharge_coefficient: 0.8,
         boost_pressure_ratio_setpoint: 1.0 - THROTTLE_PRESSURE_RESERVE,
         boost_kp: 5.0,

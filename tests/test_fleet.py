@@ -62,7 +62,7 @@ def test_isochronous_units_of_different_ratings_share_equally_at_nominal_frequen
 
 
 #: 27 % -> 54 % of two 2500 hp units. From no load the diesels' light-load boost is low and their
-#: smoke limit binds, and a gas unit in place of one of them dips less (0 -> 1100 kW: 55.6 Hz
+#: smoke limit binds, and a gas unit in place of one of them dips less (0 -> 1100 kW: 55.3 Hz
 #: against 54.2 Hz); from a loaded start the gas engine's throttle and turbocharger lag show.
 STEP = {"from-kw": 1000.0, "to-kw": 2000.0, "after-s": 8.0}
 

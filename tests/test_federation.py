@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import socket
@@ -11,12 +12,13 @@ import sys
 import time
 from pathlib import Path
 
+import helics as h
 import numpy as np
 import pytest
 
 from conftest import fmu_path
 from spool.cosim import Fmu, TimeGrid
-from spool.federation import FederateSpec, FederationError, run_helics, run_in_process
+from spool.federation import FederateSpec, FederationError, _free_port, _stop_broker, run_helics, run_in_process
 from spool.frac import choose_gears
 from spool.units import PA_PER_PSI, rpm_to_rads
 
@@ -134,6 +136,25 @@ def test_a_failing_federate_ends_the_run_promptly_naming_it(tmp_path):
     for name in partial.names:
         np.testing.assert_array_equal(partial[name], reference[name], err_msg=name)
     assert "federate b failed at t = 0.5 s" in (tmp_path / "federates-0.log").read_text()
+
+
+def test_a_stopped_broker_collected_later_leaves_a_newer_broker_alone():
+    """pyhelics frees an object's handle again when the object is garbage-collected, and by then
+    HELICS may have given that memory to a newer broker. A run's broker can outlive the run (in a
+    failed run's traceback) until a later collection, which must not free the broker started after
+    it (in a long test session it did: the next run's federates met "Connection refused")."""
+    def start():
+        return h.helicsCreateBroker("tcp_ss", "", f"-f 1 --port={_free_port(1)} --loglevel=no_print")
+
+    old = start()
+    _stop_broker(old)
+    newer = start()
+    try:
+        del old
+        gc.collect()
+        assert h.helicsBrokerIsConnected(newer), "the newer broker was freed with the old one"
+    finally:
+        _stop_broker(newer)
 
 
 def test_a_build_error_names_the_federate_in_process_and_on_helics(tmp_path):

@@ -445,7 +445,7 @@ def _value_federate(name: str, federation: Federation, broker: str, log: str = _
     try:
         return h.helicsCreateValueFederate(name, info)
     finally:
-        h.helicsFederateInfoFree(info)
+        _free(info, h.helicsFederateInfoFree)
 
 
 class _Federate:
@@ -682,9 +682,15 @@ def _end_federation(fed, message: str) -> None:
     """A global error, so that every federate stops; HELICS refuses it once the federation has failed.
     Sent through the federate's core: the federate itself may be inside a call that waits."""
     try:
-        h.helicsCoreGlobalError(h.helicsFederateGetCore(fed), 2, message.encode())  # pyhelics wants bytes here
+        core = h.helicsFederateGetCore(fed)
     except h.HelicsException:
-        pass  # already ended: the federates have been told
+        return  # already ended: the federates have been told
+    try:
+        h.helicsCoreGlobalError(core, 2, message.encode())  # pyhelics wants bytes here
+    except h.HelicsException:
+        pass  # already ended
+    finally:
+        _free(core, h.helicsCoreFree)
 
 
 def _leave(fed, ok: bool) -> None:
@@ -692,7 +698,17 @@ def _leave(fed, ok: bool) -> None:
     refuses, a federation that has ended."""
     if ok:
         h.helicsFederateDisconnect(fed)
-    h.helicsFederateFree(fed)
+    _free(fed, h.helicsFederateFree)
+
+
+def _free(obj, free: Callable) -> None:
+    """Free a pyhelics object now and only now. pyhelics (3.6) also frees each object's handle when
+    the object is garbage-collected; a second free of a handle whose memory HELICS has given to a
+    newer broker or federate frees that one. So a broker of an earlier run, collected late, took
+    down the next run's broker in the same process (its federates: "Connection refused"). The
+    object's own finalizer is detached first; if it has already run, there is nothing to free."""
+    if obj._finalizer.detach() is not None:
+        free(obj)
 
 
 def federate_command(spec: Path, broker: str, names: str, rows: Path | None = None) -> int:
@@ -814,6 +830,12 @@ def _start_broker(federation: Federation, remote: bool):
     return broker, local, f"tcp://{_host_address()}:{port}" if remote else local
 
 
+def _stop_broker(broker) -> None:
+    """Disconnect and free a broker this process started (`_free`: once)."""
+    h.helicsBrokerDisconnect(broker)
+    _free(broker, h.helicsBrokerFree)
+
+
 def run_helics(grid: TimeGrid, specs: Sequence[FederateSpec], *, broker: str | None = None,
                federates_per_process: int = 1, external: Sequence[Sequence[str]] = (), workdir: Path,
                core: str = DEFAULT_CORE, timeout_s: float = DEFAULT_TIMEOUT_S) -> Trace:
@@ -892,8 +914,7 @@ def run_helics(grid: TimeGrid, specs: Sequence[FederateSpec], *, broker: str | N
         if recording is not None:
             recording.close()
         if own_broker is not None:
-            h.helicsBrokerDisconnect(own_broker)
-            h.helicsBrokerFree(own_broker)
+            _stop_broker(own_broker)
         h.helicsCleanupLibrary()
 
 

@@ -206,6 +206,53 @@ fn scaled_norm(f: &[f64], scale: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// A state vector some of whose states are held at their values: the others,
+/// the free states, as a shorter vector of their own, so that a steady-state
+/// solve or a mode analysis sees only them (a point with a state pinned, a
+/// saturated integrator frozen).
+pub struct FreeStates {
+    free: Vec<usize>,
+    full: Vec<f64>,
+    dfull: Vec<f64>,
+}
+
+impl FreeStates {
+    /// `full` with the states at the indices `held` kept at their values.
+    pub fn new(full: Vec<f64>, held: &[usize]) -> Self {
+        let free = (0..full.len()).filter(|i| !held.contains(i)).collect();
+        let dfull = vec![0.0; full.len()];
+        FreeStates { free, full, dfull }
+    }
+
+    /// The free components of a full-length vector (a state, its scales).
+    pub fn free_part(&self, v: &[f64]) -> Vec<f64> {
+        self.free.iter().map(|&i| v[i]).collect()
+    }
+
+    /// The full state as it stands.
+    pub fn full(&self) -> &[f64] {
+        &self.full
+    }
+
+    /// The full state with the free states at `z`.
+    pub fn expand(&mut self, z: &[f64]) -> &[f64] {
+        for (k, &i) in self.free.iter().enumerate() {
+            self.full[i] = z[k];
+        }
+        &self.full
+    }
+
+    /// The free states' rates at `z` into `dz`: `rhs` of the full state,
+    /// its free rows.
+    pub fn rhs(&mut self, z: &[f64], dz: &mut [f64], mut rhs: impl FnMut(&[f64], &mut [f64])) {
+        self.expand(z);
+        rhs(&self.full, &mut self.dfull);
+        for (k, &i) in self.free.iter().enumerate() {
+            dz[k] = self.dfull[i];
+        }
+    }
+}
+
 /// The slowest-decaying (or fastest-growing) mode of a steady point: the
 /// eigenvalue of the Jacobian of `rhs` at `y` with the largest real part, as
 /// (real part 1/s, imaginary part rad/s). A steady point is stable when the
@@ -267,6 +314,27 @@ fn converged(y: Vec<f64>, r: f64, tol: f64) -> Result<Vec<f64>, f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn held_states_keep_their_values_and_leave_their_mode_out() {
+        // the oscillator with a third state, an integrator of x, held at 3: its rate is never
+        // asked for, v' sees it, and the mode is the oscillator's
+        let (w, zeta) = (2.0, 0.1);
+        let rhs = |y: &[f64], dy: &mut [f64]| {
+            dy[0] = y[1];
+            dy[1] = -w * w * y[0] - 2.0 * zeta * w * y[1] + 0.5 * y[2];
+            dy[2] = y[0];
+        };
+        let mut states = FreeStates::new(vec![1.0, -1.0, 3.0], &[2]);
+        assert_eq!(states.free_part(states.full()), vec![1.0, -1.0]);
+        let mut dz = [0.0; 2];
+        states.rhs(&[0.5, 2.0], &mut dz, rhs);
+        assert_eq!(dz, [2.0, -w * w * 0.5 - 2.0 * zeta * w * 2.0 + 1.5]);
+        assert_eq!(states.full(), &[0.5, 2.0, 3.0]);
+        let (re, im) = least_damped_mode(|z, dz| states.rhs(z, dz, rhs), &[0.0, 0.0], &[1.0, 1.0]);
+        assert!((re + zeta * w).abs() < 1e-6, "{re}");
+        assert!((im - w * (1.0 - zeta * zeta).sqrt()).abs() < 1e-6, "{im}");
+    }
 
     #[test]
     fn least_damped_mode_of_a_damped_oscillator() {

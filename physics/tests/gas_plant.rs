@@ -3,7 +3,7 @@
 mod common;
 use common::checks::{assert_at_rest, assert_finite_rates, wild_states};
 use common::{LBFT, RAMP_START, RPM, Rk4, SpeedWatch, ramp_load};
-use spool_numerics::steady::least_damped_mode;
+use spool_numerics::steady::{FreeStates, least_damped_mode};
 use spool_physics::engine::gas::*;
 
 fn qsk60g() -> GasPlant {
@@ -371,22 +371,11 @@ fn the_closed_loop_is_stable_at_every_loaded_steady_point() {
 /// `held`, which keep their values (the Jacobian without their rows and
 /// columns).
 fn modes_with_held(p: &GasPlant, inp: &GasInputs, y: &[f64], held: &[usize]) -> (f64, f64) {
-    let free: Vec<usize> = (0..y.len()).filter(|i| !held.contains(i)).collect();
-    let nominal = p.state_nominal();
-    let scale: Vec<f64> = free.iter().map(|&i| nominal[i]).collect();
-    let z0: Vec<f64> = free.iter().map(|&i| y[i]).collect();
-    let mut full = y.to_vec();
-    let mut dfull = vec![0.0; y.len()];
+    let mut states = FreeStates::new(y.to_vec(), held);
+    let z0 = states.free_part(y);
+    let scale = states.free_part(p.state_nominal());
     least_damped_mode(
-        |z, dz| {
-            for (k, &i) in free.iter().enumerate() {
-                full[i] = z[k];
-            }
-            p.steady_rhs(&full, inp, &mut dfull);
-            for (k, &i) in free.iter().enumerate() {
-                dz[k] = dfull[i];
-            }
-        },
+        |z, dz| states.rhs(z, dz, |y, dy| p.steady_rhs(y, inp, dy)),
         &z0,
         &scale,
     )

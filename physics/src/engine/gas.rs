@@ -79,7 +79,7 @@ pub use crate::engine::maps::MapSet;
 use crate::engine::plant::{EngineCore, EngineMaps, EngineParams, StateTable, evaluate_checked};
 use crate::engine::turbo_sizing::{self, SizingError, SizingInputs, SizingResult};
 use serde::{Deserialize, Serialize};
-use spool_numerics::steady::{settle_steady, solve_steady};
+use spool_numerics::steady::{FreeStates, settle_steady, solve_steady};
 use spool_numerics::table::MapError;
 use spool_units::NEWTON_METRE;
 
@@ -1226,7 +1226,6 @@ impl GasPlant {
     /// state (throttle integrator at 1, speed at `omega`) and its outputs.
     pub fn wide_open_point(&self, omega: f64) -> Option<(Vec<f64>, GasOutputs)> {
         let l = self.layout;
-        let n = l.dim;
         let fixed = [
             l.omega_e,
             l.x_i,
@@ -1236,35 +1235,23 @@ impl GasPlant {
             l.m_tank,
             l.m_air,
         ];
-        let free: Vec<usize> = (0..n).filter(|i| !fixed.contains(i)).collect();
         let inputs = self.inputs(omega, 0.0);
-        let full0 = self.initial_guess(&self.inputs(omega, self.max_torque(omega)));
-        let y0: Vec<f64> = free.iter().map(|&i| full0[i]).collect();
-        let scale: Vec<f64> = free.iter().map(|&i| self.state_nominal()[i]).collect();
-        let positive = vec![true; free.len()];
-        let mut full = full0.clone();
+        let mut full = self.initial_guess(&self.inputs(omega, self.max_torque(omega)));
         full[l.omega_e] = omega;
         full[l.x_i] = 1.0;
         full[l.x_d] = omega;
         // shut whatever the error (e = r_set - p2 / p1 < 1): the point of
         // maximum boost
         full[l.x_wg] = -self.params.boost_kp;
-        let mut dfull = vec![0.0; n];
-        let expand = |z: &[f64], full: &mut Vec<f64>| {
-            for (k, &i) in free.iter().enumerate() {
-                full[i] = z[k];
-            }
-        };
+        let mut states = FreeStates::new(full, &fixed);
+        let y0 = states.free_part(states.full());
+        let scale = states.free_part(self.state_nominal());
+        let positive = vec![true; y0.len()];
         let z = solve_steady(y0, &scale, &positive, 1e-9, |z, dz| {
-            let mut f = full.clone();
-            expand(z, &mut f);
-            self.rhs(&f, &inputs, &mut dfull);
-            for (k, &i) in free.iter().enumerate() {
-                dz[k] = dfull[i];
-            }
+            states.rhs(z, dz, |y, dy| self.rhs(y, &inputs, dy))
         })
         .ok()?;
-        expand(&z, &mut full);
+        let full = states.expand(&z).to_vec();
         let o = self.outputs(&full, &inputs);
         Some((full, o))
     }
